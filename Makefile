@@ -1,0 +1,54 @@
+# spm_control: set-up, run, test, demo and benchmarks (INTERFACE.md).
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+
+VENV    := .venv
+PY      := $(VENV)/bin/python
+STAMP_V := $(VENV)/.requirements.stamp
+STAMP_B := install/.build.stamp
+# DDS on loopback, a domain of this project's own, unless the user set them (FACTS.md 3).
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+export ROS_DOMAIN_ID ?= 57
+ENV     := source scripts/env.sh &&
+EXE     ?= kinematics
+ARGS    ?=
+PKG_SRC := $(shell find spm_control spm_sim config launch -type f \( -name '*.py' -o -name '*.yaml' \) 2>/dev/null) setup.py setup.cfg package.xml
+
+.PHONY: help setup run test demo bench lint clean
+help:
+	@echo "make setup | make test | make demo | make bench | make run EXE=<name> ARGS='...' | make clean"
+
+$(STAMP_V): requirements.txt
+	test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip 2>&1 | grep -v "is ignored" || true
+	$(PY) -m pip install --quiet -r requirements.txt 2>&1 | grep -v "is ignored" || true
+	$(PY) -c "import rclpy, numpy, scipy, yaml, rosbags, mcap, matplotlib, colcon_core"
+	touch $@
+
+$(STAMP_B): $(STAMP_V) $(PKG_SRC)
+	$(ENV) $(PY) -m colcon build --symlink-install --base-paths . \
+	  --event-handlers console_direct- 2>&1 | grep -v "local_setup" || true
+	test -x install/spm_control/lib/spm_control/kinematics
+	touch $@
+
+setup: $(STAMP_B)
+
+# Runs what `ros2 run spm_control $(EXE) $(ARGS)` runs.  Order-only on the set-up: once set up
+# it never rebuilds, so several `make run` may start at once.
+run: | $(STAMP_B)
+	@$(ENV) exec install/spm_control/lib/spm_control/$(EXE) $(ARGS)
+
+test: setup
+	$(ENV) bash scripts/run_tests.sh
+
+demo: setup
+	$(ENV) bash scripts/demo.sh
+
+bench: setup
+	$(ENV) $(PY) benchmarks/run.py --out results/bench.json
+
+lint: setup
+	$(ENV) $(PY) -m pytest -q test/test_lint.py
+
+clean:
+	rm -rf build install log results

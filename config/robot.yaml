@@ -1,0 +1,81 @@
+# Physical model of the 3-CPU spherical parallel manipulator (Callegari et al. 2013).
+# SI units throughout (m, kg, s, N, rad).  Read by spm_control.config (no ROS needed).
+# Every value that the paper does not give is marked ASSUMPTION with its reasoning.
+
+kinematics:
+  # Eq. (3) as reconciled in FACTS.md: a_i = c - d * r_ij with the two lengths of Table 3
+  # swapped: c is the home stroke (middle of the 319..661 mm travel), d the radius of the
+  # universal-joint centres (= b_max, so that b_i = d at home).
+  c: 0.490                # home stroke [m] (Table 3 lists it as "d")
+  d: 0.210                # distance O -> universal-joint centre [m] (Table 3 lists it as "c")
+  h: 0.280                # Table 3 "h" [m]; not used by the kinematics, kept for completeness
+  a_min: 0.319            # actuator stroke limits [m] (Table 3)
+  a_max: 0.661
+  b_min: 0.130            # prismatic stroke limits [m] (Table 3)
+  b_max: 0.210
+  # ASSUMPTION: joint mobility that the paper does not give.  Link 1 turns about its
+  # cylindrical axis by theta_i and the platform spins in each universal joint by psi_i;
+  # both are 0 at home.  A quarter turn either way is taken as the mechanical limit (legs
+  # and cables would collide beyond it).  With these limits and the assembly mode of home
+  # (sign of det J_A), exactly one of the 8 DPK branches is feasible over the workspace
+  # (checked in test/test_kinematics.py), as the paper states.
+  theta_max: 1.5707963267948966
+  psi_max: 1.5707963267948966
+  # User frame O* of Sect. 2.3 (columns of O_O*R in the base frame, normalised in code):
+  # x* horizontal towards axis a1, z* along gravity.  Reconciled in FACTS.md.
+  user_frame:
+    x: [2.0, -1.0, -1.0]
+    y: [0.0, 1.0, -1.0]
+    z: [1.0, 1.0, 1.0]
+  # ASSUMPTION: a pose whose analytic Jacobian has a condition number above this is treated
+  # as "near a singularity" (commander refuses set points there; C3 damps its inverse).
+  # The paper's set point (16), "close to a singular configuration", has cond(J_A) ~ 2.4,
+  # the whole +-25 deg box stays below ~8.
+  singular_cond: 25.0
+
+dynamics:
+  gravity: 9.81           # [m/s^2], along +z* (Sect. 2.3)
+  # Masses of Table 3, exactly.
+  slider_mass: 7.15       # per leg, translates along its cylindrical axis
+  link1_mass: 1.90        # per leg, translates with the slider, turns about the axis
+  link2_mass: 2.21        # per leg, slides along the prismatic axis, carries the U joint
+  platform_mass: 11.73    # spherical motion about O
+  # ASSUMPTION: link 1 is a bracket hanging off the slider towards the prismatic guide; its
+  # centre of gravity sits 60 mm from the cylindrical axis along the leg direction n_i,
+  # at the slider's axial position.
+  link1_cg_radius: 0.060
+  # ASSUMPTION: inertia of link 1 about the axis through its CoG parallel to the cylinder
+  # axis: a 1.9 kg bar of ~150 mm, I = m l^2 / 12 ~ 3.6e-3 kg m^2.
+  link1_inertia: 0.0036
+  # ASSUMPTION: link 2 is a rod along the prismatic axis ending in the U joint; its CoG is
+  # 60 mm inboard of the U-joint centre (towards the cylindrical axis).
+  link2_cg_offset: 0.060
+  # ASSUMPTION: link 2 inertia about its CoG, axis parallel to the cylinder axis: a 2.21 kg
+  # rod of ~200 mm, m l^2 / 12 ~ 7.4e-3 kg m^2.
+  link2_inertia: 0.0074
+  # ASSUMPTION: the platform's CoG is at the centroid of the three U-joint centres, which lies
+  # d/sqrt(3) = 0.1212 m from O against gravity (-z*) at home: the origin of O* (Sect. 2.3).
+  platform_cg_distance: 0.12124
+  # ASSUMPTION: principal inertia of the platform about its CoG, along x*, y*, z* at home:
+  # a triangular plate of 11.73 kg with ~0.2 m circumradius and ~40 mm thickness.
+  platform_inertia: [0.13, 0.13, 0.24]
+
+motors:
+  # Table 2, exactly.  The stators (2.95 kg) are fixed to the base and do not move.
+  stator_mass: 2.95       # [kg]
+  torque_constant: 58.0   # K_t [N/A], eq. (17)
+  nominal_current: 3.0    # I_n [A]
+  nominal_thrust: 184.0   # T_n [N]
+  nominal_speed: 6.0      # v_n [m/s]
+  # ASSUMPTION: the drives are current-limited so that the thrust saturates at the nominal
+  # thrust of Table 2 (the paper only says that peaks "saturate the actuators").
+  force_limit: 184.0      # [N]
+
+friction:
+  # ASSUMPTION: "pretty high mechanical damping" (Sect. 5.2): viscous damping of the linear
+  # guides, seals and cable chains, 150 N s/m per actuator (about 75 N at 0.5 m/s).
+  viscous: 150.0          # [N s/m]
+  # ASSUMPTION: Coulomb friction of the recirculating-ball guides, 5 N per actuator,
+  # smoothed as F_c * tanh(v / v_eps) so that a fixed-step integrator stays well posed.
+  coulomb: 5.0            # [N]
+  coulomb_velocity: 0.001 # v_eps [m/s]

@@ -1,0 +1,31 @@
+"""ament_python set-up of spm_control (packages spm_control and spm_sim)."""
+from glob import glob
+
+from setuptools import setup
+
+package_name = 'spm_control'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=['spm_control', 'spm_control.nodes', 'spm_sim', 'spm_sim.nodes'],
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='spm_control developers',
+    maintainer_email='spm_control@example.com',
+    description='Position control of the 3-CPU spherical parallel manipulator',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'kinematics = spm_control.nodes.kinematics_node:main',
+            'kinematics_cli = spm_control.cli:main',
+        ],
+    },
+)

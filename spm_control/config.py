@@ -1,0 +1,213 @@
+"""Robot parameters as frozen dataclasses, read from ``config/robot.yaml``.
+
+No ROS is needed.  The YAML is found, in this order, at ``$SPM_CONTROL_CONFIG_DIR``, in the
+source tree (``<repo>/config``, also what a ``--symlink-install`` uses), or in the install
+space (``<prefix>/share/spm_control/config``, where ``setup.py`` puts it).
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+CONFIG_ENV = 'SPM_CONTROL_CONFIG_DIR'
+
+
+class ConfigError(ValueError):
+    """A configuration value is missing or outside its physical range."""
+
+
+def config_dir() -> Path:
+    """Return the directory that holds ``robot.yaml`` (see the module docstring)."""
+    candidates = []
+    if os.environ.get(CONFIG_ENV):
+        candidates.append(Path(os.environ[CONFIG_ENV]))
+    here = Path(__file__).resolve().parent
+    candidates.append(here.parent / 'config')
+    for parent in here.parents:
+        candidates.append(parent / 'share' / 'spm_control' / 'config')
+    for cand in candidates:
+        if (cand / 'robot.yaml').is_file():
+            return cand
+    raise ConfigError(f'robot.yaml not found; looked in {[str(c) for c in candidates[:4]]}')
+
+
+def load_yaml(name: str) -> dict:
+    """Load one YAML file of the config directory."""
+    with open(config_dir() / name, encoding='utf-8') as f:
+        return yaml.safe_load(f)
+
+
+def _positive(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value) or value <= 0.0:
+        raise ConfigError(f'{name} must be a positive finite number, got {value!r}')
+    return value
+
+
+def _non_negative(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value) or value < 0.0:
+        raise ConfigError(f'{name} must be a non-negative finite number, got {value!r}')
+    return value
+
+
+@dataclasses.dataclass(frozen=True)
+class Geometry:
+    """Kinematic geometry of the 3-CPU SPM [m, rad] (Table 3 as reconciled in FACTS.md)."""
+
+    c: float
+    d: float
+    a_min: float
+    a_max: float
+    b_min: float
+    b_max: float
+    theta_max: float
+    psi_max: float
+    user_frame: np.ndarray          # (3, 3) O_O*R: columns x*, y*, z* in the base frame
+    singular_cond: float
+
+    def __post_init__(self):
+        for name in ('c', 'd', 'a_min', 'a_max', 'b_min', 'b_max', 'theta_max', 'psi_max',
+                     'singular_cond'):
+            _positive(name, getattr(self, name))
+        if not self.a_min < self.c < self.a_max:
+            raise ConfigError(f'home stroke c={self.c} must lie inside '
+                              f'[{self.a_min}, {self.a_max}]')
+        if not self.b_min < self.b_max:
+            raise ConfigError(f'b_min={self.b_min} must be below b_max={self.b_max}')
+        q = np.asarray(self.user_frame, dtype=float)
+        if q.shape != (3, 3) or not np.allclose(q.T @ q, np.eye(3), atol=1e-9) \
+                or np.linalg.det(q) < 0:
+            raise ConfigError('user_frame must be a proper rotation matrix')
+        q.setflags(write=False)
+        object.__setattr__(self, 'user_frame', q)
+
+    @property
+    def a_lo(self) -> float:
+        """Lowest stroke allowed by both the stroke and the prismatic limits [m]."""
+        return max(self.a_min, self.c - math.sqrt(max(self.d**2 - self.b_min**2, 0.0)))
+
+    @property
+    def a_hi(self) -> float:
+        """Highest stroke allowed by both the stroke and the prismatic limits [m]."""
+        return min(self.a_max, self.c + math.sqrt(max(self.d**2 - self.b_min**2, 0.0)))
+
+    def replace(self, **changes) -> 'Geometry':
+        """Return a copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+
+@dataclasses.dataclass(frozen=True)
+class MassModel:
+    """Masses (Table 3), centres of gravity and inertias (assumptions in robot.yaml) [SI]."""
+
+    gravity: float
+    slider_mass: float
+    link1_mass: float
+    link2_mass: float
+    platform_mass: float
+    link1_cg_radius: float
+    link1_inertia: float
+    link2_cg_offset: float
+    link2_inertia: float
+    platform_cg_distance: float
+    platform_inertia: tuple
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            if f.name == 'platform_inertia':
+                vals = tuple(_positive(f'platform_inertia[{i}]', v)
+                             for i, v in enumerate(self.platform_inertia))
+                if len(vals) != 3:
+                    raise ConfigError('platform_inertia needs 3 values')
+                object.__setattr__(self, 'platform_inertia', vals)
+            else:
+                _non_negative(f.name, getattr(self, f.name))
+
+    def scaled(self, factor: float) -> 'MassModel':
+        """Every mass and inertia multiplied by ``factor`` (model-mismatch studies)."""
+        factor = _positive('mass factor', factor)
+        return dataclasses.replace(
+            self,
+            slider_mass=self.slider_mass * factor, link1_mass=self.link1_mass * factor,
+            link2_mass=self.link2_mass * factor, platform_mass=self.platform_mass * factor,
+            link1_inertia=self.link1_inertia * factor, link2_inertia=self.link2_inertia * factor,
+            platform_inertia=tuple(v * factor for v in self.platform_inertia))
+
+
+@dataclasses.dataclass(frozen=True)
+class MotorModel:
+    """Linear drives, Table 2 [SI], and the thrust limit (assumption)."""
+
+    stator_mass: float
+    torque_constant: float
+    nominal_current: float
+    nominal_thrust: float
+    nominal_speed: float
+    force_limit: float
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            _positive(f.name, getattr(self, f.name))
+
+
+@dataclasses.dataclass(frozen=True)
+class FrictionModel:
+    """Viscous and Coulomb friction per actuator (assumptions) [N s/m, N, m/s]."""
+
+    viscous: float
+    coulomb: float
+    coulomb_velocity: float
+
+    def __post_init__(self):
+        _non_negative('viscous', self.viscous)
+        _non_negative('coulomb', self.coulomb)
+        _positive('coulomb_velocity', self.coulomb_velocity)
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotModel:
+    """Everything the core needs to know about the robot."""
+
+    geometry: Geometry
+    masses: MassModel
+    motors: MotorModel
+    friction: FrictionModel
+
+
+def _geometry_from_dict(k: dict) -> Geometry:
+    uf = k['user_frame']
+    cols = [np.asarray(uf[ax], dtype=float) for ax in ('x', 'y', 'z')]
+    q = np.column_stack([v / np.linalg.norm(v) for v in cols])
+    return Geometry(c=k['c'], d=k['d'], a_min=k['a_min'], a_max=k['a_max'], b_min=k['b_min'],
+                    b_max=k['b_max'], theta_max=k['theta_max'], psi_max=k['psi_max'],
+                    user_frame=q, singular_cond=k['singular_cond'])
+
+
+def robot_from_dict(data: dict) -> RobotModel:
+    """Build a validated :class:`RobotModel` from the parsed ``robot.yaml``."""
+    try:
+        dyn = dict(data['dynamics'])
+        dyn['platform_inertia'] = tuple(dyn['platform_inertia'])
+        return RobotModel(geometry=_geometry_from_dict(data['kinematics']),
+                          masses=MassModel(**dyn), motors=MotorModel(**data['motors']),
+                          friction=FrictionModel(**data['friction']))
+    except (KeyError, TypeError) as exc:
+        raise ConfigError(f'robot.yaml is incomplete or malformed: {exc}') from exc
+
+
+@functools.lru_cache(maxsize=None)
+def default_robot() -> RobotModel:
+    """Return the robot of ``config/robot.yaml`` (read once)."""
+    return robot_from_dict(load_yaml('robot.yaml'))
+
+
+def default_geometry() -> Geometry:
+    """Return the kinematic geometry of ``config/robot.yaml``."""
+    return default_robot().geometry

@@ -1,0 +1,110 @@
+"""Helpers shared by the nodes: the Jazzy ``main()`` pattern and message <-> array conversion.
+
+Only node modules import this file (it imports rclpy and message types).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+JOINT_NAMES = ('a1', 'a2', 'a3')
+
+#: 1 kHz state/command streams: newest sample wins, no retransmission (FACTS.md 2).
+SENSOR_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
+                        history=HistoryPolicy.KEEP_LAST)
+#: user requests and low-rate topics: reliable.
+RELIABLE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                          history=HistoryPolicy.KEEP_LAST)
+
+
+class MessageError(ValueError):
+    """A received message is malformed (the text says what is wrong)."""
+
+
+def run_node(node_factory, args=None) -> None:
+    """Init, construct, spin, and tear down a node in the Jazzy form (ros2/examples)."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = node_factory()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def joint_state_arrays(msg, need_velocity: bool = True):
+    """(position, velocity) (3,) each from a JointState with names a1 a2 a3 (any order).
+
+    Raises MessageError with the reason when names, lengths or values are wrong.
+    """
+    names = list(msg.name)
+    if sorted(names) != sorted(JOINT_NAMES) or len(names) != 3:
+        raise MessageError(f'joint names must be {list(JOINT_NAMES)}, got {names}')
+    if len(msg.position) != 3:
+        raise MessageError(f'position must have 3 values, got {len(msg.position)}')
+    if need_velocity and len(msg.velocity) != 3:
+        raise MessageError(f'velocity must have 3 values, got {len(msg.velocity)}')
+    order = [names.index(n) for n in JOINT_NAMES]
+    pos = np.asarray(msg.position, dtype=float)[order]
+    vel = np.asarray(msg.velocity, dtype=float)[order] if len(msg.velocity) == 3 else np.zeros(3)
+    if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(vel))):
+        raise MessageError(f'non-finite joint state: position {pos.tolist()}, '
+                           f'velocity {vel.tolist()}')
+    return pos, vel
+
+
+def vector3_array(msg) -> np.ndarray:
+    """(3,) array from a geometry_msgs/Vector3; MessageError when not finite."""
+    arr = np.array([msg.x, msg.y, msg.z], dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise MessageError(f'non-finite vector {arr.tolist()}')
+    return arr
+
+
+def float_array(msg, length: int | None = 3) -> np.ndarray:
+    """Array from a Float64MultiArray, checked for length and finiteness."""
+    arr = np.asarray(msg.data, dtype=float)
+    if length is not None and arr.size != length:
+        raise MessageError(f'expected {length} values, got {arr.size}')
+    if not np.all(np.isfinite(arr)):
+        raise MessageError(f'non-finite values {arr.tolist()}')
+    return arr
+
+
+def array_msg(values, dims=None) -> Float64MultiArray:
+    """Float64MultiArray with optional layout dims [(label, size), ...] (row-major)."""
+    msg = Float64MultiArray()
+    flat = np.asarray(values, dtype=float).reshape(-1)
+    msg.data = flat.tolist()
+    if dims:
+        stride = int(flat.size)
+        for label, size in dims:
+            msg.layout.dim.append(MultiArrayDimension(label=label, size=int(size),
+                                                      stride=int(stride)))
+            stride = stride // max(int(size), 1)
+    return msg
+
+
+def stamp_seconds(stamp) -> float:
+    """builtin_interfaces/Time -> float seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def seconds_stamp(t: float):
+    """Convert float seconds to (sec, nanosec), rounding to the nanosecond."""
+    ns = int(round(t * 1e9))
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+def finite_or(value: float, default: float) -> float:
+    """``value`` when finite, else ``default``."""
+    return value if math.isfinite(value) else default

@@ -1,0 +1,45 @@
+"""The ament linters a ROS package carries (flake8, pep257), and the core/ROS split."""
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SOURCES = ['spm_control', 'spm_sim', 'test', 'setup.py', 'launch', 'benchmarks']
+CORE = ['spm_control/config.py', 'spm_control/kinematics.py', 'spm_control/dynamics.py',
+        'spm_control/pid.py', 'spm_control/controllers.py', 'spm_control/trajectory.py',
+        'spm_control/metrics.py', 'spm_sim/plant.py', 'spm_sim/closed_loop.py']
+
+
+def _run(args):
+    return subprocess.run([sys.executable, '-m', *args], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
+
+
+@pytest.mark.flake8
+@pytest.mark.linter
+def test_flake8():
+    paths = [p for p in SOURCES if (ROOT / p).exists()]
+    res = _run(['flake8', *paths])
+    assert res.returncode == 0, res.stdout + res.stderr
+
+
+@pytest.mark.pep257
+@pytest.mark.linter
+def test_pep257():
+    paths = [p for p in ['spm_control', 'spm_sim'] if (ROOT / p).exists()]
+    res = _run(['pydocstyle', *paths])
+    assert res.returncode == 0, res.stdout + res.stderr
+
+
+def test_core_modules_never_import_rclpy():
+    """Import every core module in a fresh interpreter and check that rclpy stays out."""
+    mods = [p[:-3].replace('/', '.') for p in CORE if (ROOT / p).exists()]
+    code = ('import sys\n' + ''.join(f'import {m}\n' for m in mods)
+            + "bad = sorted(m for m in sys.modules if m.split('.')[0] in "
+              "('rclpy', 'std_msgs', 'sensor_msgs', 'geometry_msgs'))\n"
+              "assert not bad, bad\n")
+    res = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True,
+                         text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
