@@ -26,6 +26,7 @@ setup(
         'console_scripts': [
             'kinematics = spm_control.nodes.kinematics_node:main',
             'kinematics_cli = spm_control.cli:main',
+            'plant = spm_sim.nodes.plant_node:main',
         ],
     },
 )

@@ -15,12 +15,16 @@ kinematics:
   b_max: 0.210
   # ASSUMPTION: joint mobility that the paper does not give.  Link 1 turns about its
   # cylindrical axis by theta_i and the platform spins in each universal joint by psi_i;
-  # both are 0 at home.  A quarter turn either way is taken as the mechanical limit (legs
-  # and cables would collide beyond it).  With these limits and the assembly mode of home
-  # (sign of det J_A), exactly one of the 8 DPK branches is feasible over the workspace
-  # (checked in test/test_kinematics.py), as the paper states.
-  theta_max: 1.5707963267948966
-  psi_max: 1.5707963267948966
+  # both are 0 at home.  The prototype is taken to have mechanical stops at +-40 deg on these
+  # passive joints: the nearest singular pose from home lies at 45 deg (the platform turned
+  # ~60 deg about z*, where all three strokes peak), and within +-40 deg cond(J_A) stays
+  # below ~10.5 (sampled), so the stops keep the robot in the assembly mode of home, as a
+  # designer places them.  The plant enforces them as hard stops; DPK calls a branch
+  # feasible only inside them and in the assembly mode of home (sign of det J_A).  With these
+  # rules exactly one of the 8 DPK branches is feasible (test/test_kinematics.py), as the
+  # paper states.  The paper's set points need at most 19 deg.
+  theta_max: 0.6981317007977318
+  psi_max: 0.6981317007977318
   # User frame O* of Sect. 2.3 (columns of O_O*R in the base frame, normalised in code):
   # x* horizontal towards axis a1, z* along gravity.  Reconciled in FACTS.md.
   user_frame:
@@ -29,9 +33,9 @@ kinematics:
     z: [1.0, 1.0, 1.0]
   # ASSUMPTION: a pose whose analytic Jacobian has a condition number above this is treated
   # as "near a singularity" (commander refuses set points there; C3 damps its inverse).
-  # The paper's set point (16), "close to a singular configuration", has cond(J_A) ~ 2.4,
-  # the whole +-25 deg box stays below ~8.
-  singular_cond: 25.0
+  # The paper's set point (16), "close to a singular configuration", has cond(J_A) = 2.03;
+  # the joint stops above bound it by ~10.5.
+  singular_cond: 8.0
 
 dynamics:
   gravity: 9.81           # [m/s^2], along +z* (Sect. 2.3)

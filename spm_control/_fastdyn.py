@@ -1,0 +1,233 @@
+"""Compiled mirror of :meth:`RigidBodyModel.evaluate` and an RK4 step (numba, optional).
+
+The same equations as ``dynamics.py``, written as scalar loops so that numba compiles them;
+``test_dynamics.py`` checks that both give the same M, c, G, J_A.  Without numba,
+``AVAILABLE`` is False and callers use the numpy reference.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+try:                                                   # pragma: no cover - depends on install
+    from numba import njit
+    AVAILABLE = True
+except ImportError:                                    # pragma: no cover
+    AVAILABLE = False
+
+    def njit(*args, **kwargs):
+        """Stand-in decorator when numba is missing (functions then run as Python)."""
+        def wrap(fun):
+            return fun
+        return wrap(args[0]) if args and callable(args[0]) else wrap
+
+_H = 1e-30
+
+
+def pack_params(model) -> np.ndarray:
+    """Flatten a RigidBodyModel into the float64 vector the compiled code reads."""
+    return np.concatenate([
+        [model.d, model.r1, model.l2, model.m_slider, model.m_link1, model.m_link2,
+         model.m_platform, model.i_links],
+        model.q.reshape(-1), model.gravity, model.r_p0, model.i_o.reshape(-1)]).astype(float)
+
+
+@njit(cache=True)
+def _cross(a0, a1, a2, b0, b1, b2):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@njit(cache=True)
+def evaluate(phi, v, prm):
+    """Compute M, c, G and J_A as RigidBodyModel.evaluate does (SI units)."""
+    d, r1, l2 = prm[0], prm[1], prm[2]
+    ms, m1, m2, mp, il = prm[3], prm[4], prm[5], prm[6], prm[7]
+    q = prm[8:17].reshape((3, 3))
+    grav = prm[17:20]
+    rp0 = prm[20:23]
+    io = prm[23:32].reshape((3, 3))
+    a = phi[0] + 1j * _H * v[0]
+    b = phi[1] + 1j * _H * v[1]
+    g = phi[2] + 1j * _H * v[2]
+    sa, ca, sb, cb, sg, cg = np.sin(a), np.cos(a), np.sin(b), np.cos(b), np.sin(g), np.cos(g)
+    rs = np.empty((3, 3), np.complex128)
+    rs[0, 0] = cb * cg
+    rs[0, 1] = -cb * sg
+    rs[0, 2] = sb
+    rs[1, 0] = sa * sb * cg + ca * sg
+    rs[1, 1] = -sa * sb * sg + ca * cg
+    rs[1, 2] = -sa * cb
+    rs[2, 0] = -ca * sb * cg + sa * sg
+    rs[2, 1] = ca * sb * sg + sa * cg
+    rs[2, 2] = ca * cb
+    tm = np.zeros((3, 3), np.complex128)
+    tm[0, 0] = 1.0
+    tm[0, 2] = sb
+    tm[1, 1] = ca
+    tm[1, 2] = -sa * cb
+    tm[2, 1] = sa
+    tm[2, 2] = ca * cb
+    qc = q.astype(np.complex128)
+    rot = qc @ rs @ qc.T
+    jw = qc @ tm
+    fidx = (1, 2, 0)
+    # per leg: p, P (d p / d phi), n, n_j, j_th, and the three CoG Jacobians
+    js = np.zeros((3, 3, 3), np.complex128)
+    j1 = np.zeros((3, 3, 3), np.complex128)
+    j2 = np.zeros((3, 3, 3), np.complex128)
+    jth = np.zeros((3, 3), np.complex128)
+    ja = np.zeros((3, 3), np.complex128)
+    for i in range(3):
+        p = -d * rot[:, fidx[i]]
+        pj = np.empty((3, 3), np.complex128)
+        for k in range(3):
+            c0, c1, c2 = _cross(jw[0, k], jw[1, k], jw[2, k], p[0], p[1], p[2])
+            pj[0, k], pj[1, k], pj[2, k] = c0, c1, c2
+        rho = p.copy()
+        rho[i] = 0.0
+        rho_j = pj.copy()
+        rho_j[i, :] = 0.0
+        bb = np.sqrt(rho[0] * rho[0] + rho[1] * rho[1] + rho[2] * rho[2])
+        n = rho / bb
+        en = np.empty(3, np.complex128)
+        e = np.zeros(3)
+        e[i] = 1.0
+        en[0], en[1], en[2] = _cross(e[0], e[1], e[2], n[0], n[1], n[2])
+        for k in range(3):
+            ja[i, k] = pj[i, k]
+            bj = n[0] * rho_j[0, k] + n[1] * rho_j[1, k] + n[2] * rho_j[2, k]
+            th = 0.0 + 0.0j
+            for r in range(3):
+                nj = (rho_j[r, k] - n[r] * bj) / bb
+                th += en[r] * nj
+                js[i, r, k] = e[r] * pj[i, k]
+                j1[i, r, k] = e[r] * pj[i, k] + r1 * nj
+                j2[i, r, k] = pj[r, k] - l2 * nj
+            jth[i, k] = th
+    rp = rot @ rp0.astype(np.complex128)
+    jp = np.empty((3, 3), np.complex128)
+    for k in range(3):
+        c0, c1, c2 = _cross(jw[0, k], jw[1, k], jw[2, k], rp[0], rp[1], rp[2])
+        jp[0, k], jp[1, k], jp[2, k] = c0, c1, c2
+    # real parts: M, G; imaginary parts / h: J_dot
+    mass = np.zeros((3, 3))
+    grav_t = np.zeros(3)
+    c = np.zeros(3)
+    for i in range(3):
+        jsr, j1r, j2r = js[i].real, j1[i].real, j2[i].real
+        mass += ms * jsr.T @ jsr + m1 * j1r.T @ j1r + m2 * j2r.T @ j2r
+        grav_t -= ms * jsr.T @ grav + m1 * j1r.T @ grav + m2 * j2r.T @ grav
+        c += ms * jsr.T @ ((js[i].imag / _H) @ v) + m1 * j1r.T @ ((j1[i].imag / _H) @ v) \
+            + m2 * j2r.T @ ((j2[i].imag / _H) @ v)
+    jthr = jth.real
+    mass += il * jthr.T @ jthr
+    c += il * jthr.T @ ((jth.imag / _H) @ v)
+    rotr, jwr = rot.real, jw.real
+    iw = rotr @ io @ rotr.T
+    mass += jwr.T @ iw @ jwr
+    om = jwr @ v
+    iom = iw @ om
+    cx0, cx1, cx2 = _cross(om[0], om[1], om[2], iom[0], iom[1], iom[2])
+    wdot = iw @ ((jw.imag / _H) @ v)
+    wdot[0] += cx0
+    wdot[1] += cx1
+    wdot[2] += cx2
+    c += jwr.T @ wdot
+    grav_t -= mp * jp.real.T @ grav
+    return mass, c, grav_t, ja.real
+
+
+@njit(cache=True)
+def _solve3(m, r):
+    """Solve the symmetric positive definite 3x3 system m x = r by Cholesky."""
+    l00 = np.sqrt(m[0, 0])
+    l10 = m[1, 0] / l00
+    l20 = m[2, 0] / l00
+    l11 = np.sqrt(m[1, 1] - l10 * l10)
+    l21 = (m[2, 1] - l20 * l10) / l11
+    l22 = np.sqrt(m[2, 2] - l20 * l20 - l21 * l21)
+    y0 = r[0] / l00
+    y1 = (r[1] - l10 * y0) / l11
+    y2 = (r[2] - l20 * y0 - l21 * y1) / l22
+    x = np.empty(3)
+    x[2] = y2 / l22
+    x[1] = (y1 - l21 * x[2]) / l11
+    x[0] = (y0 - l10 * x[1] - l20 * x[2]) / l00
+    return x
+
+
+@njit(cache=True)
+def acceleration(phi, v, thrust, prm, fric):
+    """Return phi_ddot [rad/s^2] under thrust [N], friction fric = (viscous, coulomb, v_eps)."""
+    mass, c, grav_t, ja = evaluate(phi, v, prm)
+    adot = ja @ v
+    net = thrust - fric[0] * adot - fric[1] * np.tanh(adot / fric[2])
+    return _solve3(mass, ja.T @ net - c - grav_t)
+
+
+@njit(cache=True)
+def rk4_step(phi, v, thrust, h, prm, fric):
+    """One classical Runge-Kutta step of length h [s] with a zero-order-hold thrust."""
+    k1p = v
+    k1v = acceleration(phi, v, thrust, prm, fric)
+    k2p = v + 0.5 * h * k1v
+    k2v = acceleration(phi + 0.5 * h * k1p, k2p, thrust, prm, fric)
+    k3p = v + 0.5 * h * k2v
+    k3v = acceleration(phi + 0.5 * h * k2p, k3p, thrust, prm, fric)
+    k4p = v + h * k3v
+    k4v = acceleration(phi + h * k3p, k4p, thrust, prm, fric)
+    phi_n = phi + h / 6.0 * (k1p + 2.0 * k2p + 2.0 * k3p + k4p)
+    v_n = v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+    return phi_n, v_n
+
+
+def pack_limits(geom) -> np.ndarray:
+    """Flatten the geometry's hard limits into the vector :func:`limit_values` reads."""
+    return np.concatenate([[geom.c, geom.d, geom.a_lo, geom.a_hi, geom.theta_max,
+                            geom.psi_max], geom.user_frame.reshape(-1)]).astype(float)
+
+
+@njit(cache=True)
+def limit_values(phi, lim):
+    """Hard-stop margins (12,), positive when violated: strokes high/low, |theta|, |psi|.
+
+    Order: a_i - a_hi, a_lo - a_i, |theta_i| - theta_max, |psi_i| - psi_max (i = 1..3).
+    """
+    c, d, a_lo, a_hi, th_max, ps_max = lim[0], lim[1], lim[2], lim[3], lim[4], lim[5]
+    q = lim[6:15].reshape((3, 3))
+    sa, ca, sb, cb = np.sin(phi[0]), np.cos(phi[0]), np.sin(phi[1]), np.cos(phi[1])
+    sg, cg = np.sin(phi[2]), np.cos(phi[2])
+    rs = np.empty((3, 3))
+    rs[0, 0] = cb * cg
+    rs[0, 1] = -cb * sg
+    rs[0, 2] = sb
+    rs[1, 0] = sa * sb * cg + ca * sg
+    rs[1, 1] = -sa * sb * sg + ca * cg
+    rs[1, 2] = -sa * cb
+    rs[2, 0] = -ca * sb * cg + sa * sg
+    rs[2, 1] = ca * sb * sg + sa * cg
+    rs[2, 2] = ca * cb
+    rot = q @ rs @ q.T
+    out = np.empty(12)
+    fidx = (1, 2, 0)
+    gidx = (2, 0, 1)
+    for i in range(3):
+        m = rot[:, fidx[i]]
+        gr = rot[:, gidx[i]]
+        a = c - d * rot[i, fidx[i]]
+        out[i] = a - a_hi
+        out[3 + i] = a_lo - a
+        e = np.zeros(3)
+        e[i] = 1.0
+        f = np.zeros(3)
+        f[fidx[i]] = 1.0
+        fm0, fm1, fm2 = _cross(f[0], f[1], f[2], m[0], m[1], m[2])
+        theta = np.arctan2(e[0] * fm0 + e[1] * fm1 + e[2] * fm2,
+                           f[0] * m[0] + f[1] * m[1] + f[2] * m[2])
+        h0, h1, h2 = _cross(e[0], e[1], e[2], m[0], m[1], m[2])
+        hn = np.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+        h0, h1, h2 = h0 / hn, h1 / hn, h2 / hn
+        x0, x1, x2 = _cross(h0, h1, h2, gr[0], gr[1], gr[2])
+        psi = np.arctan2(m[0] * x0 + m[1] * x1 + m[2] * x2, h0 * gr[0] + h1 * gr[1] + h2 * gr[2])
+        out[6 + i] = abs(theta) - th_max
+        out[9 + i] = abs(psi) - ps_max
+    return out

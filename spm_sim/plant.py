@@ -1,0 +1,253 @@
+"""The simulated 3-CPU SPM: rigid-body dynamics, saturating linear motors, friction, end stops.
+
+Integration: classical fourth-order Runge-Kutta with a fixed step (at most ``max_substep``,
+1 ms by default) and a zero-order hold of the thrust over ``step``'s ``dt``.  RK4 because the
+model is smooth between contacts (the Coulomb term is regularised by tanh), the step is
+fixed by the 1 kHz control loop, and RK4's local error O(h^5) keeps free motion energy
+drift far below the 1 mJ acceptance bound (test_plant.py); a symplectic method would not
+help once damping is on, and an adaptive one would break lockstep determinism.
+
+End stops are hard: the strokes (stroke and prismatic limits of Table 3) and the passive
+joints (link-1 rotation and U-joint spin, +-40 deg, an assumption in robot.yaml) have stops.
+After every sub-step a state beyond a stop is projected back onto it (Newton in the metric of
+the mass matrix) and its velocity into the stop removed by an inelastic impulse, so a stop
+can never be passed, whatever the thrust.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from spm_control import _fastdyn
+from spm_control import kinematics as kin
+from spm_control.config import RobotModel, default_robot
+from spm_control.dynamics import RigidBodyModel
+
+
+class SpmPlant:
+    """Simulated robot; state is the platform orientation, exposed as strokes a, a_dot [m, m/s].
+
+    Parameters (all optional; defaults from ``config/robot.yaml``):
+
+    robot: the *true* robot (masses, geometry) - may differ from the controller's nominal one.
+    damping: viscous damping per actuator [N s/m]; 0 switches it off.
+    friction: Coulomb friction per actuator [N]; 0 switches it off.
+    force_limit: thrust saturation [N].
+    mass_scale: every mass and inertia of the true robot multiplied by this (mismatch studies).
+    stroke_offsets: encoder calibration offsets [m] added to the measured strokes.
+    encoder_resolution: quantum of the measured strokes [m] (0: ideal).
+    encoder_noise: standard deviation of white noise on the measured strokes [m].
+    seed: seed of the encoder-noise generator (deterministic runs).
+    max_substep: longest RK4 step [s].
+    compiled: use the numba-compiled dynamics when available (same equations).
+    """
+
+    def __init__(self, robot: RobotModel | None = None, *, damping: float | None = None,
+                 friction: float | None = None, force_limit: float | None = None,
+                 mass_scale: float = 1.0, stroke_offsets=(0.0, 0.0, 0.0),
+                 encoder_resolution: float = 0.0, encoder_noise: float = 0.0, seed: int = 0,
+                 max_substep: float = 1e-3, compiled: bool = True):
+        robot = default_robot() if robot is None else robot
+        if mass_scale != 1.0:
+            robot = RobotModel(robot.geometry, robot.masses.scaled(mass_scale), robot.motors,
+                               robot.friction)
+        self.robot = robot
+        self.geometry = robot.geometry
+        self.model = RigidBodyModel(robot)
+        fr = robot.friction
+        self.damping = _check_nonneg('damping', fr.viscous if damping is None else damping)
+        self.friction = _check_nonneg('friction', fr.coulomb if friction is None else friction)
+        self.force_limit = _check_pos('force_limit',
+                                      robot.motors.force_limit if force_limit is None
+                                      else force_limit)
+        self.stroke_offsets = kin.as_vector3(stroke_offsets, 'stroke_offsets')
+        self.encoder_resolution = _check_nonneg('encoder_resolution', encoder_resolution)
+        self.encoder_noise = _check_nonneg('encoder_noise', encoder_noise)
+        self.max_substep = _check_pos('max_substep', max_substep)
+        self._fric = np.array([self.damping, self.friction, fr.coulomb_velocity])
+        self._compiled = bool(compiled and _fastdyn.AVAILABLE)
+        self._prm = _fastdyn.pack_params(self.model)
+        self._lim = _fastdyn.pack_limits(self.geometry)
+        self._rng = np.random.default_rng(seed)
+        self._seed = seed
+        self.phi = np.zeros(3)
+        self.phi_dot = np.zeros(3)
+        self.time = 0.0
+        self.applied_force = np.zeros(3)
+        self.stop_active = np.zeros(3, dtype=bool)
+        self._noise = np.zeros(3)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def a(self) -> np.ndarray:
+        """True actuator strokes [m]."""
+        return kin.ipk(self.phi, self.geometry)
+
+    @property
+    def a_dot(self) -> np.ndarray:
+        """True actuator velocities [m/s]."""
+        return kin.analytic_jacobian(self.phi, self.geometry) @ self.phi_dot
+
+    def measured(self):
+        """Return (a, a_dot) as the encoders report them: offsets, quantisation, noise.
+
+        The noise is drawn once per step, so repeated calls between steps agree.
+        """
+        a = self.a + self.stroke_offsets + self._noise
+        v = self.a_dot
+        if self.encoder_resolution > 0.0:
+            a = np.round(a / self.encoder_resolution) * self.encoder_resolution
+        return a, v
+
+    def energy(self) -> float:
+        """Kinetic plus gravitational potential energy [J]."""
+        return self.model.kinetic_energy(self.phi, self.phi_dot) \
+            + self.model.potential_energy(self.phi)
+
+    def reset(self, a=None, a_dot=None) -> None:
+        """Place the robot at strokes ``a`` [m] (home when None) moving at ``a_dot`` [m/s].
+
+        Raises WorkspaceError when ``a`` is outside the workspace, SingularityError when
+        ``a_dot`` cannot be realised because J_A is singular there.
+        """
+        a = np.full(3, self.geometry.c) if a is None else kin.check_strokes(a, self.geometry)
+        phi = kin.dpk(a, geom=self.geometry)
+        v = np.zeros(3) if a_dot is None else kin.as_vector3(a_dot, 'a_dot')
+        ja = kin.analytic_jacobian(phi, self.geometry)
+        if np.linalg.cond(ja) > 1e8:
+            raise kin.SingularityError(f'J_A is singular at a = {a.tolist()} m')
+        self.reset_orientation(phi, np.linalg.solve(ja, v))
+
+    def reset_orientation(self, phi, phi_dot=None) -> None:
+        """Place the robot at user-frame angles phi [rad] with rates phi_dot [rad/s]."""
+        self.phi = kin.as_vector3(phi, 'phi').copy()
+        self.phi_dot = np.zeros(3) if phi_dot is None else kin.as_vector3(phi_dot, 'phi_dot')
+        self.time = 0.0
+        self.applied_force = np.zeros(3)
+        self.stop_active[:] = False
+        self._rng = np.random.default_rng(self._seed)
+        self._draw_noise()
+
+    def _draw_noise(self) -> None:
+        self._noise = self._rng.normal(0.0, self.encoder_noise, 3) if self.encoder_noise > 0 \
+            else np.zeros(3)
+
+    # ------------------------------------------------------------------ stepping
+    def saturate(self, force) -> np.ndarray:
+        """Thrust after the actuator limit [N] (the model of the drive)."""
+        return np.clip(force, -self.force_limit, self.force_limit)
+
+    def step(self, force, dt: float) -> None:
+        """Advance ``dt`` [s] under thrust command ``force`` [N] (zero-order hold).
+
+        Raises ValueError for a non-finite or wrongly sized command or a dt that is not a
+        positive finite number; the state is then unchanged.
+        """
+        force = kin.as_vector3(force, 'force')
+        dt = float(dt)
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f'dt must be a positive finite number of seconds, got {dt!r}')
+        applied = self.saturate(force)
+        n = max(1, int(math.ceil(dt / self.max_substep - 1e-9)))
+        h = dt / n
+        phi, v = self.phi, self.phi_dot
+        for _ in range(n):
+            if self._compiled:
+                phi, v = _fastdyn.rk4_step(phi, v, applied, h, self._prm, self._fric)
+            else:
+                phi, v = self._rk4_numpy(phi, v, applied, h)
+            phi, v = self._end_stops(phi, v)
+        if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(v))):
+            raise FloatingPointError(f'integration diverged at t = {self.time:.4f} s')
+        self.phi, self.phi_dot = phi, v
+        self.applied_force = applied
+        self.time += dt
+        self._draw_noise()
+
+    def _acceleration(self, phi, v, thrust):
+        ja = kin.analytic_jacobian(phi, self.geometry)
+        adot = ja @ v
+        net = thrust - self._fric[0] * adot - self._fric[1] * np.tanh(adot / self._fric[2])
+        return self.model.forward_dynamics(phi, v, net)
+
+    def _rk4_numpy(self, phi, v, thrust, h):
+        k1v = self._acceleration(phi, v, thrust)
+        k2v = self._acceleration(phi + 0.5 * h * v, v + 0.5 * h * k1v, thrust)
+        k3v = self._acceleration(phi + 0.5 * h * (v + 0.5 * h * k1v), v + 0.5 * h * k2v, thrust)
+        k4v = self._acceleration(phi + h * (v + 0.5 * h * k2v), v + h * k3v, thrust)
+        k2p, k3p, k4p = v + 0.5 * h * k1v, v + 0.5 * h * k2v, v + h * k3v
+        return (phi + h / 6.0 * (v + 2 * k2p + 2 * k3p + k4p),
+                v + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v))
+
+    def limit_values(self, phi=None) -> np.ndarray:
+        """Hard-stop margins (12,) [m, rad], positive when violated (see _fastdyn.limit_values)."""
+        phi = self.phi if phi is None else np.asarray(phi, dtype=float)
+        if self._compiled:
+            return _fastdyn.limit_values(phi, self._lim)
+        g = self.geometry
+        rot = kin.base_rotation(phi, g)
+        a = kin.strokes_from_rotation(rot, g)
+        theta, psi = kin.joint_angles(rot)
+        return np.concatenate([a - g.a_hi, g.a_lo - a, np.abs(theta) - g.theta_max,
+                               np.abs(psi) - g.psi_max])
+
+    def _mass_matrix(self, phi):
+        if self._compiled:
+            return _fastdyn.evaluate(phi, np.zeros(3), self._prm)[0]
+        return self.model.mass_matrix(phi)
+
+    def _limit_jacobian(self, phi, rows, h=1e-7):
+        cols = [(self.limit_values(phi + h * e)[rows] - self.limit_values(phi - h * e)[rows])
+                / (2 * h) for e in np.eye(3)]
+        return np.column_stack(cols)
+
+    def _end_stops(self, phi, v):
+        """Hard stops: project a state beyond a limit back onto it; inelastic impact.
+
+        Limits: strokes [a_lo, a_hi] (stroke and prismatic limits of Table 3) and the
+        passive-joint stops |theta_i|, |psi_i| (robot.yaml).  Position: Newton steps in the
+        metric of M onto the violated limits; velocity: the component into the touched
+        limits is removed by the impulse that conserves the rest of the momentum.
+        """
+        vals = self.limit_values(phi)
+        if vals.max() <= 0.0:
+            self.stop_active = vals[:6].reshape(2, 3).max(axis=0) > -1e-9
+            return phi, v
+        mass = self._mass_matrix(phi)
+        touched = vals > 0.0
+        for _ in range(6):
+            act = np.flatnonzero(vals > 0.0)
+            if act.size == 0:
+                break
+            touched[act] = True
+            jac = self._limit_jacobian(phi, act)
+            minv_jt = np.linalg.solve(mass, jac.T)
+            phi = phi - minv_jt @ np.linalg.lstsq(jac @ minv_jt, vals[act] + 1e-12,
+                                                  rcond=None)[0]
+            vals = self.limit_values(phi)
+        touch = np.flatnonzero(touched | (vals > -1e-6))
+        jac = self._limit_jacobian(phi, touch)
+        for _ in range(4):                     # impulses until nothing moves into a stop
+            into = jac @ v > 1e-12
+            if not np.any(into):
+                break
+            jc = jac[into]
+            minv_jt = np.linalg.solve(mass, jc.T)
+            v = v - minv_jt @ np.linalg.lstsq(jc @ minv_jt, jc @ v, rcond=None)[0]
+        self.stop_active = vals[:6].reshape(2, 3).max(axis=0) > -1e-9
+        return phi, v
+
+
+def _check_nonneg(name, value):
+    value = float(value)
+    if not (math.isfinite(value) and value >= 0.0):
+        raise ValueError(f'{name} must be a non-negative finite number, got {value!r}')
+    return value
+
+
+def _check_pos(name, value):
+    value = float(value)
+    if not (math.isfinite(value) and value > 0.0):
+        raise ValueError(f'{name} must be a positive finite number, got {value!r}')
+    return value

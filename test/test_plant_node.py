@@ -1,0 +1,127 @@
+"""spm_plant over DDS: rate, obeying force_command, refusals, timeout, reset, lockstep."""
+import math
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from spm_control import dynamics as dyn  # noqa: E402
+
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+HOLD = dyn.gravity_forces(np.zeros(3))
+
+
+def _stamp(msg):
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+@pytest.fixture
+def plant_io(ros_node):
+    states = []
+    ros_node.create_subscription(JointState, 'joint_states', states.append,
+                                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    cmd = ros_node.create_publisher(Float64MultiArray, 'force_command', RELIABLE)
+    return states, cmd
+
+
+def _start(start_node, ros_node, states, *params):
+    args = ['--ros-args'] + [x for p in params for x in ('-p', p)]
+    proc = start_node('plant', args)
+    assert ros_node.spin_until(lambda: len(states) > 0, 30.0), proc.log()
+    return proc
+
+
+def test_publishes_joint_states_at_its_rate(start_node, ros_node, plant_io):
+    states, _ = plant_io
+    proc = _start(start_node, ros_node, states, 'rate_hz:=200.0')
+    ros_node.spin_until(lambda: len(states) > 150, 10.0)
+    msg = states[-1]
+    assert list(msg.name) == ['a1', 'a2', 'a3'] and len(msg.position) == 3
+    assert len(msg.velocity) == 3 and len(msg.effort) == 3
+    stamps = np.array([_stamp(m) for m in states[1:]])
+    steps = np.diff(stamps)
+    # each message is one or more 5 ms steps; most are exactly one
+    np.testing.assert_allclose(steps / 0.005, np.round(steps / 0.005), atol=1e-6)
+    assert np.median(steps) == pytest.approx(0.005, abs=1e-9), proc.log()
+    assert len(states) > 150
+
+
+def test_falls_without_thrust_and_obeys_force_command(start_node, ros_node, plant_io):
+    states, cmd = plant_io
+    _start(start_node, ros_node, states)
+    ros_node.spin_until(lambda: False, 1.0)
+    fallen = np.array(states[-1].position)
+    assert fallen.min() > 0.53, f'no thrust: the robot should have fallen, a = {fallen}'
+    # push every slider up at full thrust: strokes decrease
+    for _ in range(150):
+        cmd.publish(Float64MultiArray(data=[-1000.0, -1000.0, -1000.0]))
+        ros_node.spin_until(lambda: False, 0.01)
+    last = states[-1]
+    assert np.array(last.position).max() < fallen.min() - 0.02, last.position
+    np.testing.assert_allclose(last.effort, [-184.0] * 3)        # saturated at the limit
+
+
+def test_bad_commands_refused_last_good_kept_then_timeout(start_node, ros_node, plant_io):
+    states, cmd = plant_io
+    proc = _start(start_node, ros_node, states, 'command_timeout:=0.3')
+    cmd.publish(Float64MultiArray(data=HOLD.tolist()))
+    ros_node.spin_until(lambda: False, 0.1)
+    for bad in ([math.nan, 0.0, 0.0], [1.0, 2.0], [math.inf, 1.0, 1.0]):
+        cmd.publish(Float64MultiArray(data=bad))       # best effort, newest wins: space them
+        ros_node.spin_until(lambda: False, 0.03)
+    np.testing.assert_allclose(states[-1].effort, HOLD)             # last good one kept
+    ros_node.spin_until(lambda: False, 0.6)
+    np.testing.assert_allclose(states[-1].effort, [0.0, 0.0, 0.0])  # timed out: zero thrust
+    log = proc.log()
+    assert 'non-finite values' in log and 'expected 3 values, got 2' in log, log
+    assert 'zero thrust until commands return' in log, log
+
+
+def test_reset_service_returns_home_and_restarts_time(start_node, ros_node, plant_io):
+    states, _ = plant_io
+    _start(start_node, ros_node, states)
+    ros_node.spin_until(lambda: False, 0.8)
+    assert np.array(states[-1].position).min() > 0.5
+    client = ros_node.create_client(Trigger, 'reset')
+    assert client.wait_for_service(timeout_sec=10.0)
+    fut = client.call_async(Trigger.Request())
+    assert ros_node.spin_until(fut.done, 10.0) and fut.result().success
+    n = len(states)
+    ros_node.spin_until(lambda: len(states) > n + 2, 5.0)
+    first = next(m for m in states[n:] if _stamp(m) < 0.1)
+    np.testing.assert_allclose(first.position, [0.49] * 3, atol=2e-4)
+
+
+def _lockstep_run(start_node, ros_node, states, cmd, n_steps=300):
+    proc = _start(start_node, ros_node, states, 'mode:=lockstep', 'encoder_noise:=1e-6',
+                  'seed:=5')
+    seen = set()
+    out = []
+    for _ in range(n_steps):
+        k = len(out)
+        ok = ros_node.spin_until(lambda: any(_stamp(m) not in seen for m in states), 5.0)
+        assert ok, f'lockstep stalled at step {k}'
+        msg = next(m for m in states if _stamp(m) not in seen)
+        seen.add(_stamp(msg))
+        a = np.array(msg.position)
+        out.append(np.concatenate([[_stamp(msg)], a, msg.velocity]))
+        force = HOLD + 20000.0 * (np.array([0.5, 0.48, 0.5]) - a) - 300 * np.array(msg.velocity)
+        cmd.publish(Float64MultiArray(data=force.tolist()))
+    proc.stop()
+    return np.array(out)
+
+
+def test_lockstep_is_one_step_per_command_and_bit_identical(start_node, ros_node, plant_io):
+    states, cmd = plant_io
+    first = _lockstep_run(start_node, ros_node, states, cmd)
+    np.testing.assert_allclose(np.diff(first[:, 0]), 1e-3, atol=1e-9)
+    assert abs(first[-1, 1] - 0.5) < 0.01, 'the test controller did not move a1 to 0.5 m'
+    ros_node.spin_until(lambda: False, 0.2)
+    states.clear()
+    second = _lockstep_run(start_node, ros_node, states, cmd)
+    assert np.array_equal(first, second)
