@@ -21,3 +21,33 @@ spm_plant:
 spm_kinematics:
   ros__parameters:
     orientation_rate_hz: 100.0  # [Hz of joint_states time]; 0 = every message
+
+spm_controller:
+  ros__parameters:
+    controller: C1              # C1 joint PID | C2 joint PID + gravity | C3 task PID + gravity
+    # Table 1 of the paper, per axis.  C1/C2: K_P [N/m]; C3: K'_P [N m/rad] (task space).
+    C1:
+      kp: [25000.0, 25000.0, 25000.0]
+      ti: [200.0, 200.0, 200.0]         # [s]
+      td: [1.0, 1.0, 1.0]               # [s]
+    C2:
+      kp: [15000.0, 15000.0, 15000.0]
+      ti: [100.0, 100.0, 100.0]
+      td: [0.2, 0.2, 0.2]
+    C3:
+      kp: [1000.0, 1000.0, 1000.0]
+      ti: [100.0, 100.0, 100.0]
+      td: [0.25, 0.25, 0.25]
+    derivative_filter_n: 10.0   # N of eq. (15)
+    force_limit: 184.0          # [N], the thrust limit the controller never exceeds (robot.yaml)
+    # conditional | back_calculation | off.  conditional by default: with the derivative kick
+    # of a step (v ~ 1800 N against 184 N) back-calculation winds the integrator backwards by
+    # ~40 N, which T_I = 100 s takes a minute to undo (C2, case A: 0.98 deg left after 2.5 s,
+    # against 0.015 deg with conditional integration; python -m spm_sim.closed_loop).
+    antiwindup: conditional
+    tracking_time: 0.0          # [s] back-calculation T_t; 0 = sqrt(T_I T_D) per axis
+    derivative_on: error        # error (eq. 12 as written) | measurement (no set-point kick)
+    rate_hz: 1000.0             # command rate when no joint_states arrive (watchdog hold)
+    watchdog_timeout: 0.05      # [s] without joint_states -> hold
+    state_rate_hz: 100.0        # controller_state decimation [Hz of sim time]
+    feedback_reliable: false    # true in lockstep graphs: joint_states over reliable QoS

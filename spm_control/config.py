@@ -211,3 +211,13 @@ def default_robot() -> RobotModel:
 def default_geometry() -> Geometry:
     """Return the kinematic geometry of ``config/robot.yaml``."""
     return default_robot().geometry
+
+
+@functools.lru_cache(maxsize=None)
+def node_parameters(node: str) -> dict:
+    """Return the ``ros__parameters`` of ``node`` in ``config/spm.yaml`` (its defaults)."""
+    data = load_yaml('spm.yaml')
+    try:
+        return dict(data[node]['ros__parameters'])
+    except KeyError as exc:
+        raise ConfigError(f'spm.yaml has no ros__parameters for {node!r}') from exc

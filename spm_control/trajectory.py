@@ -1,0 +1,171 @@
+"""Reference trajectories: step, quintic and trapezoidal segments, sampled by the controller.
+
+A :class:`Segment` goes from ``start`` to ``goal`` (user-frame angles phi [rad] in ``task``
+space, or strokes a [m] in ``joint`` space) over ``duration`` seconds from sim time ``t0``.
+The commander sends one segment per set point; the controller samples it at every step, so
+the reference is never a 1 kHz stream.  The other space follows by kinematics
+(:class:`ReferenceSampler`: IPK for task segments, warm-started DPK for joint segments).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from . import kinematics as kin
+
+PROFILES = ('step', 'quintic', 'trapezoid')
+SPACES = ('task', 'joint')
+#: field order of a segment packed into a flat array (the ``reference`` topic)
+FIELDS = ('seq', 't0', 'duration', 'space', 'profile', 'start_1', 'start_2', 'start_3',
+          'goal_1', 'goal_2', 'goal_3')
+#: acceleration phase of the trapezoidal profile, as a fraction of the duration
+TRAPEZOID_BLEND = 0.25
+
+
+def quintic_profile(tau):
+    """Minimum-jerk progress s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 and ds/dtau, tau in [0, 1]."""
+    tau = min(max(tau, 0.0), 1.0)
+    s = tau**3 * (10.0 + tau * (-15.0 + 6.0 * tau))
+    ds = 30.0 * tau**2 * (1.0 - tau) ** 2
+    return s, ds
+
+
+def trapezoid_profile(tau, blend: float = TRAPEZOID_BLEND):
+    """Trapezoidal-velocity progress s(tau) and ds/dtau with acceleration phases of ``blend``."""
+    tau = min(max(tau, 0.0), 1.0)
+    vmax = 1.0 / (1.0 - blend)
+    acc = vmax / blend
+    if tau < blend:
+        return 0.5 * acc * tau**2, acc * tau
+    if tau <= 1.0 - blend:
+        return 0.5 * acc * blend**2 + vmax * (tau - blend), vmax
+    r = 1.0 - tau
+    return 1.0 - 0.5 * acc * r**2, acc * r
+
+
+def minimum_duration(distance: float, v_max: float, a_max: float, profile: str) -> float:
+    """Shortest duration [s] of a profile covering ``distance`` within speed and acceleration."""
+    distance = abs(float(distance))
+    if profile == 'step' or distance == 0.0:
+        return 0.0
+    if profile == 'quintic':            # peak ds/dtau = 1.875, peak d2s/dtau2 = 5.7735
+        return max(1.875 * distance / v_max, math.sqrt(5.7735 * distance / a_max))
+    b = TRAPEZOID_BLEND                  # peak speed 1/(1-b), peak acceleration 1/(b(1-b))
+    return max(distance / ((1.0 - b) * v_max), math.sqrt(distance / (b * (1.0 - b) * a_max)))
+
+
+@dataclasses.dataclass(frozen=True)
+class Segment:
+    """One reference segment (see the module docstring); validated on construction."""
+
+    t0: float
+    duration: float
+    start: tuple
+    goal: tuple
+    space: str = 'task'
+    profile: str = 'step'
+    seq: int = 0
+
+    def __post_init__(self):
+        if self.space not in SPACES:
+            raise ValueError(f'space must be one of {SPACES}, got {self.space!r}')
+        if self.profile not in PROFILES:
+            raise ValueError(f'profile must be one of {PROFILES}, got {self.profile!r}')
+        if not (math.isfinite(self.t0) and math.isfinite(self.duration) and self.duration >= 0):
+            raise ValueError(f't0 and duration must be finite, duration >= 0: '
+                             f'{self.t0}, {self.duration}')
+        object.__setattr__(self, 'start', tuple(kin.as_vector3(self.start, 'start')))
+        object.__setattr__(self, 'goal', tuple(kin.as_vector3(self.goal, 'goal')))
+
+    def sample(self, t: float):
+        """Return (value, rate) at sim time t [s]: the start before t0, the goal after."""
+        start, goal = np.array(self.start), np.array(self.goal)
+        if t < self.t0:
+            return start, np.zeros(3)
+        if self.profile == 'step' or self.duration <= 0.0 or t >= self.t0 + self.duration:
+            return goal, np.zeros(3)
+        tau = (t - self.t0) / self.duration
+        s, ds = (quintic_profile if self.profile == 'quintic' else trapezoid_profile)(tau)
+        delta = goal - start
+        return start + s * delta, ds / self.duration * delta
+
+    def to_array(self) -> np.ndarray:
+        """Pack into the flat array of :data:`FIELDS`."""
+        return np.array([self.seq, self.t0, self.duration, SPACES.index(self.space),
+                         PROFILES.index(self.profile), *self.start, *self.goal], dtype=float)
+
+    @classmethod
+    def from_array(cls, data) -> 'Segment':
+        """Unpack a flat array of :data:`FIELDS`; ValueError when malformed."""
+        arr = np.asarray(data, dtype=float).reshape(-1)
+        if arr.size != len(FIELDS):
+            raise ValueError(f'a segment has {len(FIELDS)} values, got {arr.size}')
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f'segment values must be finite, got {arr.tolist()}')
+        space, profile = int(arr[3]), int(arr[4])
+        if space not in (0, 1) or profile not in (0, 1, 2):
+            raise ValueError(f'unknown space {arr[3]} or profile {arr[4]}')
+        return cls(t0=float(arr[1]), duration=float(arr[2]), start=arr[5:8], goal=arr[8:11],
+                   space=SPACES[space], profile=PROFILES[profile], seq=int(arr[0]))
+
+
+@dataclasses.dataclass(frozen=True)
+class Reference:
+    """Desired pose in both spaces: phi_d [rad], a_d [m], and their rates."""
+
+    phi: np.ndarray
+    a: np.ndarray
+    phi_dot: np.ndarray
+    a_dot: np.ndarray
+
+
+class ReferenceSampler:
+    """Samples a Segment and completes the other space by kinematics (cached for holds)."""
+
+    def __init__(self, geom=None):
+        self.geom = geom
+        self._segment: Segment | None = None
+        self._hold: Reference | None = None
+        self._phi_hint = None
+
+    @property
+    def segment(self) -> Segment | None:
+        """Return the segment being followed (None: holding)."""
+        return self._segment
+
+    def hold(self, phi) -> Reference:
+        """Hold the pose phi [rad] until a segment arrives."""
+        phi = kin.as_vector3(phi, 'phi')
+        self._segment = None
+        self._hold = Reference(phi, kin.ipk(phi, self.geom), np.zeros(3), np.zeros(3))
+        self._phi_hint = phi
+        return self._hold
+
+    def set_segment(self, segment: Segment) -> None:
+        """Follow ``segment`` from now on."""
+        self._segment = segment
+        self._hold = None
+
+    def sample(self, t: float) -> Reference:
+        """Return the reference at sim time t [s]."""
+        seg = self._segment
+        if seg is None:
+            if self._hold is None:
+                return self.hold(np.zeros(3))
+            return self._hold
+        value, rate = seg.sample(t)
+        done = t >= seg.t0 + seg.duration or seg.profile == 'step' and t >= seg.t0
+        if seg.space == 'task':
+            ja = kin.analytic_jacobian(value, self.geom)
+            ref = Reference(value, kin.ipk(value, self.geom), rate, ja @ rate)
+        else:
+            phi = kin.dpk(value, hint=self._phi_hint, geom=self.geom)
+            self._phi_hint = phi
+            ja = kin.analytic_jacobian(phi, self.geom)
+            ref = Reference(phi, value, np.linalg.solve(ja, rate), rate)
+        if done and t >= seg.t0:
+            self._segment = None
+            self._hold = Reference(ref.phi, ref.a, np.zeros(3), np.zeros(3))
+        return ref

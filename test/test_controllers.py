@@ -1,0 +1,123 @@
+"""C1, C2, C3 in the ROS-free closed loop (spm_sim.closed_loop): the paper's case studies."""
+import math
+
+import numpy as np
+import pytest
+
+from spm_control import dynamics as dyn
+from spm_control import kinematics as kin
+from spm_control.config import node_parameters
+from spm_control.controllers import (RobotState, controller_from_params,
+                                     damped_inverse_transpose, make_controller)
+from spm_control.pid import PidConfig, PidGains
+from spm_control.trajectory import ReferenceSampler
+from spm_sim.closed_loop import run_case
+
+PARAMS = node_parameters('spm_controller')
+
+
+@pytest.fixture(scope='module')
+def runs():
+    return {(case, c): run_case(case, c, duration=3.0)
+            for case in 'AB' for c in ('C1', 'C2', 'C3')}
+
+
+@pytest.mark.parametrize('case', ['A', 'B'])
+@pytest.mark.parametrize('name', ['C2', 'C3'])
+def test_gravity_compensated_controllers_reach_the_set_point(runs, case, name):
+    m = runs[(case, name)].metrics()
+    assert math.degrees(m['final_error']) < 0.5, m
+
+
+@pytest.mark.parametrize('case', ['A', 'B'])
+def test_c1_rests_where_proportional_action_balances_gravity(case):
+    """T_I = 200 s cannot cancel gravity; after the T_D = 1 s creep (~6 s) K_P e = f_g."""
+    run = run_case(case, 'C1', duration=6.5)
+    kp = np.array(PARAMS['C1']['kp'])
+    joint_error = run.a_d[-1] - run.a[-1]
+    fg = dyn.gravity_forces(run.phi[-1])
+    np.testing.assert_allclose(kp * joint_error, fg, rtol=0.2,
+                               err_msg=f'K_P e = {kp * joint_error}, f_g = {fg}')
+    assert math.degrees(run.metrics()['final_error']) > 0.5
+
+
+def test_thrust_never_exceeds_the_limit(runs):
+    for key, run in runs.items():
+        assert np.abs(run.command).max() <= PARAMS['force_limit'] + 1e-9, key
+        assert np.abs(run.thrust).max() <= PARAMS['force_limit'] + 1e-9, key
+
+
+def test_the_step_saturates_the_actuators(runs):
+    """Sect. 4.2: 'the application of the set point causes a peak ... which saturates'."""
+    for key, run in runs.items():
+        assert run.metrics()['peak_force'] == pytest.approx(PARAMS['force_limit']), key
+
+
+def test_measured_trends_reported_in_readme(runs):
+    """The comparison of README (our model): C2 and C3 settle before C1, none overshoots much."""
+    m = {k: r.metrics() for k, r in runs.items()}
+    for case in 'AB':
+        assert m[(case, 'C2')]['settling_time'] < m[(case, 'C1')]['settling_time']
+        assert m[(case, 'C3')]['settling_time'] < m[(case, 'C1')]['settling_time']
+        assert m[(case, 'C3')]['early_impulse'] > m[(case, 'C2')]['early_impulse']
+    assert m[('A', 'C2')]['overshoot'] < 0.05 and m[('A', 'C1')]['overshoot'] < 0.05
+
+
+def _state_ref(phi):
+    sampler = ReferenceSampler()
+    ref = sampler.hold(phi)
+    a = kin.ipk(phi)
+    return RobotState(a, np.zeros(3), 0.0), ref
+
+
+def test_c2_and_c3_hold_still_at_the_set_point_with_exact_gravity():
+    phi = np.radians([-15, -15, -15])
+    state, ref = _state_ref(phi)
+    for name in ('C2', 'C3'):
+        ctrl = controller_from_params(PARAMS, name)
+        ctrl.reset(state, ref)
+        out = ctrl.update(state, ref, 1e-3)
+        np.testing.assert_allclose(out.thrust, dyn.gravity_forces(phi), atol=1e-9)
+
+
+def test_bumpless_switch_between_controllers():
+    phi = np.radians([-5, 3, 2])
+    a = kin.ipk(phi) + np.array([1e-3, -2e-3, 5e-4])
+    state = RobotState(a, np.zeros(3), 0.0)
+    ref = ReferenceSampler().hold(phi)
+    c1 = controller_from_params(PARAMS, 'C1')
+    c1.reset(state, ref)
+    for _ in range(50):
+        out = c1.update(state, ref, 1e-3)
+    for name in ('C2', 'C3'):
+        new = controller_from_params(PARAMS, name)
+        new.initialise_from(state, ref, out.thrust)
+        after = new.update(state, ref, 1e-3)
+        assert np.abs(after.thrust - out.thrust).max() < 1.0, (name, after.thrust, out.thrust)
+
+
+def test_damped_inverse_stays_finite_at_a_singularity():
+    ja = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]]) * 0.2
+    inv, cond = damped_inverse_transpose(ja, 0.02)
+    assert math.isinf(cond) and np.all(np.isfinite(inv))
+    regular = kin.analytic_jacobian(np.radians([5, 5, 5]))
+    inv, _ = damped_inverse_transpose(regular, 0.02)
+    np.testing.assert_allclose(inv, np.linalg.inv(regular).T, atol=1e-12)
+
+
+def test_c3_holds_output_when_dpk_fails():
+    phi = np.radians([-5, 3, 2])
+    state, ref = _state_ref(phi)
+    c3 = controller_from_params(PARAMS, 'C3')
+    c3.reset(state, ref)
+    good = c3.update(state, ref, 1e-3)
+    bad = c3.update(RobotState(np.array([0.2, 0.49, 0.49]), np.zeros(3), 0.0), ref, 1e-3)
+    assert not bad.ok and 'DPK failed' in bad.reason
+    np.testing.assert_array_equal(bad.thrust, good.thrust)
+
+
+def test_unknown_controller_refused():
+    with pytest.raises(ValueError, match="controller must be one of"):
+        make_controller('C4', PidConfig(PidGains(1, 1, 1)), 184.0)
+    with pytest.raises(ValueError, match='force_limit'):
+        make_controller('C1', PidConfig(PidGains(1, 1, 1)), -1.0)
