@@ -27,6 +27,7 @@ setup(
             'kinematics = spm_control.nodes.kinematics_node:main',
             'kinematics_cli = spm_control.cli:main',
             'plant = spm_sim.nodes.plant_node:main',
+            'controller = spm_control.nodes.controller_node:main',
         ],
     },
 )

@@ -47,7 +47,7 @@ spm_controller:
     antiwindup: conditional
     tracking_time: 0.0          # [s] back-calculation T_t; 0 = sqrt(T_I T_D) per axis
     derivative_on: error        # error (eq. 12 as written) | measurement (no set-point kick)
-    rate_hz: 1000.0             # command rate when no joint_states arrive (watchdog hold)
-    watchdog_timeout: 0.05      # [s] without joint_states -> hold
+    rate_hz: 1000.0             # nominal update rate: dt of the first update after a (re)start
+    watchdog_timeout: 0.05      # [s] without joint_states -> gravity hold, re-sent 5x per timeout
     state_rate_hz: 100.0        # controller_state decimation [Hz of sim time]
     feedback_reliable: false    # true in lockstep graphs: joint_states over reliable QoS

@@ -231,3 +231,36 @@ def limit_values(phi, lim):
         out[6 + i] = abs(theta) - th_max
         out[9 + i] = abs(psi) - ps_max
     return out
+
+
+@njit(cache=True)
+def strokes_and_rates(phi, v, lim):
+    """Strokes a = c - d r_ij (eq. 3) and a_dot = J_A phi_dot for the published state."""
+    c, d = lim[0], lim[1]
+    q = lim[6:15].reshape((3, 3))
+    h = 1e-30
+    # complex step along v: Re gives a, Im / h gives J_A v
+    pa = phi[0] + 1j * h * v[0]
+    pb = phi[1] + 1j * h * v[1]
+    pg = phi[2] + 1j * h * v[2]
+    sa, ca, sb, cb, sg, cg = np.sin(pa), np.cos(pa), np.sin(pb), np.cos(pb), np.sin(pg), np.cos(pg)
+    rs = np.empty((3, 3), np.complex128)
+    rs[0, 0] = cb * cg
+    rs[0, 1] = -cb * sg
+    rs[0, 2] = sb
+    rs[1, 0] = sa * sb * cg + ca * sg
+    rs[1, 1] = -sa * sb * sg + ca * cg
+    rs[1, 2] = -sa * cb
+    rs[2, 0] = -ca * sb * cg + sa * sg
+    rs[2, 1] = ca * sb * sg + sa * cg
+    rs[2, 2] = ca * cb
+    qc = q.astype(np.complex128)
+    rot = qc @ rs @ qc.T
+    a = np.empty(3)
+    adot = np.empty(3)
+    fidx = (1, 2, 0)
+    for i in range(3):
+        val = c - d * rot[i, fidx[i]]
+        a[i] = val.real
+        adot[i] = val.imag / h
+    return a, adot

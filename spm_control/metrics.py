@@ -11,7 +11,7 @@ def step_metrics(t, phi, phi_d, thrust, step_time: float, band: float = SETTLING
     """Metrics of a step response in task space.
 
     t (n,) [s]; phi (n, 3) measured [rad]; phi_d (3,) set point [rad]; thrust (n, 3) applied
-    [N]; step_time [s].  An axis whose step is below 1 % of the largest is judged against the
+    [N]; step_time [s].  An axis whose step is below 10 % of the largest is judged against the
     band of the largest step (its motion is coupling, not a step of its own).
 
     * ``settling_time`` [s]: from the step until every axis stays within ``band`` of its step
@@ -35,7 +35,7 @@ def step_metrics(t, phi, phi_d, thrust, step_time: float, band: float = SETTLING
     start = phi[max(k0 - 1, 0)]
     step = phi_d - start
     big = np.abs(step).max()
-    own = np.abs(step) >= 0.01 * big
+    own = np.abs(step) >= 0.1 * big
     widths = band * np.where(own, np.abs(step), big)
     final = phi[-1]
     outside = np.abs(phi[after] - final) > widths

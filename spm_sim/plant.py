@@ -89,13 +89,19 @@ class SpmPlant:
         """True actuator velocities [m/s]."""
         return kin.analytic_jacobian(self.phi, self.geometry) @ self.phi_dot
 
+    def strokes_and_rates(self):
+        """Return the true (a, a_dot) [m, m/s] in one evaluation."""
+        if self._compiled:
+            return _fastdyn.strokes_and_rates(self.phi, self.phi_dot, self._lim)
+        return self.a, self.a_dot
+
     def measured(self):
         """Return (a, a_dot) as the encoders report them: offsets, quantisation, noise.
 
         The noise is drawn once per step, so repeated calls between steps agree.
         """
-        a = self.a + self.stroke_offsets + self._noise
-        v = self.a_dot
+        a, v = self.strokes_and_rates()
+        a = a + self.stroke_offsets + self._noise
         if self.encoder_resolution > 0.0:
             a = np.round(a / self.encoder_resolution) * self.encoder_resolution
         return a, v

@@ -23,8 +23,10 @@ def _stamp(msg):
 @pytest.fixture
 def plant_io(ros_node):
     states = []
+    # best effort: what the realtime plant offers (a lockstep plant re-sends a lost state)
     ros_node.create_subscription(JointState, 'joint_states', states.append,
-                                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+                                 QoSProfile(depth=1000,
+                                            reliability=ReliabilityPolicy.BEST_EFFORT))
     cmd = ros_node.create_publisher(Float64MultiArray, 'force_command', RELIABLE)
     return states, cmd
 

@@ -20,8 +20,9 @@ from spm_control.nodes.common import (JOINT_NAMES, RELIABLE_QOS, MessageError, R
                                       float_array, problem_kind, run_node, seconds_stamp)
 from spm_sim.plant import SpmPlant
 
-STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-COMMAND_QOS_BY_MODE = {
+#: realtime: sensor-data QoS both ways (newest wins, cheapest at 1 kHz); lockstep: reliable,
+#: so that no step is lost and the loop stays deterministic.
+QOS_BY_MODE = {
     'realtime': QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
     'lockstep': QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
 }
@@ -61,12 +62,13 @@ class PlantNode(Node):
         self._fresh = False
         self._problems = ReasonThrottle(self.get_logger())
         self._last_clock = -math.inf
-        self._pub_state = self.create_publisher(JointState, 'joint_states', STATE_QOS)
+        self._pub_state = self.create_publisher(JointState, 'joint_states',
+                                                QOS_BY_MODE[self.mode])
         self._pub_clock = self.create_publisher(ClockMsg, '/clock', 10) \
             if p['publish_clock'] else None
         self._pub_status = self.create_publisher(String, 'plant_status', RELIABLE_QOS)
         self.create_subscription(Float64MultiArray, 'force_command', self.on_force_command,
-                                 COMMAND_QOS_BY_MODE[self.mode])
+                                 QOS_BY_MODE[self.mode])
         self.create_service(Trigger, 'reset', self.on_reset)
         steady = Clock(clock_type=ClockType.STEADY_TIME)   # the plant is the clock source
         if self.mode == 'realtime':
@@ -121,7 +123,7 @@ class PlantNode(Node):
             'encoder_noise': dec('encoder_noise', 0.0, 'encoder noise std [m]', 0.0, 0.01),
             'seed': dec('seed', 0, 'encoder noise seed'),
         }
-        if p['mode'] not in COMMAND_QOS_BY_MODE:
+        if p['mode'] not in QOS_BY_MODE:
             raise ValueError(f"mode must be 'realtime' or 'lockstep', got {p['mode']!r}")
         self.command_timeout = p['command_timeout']
         return p

@@ -1,0 +1,154 @@
+"""spm_controller over DDS: parameters refused/accepted, bumpless switch, watchdog."""
+import math
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
+from rcl_interfaces.srv import GetParameters, SetParameters  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from spm_control import dynamics as dyn  # noqa: E402
+from spm_control import kinematics as kin  # noqa: E402
+
+RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def _value(v):
+    if isinstance(v, str):
+        return ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=v)
+    if isinstance(v, list):
+        return ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+                              double_array_value=[float(x) for x in v])
+    return ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=float(v))
+
+
+class Graph:
+    """The controller alone; this test plays the plant with a synthetic joint_states loop."""
+
+    def __init__(self, start_node, ros_node):
+        self.node = ros_node
+        self.proc = start_node('controller', ['--ros-args', '-p', 'feedback_reliable:=true'])
+        self.cmds = []
+        ros_node.create_subscription(Float64MultiArray, 'force_command', self.cmds.append,
+                                     RELIABLE)
+        self.js = ros_node.create_publisher(JointState, 'joint_states', RELIABLE)
+        self.set_cli = ros_node.create_client(SetParameters, 'spm_controller/set_parameters')
+        self.get_cli = ros_node.create_client(GetParameters, 'spm_controller/get_parameters')
+        assert self.set_cli.wait_for_service(timeout_sec=20.0), self.proc.log()
+        assert ros_node.spin_until(lambda: self.js.get_subscription_count() > 0, 10.0)
+        self.t = 0.0
+        self.a = kin.ipk(np.radians([-3.0, 2.0, 1.0]))
+
+    def step(self, n=1, dt=1e-3, a=None):
+        """Publish n joint_states (sim time advancing) and wait for each command."""
+        for _ in range(n):
+            self.t += dt
+            k = len(self.cmds)
+            msg = JointState(name=['a1', 'a2', 'a3'], position=list(self.a if a is None else a),
+                             velocity=[0.0, 0.0, 0.0])
+            sec = int(self.t)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = sec, int(round((self.t - sec) * 1e9))
+            self.js.publish(msg)
+            assert self.node.spin_until(lambda: len(self.cmds) > k, 5.0), self.proc.log()
+        return np.array(self.cmds[-1].data)
+
+    def set(self, **values):
+        req = SetParameters.Request(parameters=[Parameter(name=k.replace('__', '.'),
+                                                          value=_value(v))
+                                                for k, v in values.items()])
+        fut = self.set_cli.call_async(req)
+        assert self.node.spin_until(fut.done, 10.0)
+        return fut.result().results[0]
+
+    def get(self, name):
+        fut = self.get_cli.call_async(GetParameters.Request(names=[name]))
+        assert self.node.spin_until(fut.done, 10.0)
+        return fut.result().values[0]
+
+
+@pytest.fixture
+def graph(start_node, ros_node):
+    return Graph(start_node, ros_node)
+
+
+@pytest.mark.parametrize('name, value, reason', [
+    ('C1__kp', [-1.0, 1.0, 1.0], r'kp[0] must be finite and >= 0'),
+    ('C2__ti', [math.nan, 1.0, 1.0], 'ti[0] must be > 0'),
+    ('C3__td', [0.1, 0.2], 'td must have 3 values'),
+    ('controller', 'C4', "controller must be one of ['C1', 'C2', 'C3']"),
+    ('force_limit', 500.0, 'force_limit must be in (0, 184.0] N'),
+    ('derivative_filter_n', -2.0, 'derivative filter N must be finite and > 0'),
+    ('antiwindup', 'sometimes', 'antiwindup must be one of'),
+])
+def test_invalid_parameters_refused_with_reason(graph, name, value, reason):
+    before = graph.get(name.replace('__', '.'))
+    res = graph.set(**{name: value})
+    assert not res.successful and reason in res.reason, res.reason
+    after = graph.get(name.replace('__', '.'))
+    assert after == before
+
+
+def test_valid_parameters_accepted(graph):
+    assert graph.set(C1__kp=[20000.0, 21000.0, 22000.0]).successful
+    assert list(graph.get('C1.kp').double_array_value) == [20000.0, 21000.0, 22000.0]
+    assert graph.set(derivative_filter_n=8.0).successful
+    assert graph.set(force_limit=150.0).successful
+    graph.step(3)                                    # the controller holds this pose
+    out = graph.step(5, a=graph.a + 0.05)            # 50 mm off: saturated
+    assert np.abs(out).max() == pytest.approx(150.0)
+
+
+def test_bumpless_switch_between_controllers(graph):
+    graph.step(200)
+    for name in ('C2', 'C3', 'C1', 'C3', 'C2'):
+        before = graph.step(1)
+        assert graph.set(controller=name).successful
+        after = graph.step(1)
+        assert np.abs(after - before).max() < 30.0, (name, before, after)
+        graph.step(20)
+    assert 'switched' in graph.proc.log()
+
+
+def test_thrust_is_gravity_hold_when_at_set_point_with_c2(graph):
+    assert graph.set(controller='C2').successful
+    # no reference yet: the controller holds where the robot is, with gravity compensation
+    out = graph.step(30)
+    np.testing.assert_allclose(out, dyn.gravity_forces(np.radians([-3.0, 2.0, 1.0])), atol=0.5)
+
+
+def test_watchdog_holds_gravity_and_resumes_without_jump(graph, ros_node):
+    graph.set(controller='C2')
+    graph.step(100)
+    last = np.array(graph.cmds[-1].data)
+    n = len(graph.cmds)
+    ros_node.spin_until(lambda: False, 0.3)          # feedback stops
+    held = graph.cmds[n:]
+    assert len(held) >= 3, 'no hold commands while feedback is lost'
+    fg = dyn.gravity_forces(kin.dpk(graph.a))
+    np.testing.assert_allclose(held[-1].data, fg, atol=1e-6)
+    assert graph.proc.log().count('no joint_states for') == 1       # logged once
+    resumed = graph.step(1)
+    assert np.abs(resumed - fg).max() < 30.0
+    assert 'control resumed' in graph.proc.log()
+    assert np.abs(last - fg).max() < 30.0
+
+
+def test_bad_joint_states_ignored_and_counted(graph, ros_node):
+    graph.step(5)
+    n = len(graph.cmds)
+    for bad in (JointState(name=['x', 'y', 'z'], position=[0.5] * 3, velocity=[0.0] * 3),
+                JointState(name=['a1', 'a2', 'a3'], position=[0.5, math.nan, 0.5],
+                           velocity=[0.0] * 3),
+                JointState(name=['a1', 'a2', 'a3'], position=[0.5, 0.5], velocity=[0.0] * 3)):
+        graph.js.publish(bad)
+    ros_node.spin_until(lambda: False, 0.3)
+    assert all(np.all(np.isfinite(c.data)) for c in graph.cmds[n:])
+    log = graph.proc.log()
+    assert 'joint names must be' in log and 'non-finite joint state' in log, log
+    assert 'position must have 3 values' in log, log
+    out = graph.step(1)
+    assert np.all(np.isfinite(out))
