@@ -28,6 +28,10 @@ setup(
             'kinematics_cli = spm_control.cli:main',
             'plant = spm_sim.nodes.plant_node:main',
             'controller = spm_control.nodes.controller_node:main',
+            'commander = spm_control.nodes.commander_node:main',
+            'record = spm_control.nodes.recorder_node:main',
+            'case_study = spm_control.nodes.case_study:main',
+            'plot = spm_control.bagplot:main',
         ],
     },
 )

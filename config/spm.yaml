@@ -51,3 +51,14 @@ spm_controller:
     watchdog_timeout: 0.05      # [s] without joint_states -> gravity hold, re-sent 5x per timeout
     state_rate_hz: 100.0        # controller_state decimation [Hz of sim time]
     feedback_reliable: false    # true in lockstep graphs: joint_states over reliable QoS
+
+spm_commander:
+  ros__parameters:
+    profile: step               # step (the paper's experiments) | quintic | trapezoid
+    duration: 0.0               # [s] of smooth profiles; 0 = shortest within the limits below
+    start_time: -1.0            # [s of sim time] start of the next set point; < 0 = on receipt
+    publish_rate_hz: 50.0       # set points are coalesced: the newest valid one wins
+    # ASSUMPTION: fractions of the motor limits a smooth profile may use (Table 2: nominal
+    # speed 6 m/s; thrust headroom above gravity for acceleration).
+    speed_fraction: 0.1         # of the nominal speed v_n
+    thrust_fraction: 0.5        # of (force_limit - |f_g|), divided by the axis' effective mass

@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
-# make demo: the main job (sourced environment from the Makefile).
+# make demo: the main job - case study A (eq. 16) with C1, C2 and C3 through the real ROS graph
+# (lockstep, deterministic), then bags, figures and the metrics table under results/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mkdir -p results
 exe=install/spm_control/lib/spm_control
-{
-  echo "== IPK of the paper's set points (eqs. 16/18 and 19/20)"
-  "$exe/kinematics_cli" ipk -15 -15 -15 --deg
-  "$exe/kinematics_cli" ipk 15 0 0 --deg
-  echo "== DPK of the strokes of eq. (18): every branch, the feasible one marked"
-  "$exe/kinematics_cli" dpk 516.4 430.6 445.6 --mm
-} | tee results/kinematics_demo.txt
+"$exe/kinematics_cli" ipk -15 -15 -15 --deg > results/kinematics_demo.txt
+"$exe/kinematics_cli" dpk 516.4 430.6 445.6 --mm >> results/kinematics_demo.txt
+python -m spm_sim.plant_figures --out results/plant
+echo "case study A: set point (-15, -15, -15) deg applied at t = 0.5 s, 3 s of sim time"
+"$exe/case_study" --case A --controller all --duration 3.0 --out results --mode lockstep
+echo "results: $(ls -d results/caseA_* | tr '\n' ' ')"

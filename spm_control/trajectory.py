@@ -74,6 +74,7 @@ class Segment:
         if self.profile not in PROFILES:
             raise ValueError(f'profile must be one of {PROFILES}, got {self.profile!r}')
         if not (math.isfinite(self.t0) and math.isfinite(self.duration) and self.duration >= 0):
+            # t0 < 0 is allowed: "start on receipt" (ReferenceSampler.set_segment)
             raise ValueError(f't0 and duration must be finite, duration >= 0: '
                              f'{self.t0}, {self.duration}')
         object.__setattr__(self, 'start', tuple(kin.as_vector3(self.start, 'start')))
@@ -143,10 +144,23 @@ class ReferenceSampler:
         self._phi_hint = phi
         return self._hold
 
-    def set_segment(self, segment: Segment) -> None:
-        """Follow ``segment`` from now on."""
+    def set_segment(self, segment: Segment, now: float | None = None) -> Segment:
+        """Follow ``segment``, starting from the reference being followed at ``now`` [s].
+
+        The segment's own ``start`` is replaced by the current reference (in its space), so
+        the reference never jumps except as the profile asks; a negative ``t0`` means "now".
+        Returns the segment as it will be followed.
+        """
+        if now is not None:
+            current = self.sample(now)
+            start = current.phi if segment.space == 'task' else current.a
+            t0 = now if segment.t0 < 0 else segment.t0
+            segment = dataclasses.replace(segment, start=tuple(start), t0=t0)
+        elif segment.t0 < 0:
+            segment = dataclasses.replace(segment, t0=0.0)
         self._segment = segment
         self._hold = None
+        return segment
 
     def sample(self, t: float) -> Reference:
         """Return the reference at sim time t [s]."""

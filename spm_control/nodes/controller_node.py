@@ -17,7 +17,8 @@ from spm_control.config import default_robot, node_parameters
 from spm_control.controllers import (CONTROLLER_NAMES, RobotState, controller_from_params,
                                      pid_config_from_params)
 from spm_control.dynamics import default_model
-from spm_control.nodes.common import (REFERENCE_QOS, RELIABLE_QOS, SENSOR_QOS, MessageError,
+from spm_control.nodes.common import (REFERENCE_QOS, RELIABLE_QOS, SENSOR_QOS, STATUS_QOS,
+                                      MessageError,
                                       ReasonThrottle, array_msg, joint_state_arrays,
                                       problem_kind, run_node, stamp_seconds)
 from spm_control.trajectory import ReferenceSampler, Segment
@@ -29,6 +30,9 @@ STATE_FIELDS = (
                             'thrust_unsat', 'thrust', 'integral', 'saturated')
        for i in (1, 2, 3)]
     + ['singularity', 'loop_period', 'compute_time', 'watchdog', 'invalid_messages'])
+
+#: sim time [s] over which control blends back in after a watchdog hold
+RESUME_RAMP = 0.1
 
 GAIN_KEYS = [f'{c}.{g}' for c in CONTROLLER_NAMES for g in ('kp', 'ti', 'td')]
 
@@ -55,6 +59,8 @@ class ControllerNode(Node):
         self.invalid = 0
         self.nominal_dt = 1.0 / self.params['rate_hz']
         self._have_reference = False
+        self._pending_segment = None
+        self._ramp = None
         self._phi_monitor = None
         self._last_state_pub = -math.inf
         self._problems = ReasonThrottle(self.get_logger())
@@ -64,7 +70,7 @@ class ControllerNode(Node):
                                                 feedback_qos)
         self._pub_state = self.create_publisher(Float64MultiArray, 'controller_state',
                                                 RELIABLE_QOS)
-        self._pub_status = self.create_publisher(String, 'controller_status', RELIABLE_QOS)
+        self._pub_status = self.create_publisher(String, 'controller_status', STATUS_QOS)
         self.create_subscription(JointState, 'joint_states', self.on_joint_states, feedback_qos)
         self.create_subscription(Float64MultiArray, 'reference', self.on_reference,
                                  REFERENCE_QOS)
@@ -185,7 +191,12 @@ class ControllerNode(Node):
             self._problems.warn('reference', f'reference refused: {exc}')
             return
         self._have_reference = True
-        self.sampler.set_segment(seg)
+        if self.last_stamp is None:            # no state yet: start it from the first one
+            self._pending_segment = seg
+        else:
+            seg = self.sampler.set_segment(seg, self.last_stamp)
+        self._pub_status.publish(String(data=f'reference seq={seg.seq} accepted: {seg.space} '
+                                        f'{seg.profile} to {list(seg.goal)} from t0={seg.t0}'))
 
     def on_joint_states(self, msg: JointState) -> None:
         wall = time.monotonic()
@@ -202,15 +213,21 @@ class ControllerNode(Node):
             if self.last_stamp is not None:
                 self.get_logger().warning(f'joint_states time went back {self.last_stamp:.4f} '
                                           f'-> {t:.4f} s (plant reset): PID state reset')
-            if not self._have_reference:
+            if self._pending_segment is not None or not self._have_reference:
                 self.sampler.hold(self._pose(a))       # start where the robot is: no kick
+            if self._pending_segment is not None:
+                self.sampler.set_segment(self._pending_segment, t)
+                self._pending_segment = None
             self.controller.reset(state, self.sampler.sample(t))
         elif t == self.last_stamp:
             self._publish_force(self.last_thrust, msg.header.stamp)    # a re-sent state
             return
         elif self.in_watchdog:
-            self.controller.initialise_from(state, self.sampler.sample(t), self.last_thrust)
-            self.get_logger().info('joint_states back: control resumed (bumpless)')
+            # resume from the hold without a jump: a fresh controller (no kick), its output
+            # blended in from the hold thrust over RESUME_RAMP seconds of sim time
+            self.controller.reset(state, self.sampler.sample(t))
+            self._ramp = (t, self.last_thrust.copy())
+            self.get_logger().info('joint_states back: control resumed (ramp from the hold)')
         else:
             dt = t - self.last_stamp
         self.in_watchdog = False
@@ -223,7 +240,14 @@ class ControllerNode(Node):
         out = self.controller.update(state, ref, dt)
         if not out.ok:
             self._problems.warn('update', f'controller held its output: {out.reason}')
-        thrust = self._safe(out.thrust)
+        thrust = out.thrust
+        if self._ramp is not None:
+            w = (t - self._ramp[0]) / RESUME_RAMP
+            if w >= 1.0:
+                self._ramp = None
+            else:
+                thrust = (1.0 - w) * self._ramp[1] + w * thrust
+        thrust = self._safe(thrust)
         self.last_thrust = thrust
         self._publish_force(thrust, msg.header.stamp)
         self.compute_time = time.monotonic() - wall

@@ -8,7 +8,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
 from spm_control import kinematics as kin
-from spm_control.nodes.common import (RELIABLE_QOS, SENSOR_QOS, MessageError, array_msg,
+from spm_control.nodes.common import (RELIABLE_QOS, SENSOR_QOS, STATUS_QOS, MessageError,
+                                      array_msg,
                                       float_array, joint_state_arrays, run_node,
                                       stamp_seconds, vector3_array)
 
@@ -25,7 +26,7 @@ class KinematicsNode(Node):
         self._pub_orientation = self.create_publisher(Vector3, 'orientation', RELIABLE_QOS)
         self._pub_ipk = self.create_publisher(Float64MultiArray, 'ipk_response', RELIABLE_QOS)
         self._pub_dpk = self.create_publisher(Float64MultiArray, 'dpk_response', RELIABLE_QOS)
-        self._pub_status = self.create_publisher(String, 'kinematics_status', RELIABLE_QOS)
+        self._pub_status = self.create_publisher(String, 'kinematics_status', STATUS_QOS)
         self.create_subscription(JointState, 'joint_states', self.on_joint_states, SENSOR_QOS)
         self.create_subscription(Vector3, 'ipk_request', self.on_ipk_request, RELIABLE_QOS)
         self.create_subscription(Float64MultiArray, 'dpk_request', self.on_dpk_request,

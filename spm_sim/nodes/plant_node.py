@@ -54,6 +54,9 @@ class PlantNode(Node):
             seed=p['seed'], max_substep=min(1e-3, self.dt))
         self.initial = p['initial_strokes']
         self.plant.reset(self.initial)
+        self.plant.step(np.zeros(3), self.dt)      # compiles the dynamics before the loop starts
+        self._gate = int(p['start_after_subscribers']) if self.mode == 'lockstep' else 0
+        self.plant.reset(self.initial)
         self.command = np.zeros(3)
         self.command_wall = -math.inf
         self.timed_out = True
@@ -122,6 +125,10 @@ class PlantNode(Node):
                                       0.0, 0.01),
             'encoder_noise': dec('encoder_noise', 0.0, 'encoder noise std [m]', 0.0, 0.01),
             'seed': dec('seed', 0, 'encoder noise seed'),
+            'start_after_subscribers': dec(
+                'start_after_subscribers', 0,
+                'lockstep: publish the first state only once joint_states has this many '
+                'subscribers (so that a recorder misses nothing)'),
         }
         if p['mode'] not in QOS_BY_MODE:
             raise ValueError(f"mode must be 'realtime' or 'lockstep', got {p['mode']!r}")
@@ -166,7 +173,8 @@ class PlantNode(Node):
         self.publish_state()
 
     def on_resend(self) -> None:
-        if time.monotonic() - self.command_wall > self.get_parameter('lockstep_resend').value:
+        if self._gate or \
+                time.monotonic() - self.command_wall > self.get_parameter('lockstep_resend').value:
             self.stats['resends'] += 1
             self.publish_state()
 
@@ -204,6 +212,11 @@ class PlantNode(Node):
                 self._fresh = False
 
     def publish_state(self) -> None:
+        if self._gate:
+            if self._pub_state.get_subscription_count() < self._gate:
+                return
+            self.get_logger().info(f'{self._gate} subscriber(s) on joint_states: starting')
+            self._gate = 0
         a, v = self.plant.measured()
         msg = JointState()
         sec, nsec = seconds_stamp(self.plant.time)

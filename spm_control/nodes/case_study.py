@@ -1,0 +1,208 @@
+"""case_study: one experiment of the paper end to end, through the real ROS graph.
+
+Starts the recorder, kinematics, controller, commander and plant as separate processes,
+holds the robot at home, applies the set point at t = 0.5 s (sim time) as in Sect. 4.2,
+records a rosbag2 bag (MCAP), stops everything (also on Ctrl-C or failure), then writes
+``metrics.json`` and the figures from the bag.
+
+    case_study --case A --controller all --duration 3 --out results --mode lockstep
+
+Lockstep (the default) is deterministic: the same command gives the same metrics.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from geometry_msgs.msg import Vector3
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
+
+from spm_control import bagplot
+from spm_control.config import config_dir
+
+CASES = {'A': (-15.0, -15.0, -15.0), 'B': (15.0, 0.0, 0.0)}
+STEP_TIME = 0.5
+
+
+class Graph:
+    """The node processes of one run; stopped by PID, bounded in time, in reverse order."""
+
+    def __init__(self, log_dir: Path):
+        self.log_dir = log_dir
+        self.procs: list[tuple[str, subprocess.Popen]] = []
+        self.exe_dir = Path(sys.argv[0]).resolve().parent
+
+    def start(self, exe: str, *ros_args: str) -> subprocess.Popen:
+        log = open(self.log_dir / f'{exe}.log', 'wb')
+        cmd = [str(self.exe_dir / exe), '--ros-args', *ros_args]
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                start_new_session=True)
+        self.procs.append((exe, proc))
+        return proc
+
+    def check_alive(self) -> None:
+        for exe, proc in self.procs:
+            if proc.poll() is not None:
+                log = (self.log_dir / f'{exe}.log').read_text(errors='replace')[-2000:]
+                raise RuntimeError(f'{exe} exited with {proc.returncode}:\n{log}')
+
+    def stop(self, exe: str | None = None, timeout: float = 10.0) -> None:
+        for name, proc in reversed(list(self.procs)):
+            if exe is not None and name != exe:
+                continue
+            for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0),
+                              (signal.SIGKILL, 3.0)):
+                if proc.poll() is not None:
+                    break
+                proc.send_signal(sig)
+                try:
+                    proc.wait(wait)
+                except subprocess.TimeoutExpired:
+                    continue
+            self.procs.remove((name, proc))
+
+
+def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
+            profile: str, node) -> dict:
+    """Run one controller on one case; returns its metrics."""
+    out.mkdir(parents=True, exist_ok=True)
+    bag = out / 'bag'
+    if bag.exists():
+        import shutil
+        shutil.rmtree(bag)
+    params = str(config_dir() / 'spm.yaml')
+    graph = Graph(out)
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    status: list[str] = []
+    clock = {'t': -1.0}
+    reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+    latched = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    subs = [node.create_subscription(String, 'controller_status',
+                                     lambda m: status.append(m.data), latched),
+            node.create_subscription(String, 'commander_status',
+                                     lambda m: status.append(m.data), latched),
+            node.create_subscription(Clock, '/clock', lambda m: clock.__setitem__(
+                't', m.clock.sec + m.clock.nanosec * 1e-9), 10)]
+    pub = node.create_publisher(Vector3, 'setpoint', reliable)
+
+    def spin_until(pred, timeout, what):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+            graph.check_alive()
+            if pred():
+                return
+        raise TimeoutError(f'timed out after {timeout} s waiting for {what}')
+
+    lockstep = mode == 'lockstep'
+    try:
+        graph.start('record', '-p', f'output:={bag}', '-p', f'stats_file:={out / "counts.json"}')
+        graph.start('kinematics', '--params-file', params)
+        graph.start('controller', '--params-file', params, '-p', f'controller:={controller}',
+                    '-p', f'feedback_reliable:={"true" if lockstep else "false"}',
+                    # lockstep has no deadline: a pause of the machine is not a lost plant
+                    '-p', f'watchdog_timeout:={1.0 if lockstep else 0.05}')
+        graph.start('commander', '--params-file', params, '-p', f'start_time:={STEP_TIME}',
+                    '-p', f'profile:={profile}')
+        spin_until(lambda: pub.get_subscription_count() > 0
+                   and all(s.get_publisher_count() > 0 for s in subs[:2]), 60.0,
+                   'the commander and the controller')
+        phi = [math.radians(v) for v in CASES[case]]
+        pub.publish(Vector3(x=phi[0], y=phi[1], z=phi[2]))
+        spin_until(lambda: any('reference seq=1 accepted' in s for s in status), 60.0,
+                   'the controller to accept the reference')
+        # the loop starts once controller, kinematics and recorder listen to joint_states
+        graph.start('plant', '--params-file', params, '-p', f'mode:={mode}',
+                    '-p', 'start_after_subscribers:=3')
+        t_wall = time.monotonic()
+        last_print = 0.0
+        while clock['t'] < duration:
+            spin_until(lambda: True, 1.0, 'progress')
+            if time.monotonic() - t_wall > 120.0 + 20.0 * duration:
+                raise TimeoutError(f'sim time stuck at {clock["t"]:.3f} s')
+            if time.monotonic() - last_print > 1.0:
+                last_print = time.monotonic()
+                print(f'\r  case {case} {controller}: sim {max(clock["t"], 0):6.2f} / '
+                      f'{duration:.2f} s, wall {last_print - t_wall:5.1f} s', end='', flush=True)
+        wall = time.monotonic() - t_wall
+        print(f'\r  case {case} {controller}: sim {duration:.2f} s in {wall:.1f} s wall'
+              + ' ' * 20, flush=True)
+    finally:
+        graph.stop('plant')
+        for exe in ('commander', 'controller', 'kinematics', 'record'):
+            graph.stop(exe)
+        for s in subs:
+            node.destroy_subscription(s)
+        node.destroy_publisher(pub)
+        executor.remove_node(node)
+    sig = bagplot.read_bag(bag)
+    metrics = sig.metrics(STEP_TIME)
+    metrics.update({'case': case, 'controller': controller, 'mode': mode, 'duration': duration,
+                    'wall_time': wall, 'wall_per_sim_s': wall / duration,
+                    'bag_counts': sig.counts})
+    counts_file = out / 'counts.json'
+    if counts_file.exists():
+        metrics['recorder_counts'] = json.loads(counts_file.read_text())
+    (out / 'metrics.json').write_text(json.dumps(metrics, indent=2))
+    bagplot.plot_run(sig, out, f'case {case} {controller}')
+    return metrics
+
+
+def main(argv=None) -> int:
+    """Entry point of ``case_study``."""
+    ap = argparse.ArgumentParser(prog='case_study', description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--case', choices=sorted(CASES), default='A')
+    ap.add_argument('--controller', choices=['C1', 'C2', 'C3', 'all'], default='all')
+    ap.add_argument('--duration', type=float, default=3.0, help='sim time [s]')
+    ap.add_argument('--out', default='results')
+    ap.add_argument('--mode', choices=['lockstep', 'realtime'], default='lockstep')
+    ap.add_argument('--profile', choices=['step', 'quintic', 'trapezoid'], default='step')
+    ns = ap.parse_args(argv)
+    if not (math.isfinite(ns.duration) and ns.duration > STEP_TIME):
+        ap.error(f'--duration must exceed the step time {STEP_TIME} s')
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    names = ['C1', 'C2', 'C3'] if ns.controller == 'all' else [ns.controller]
+    root = Path(ns.out)
+
+    def on_term(signum, frame):
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGTERM, on_term)
+    rclpy.init()
+    node = rclpy.create_node(f'case_study_{os.getpid()}')
+    results = {}
+    try:
+        for name in names:
+            results[name] = run_one(ns.case, name, ns.duration, root / f'case{ns.case}_{name}',
+                                    ns.mode, ns.profile, node)
+    except KeyboardInterrupt:
+        print('\ninterrupted: every node stopped', file=sys.stderr)
+        return 130
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    if len(results) > 1:
+        sigs = {n: bagplot.read_bag(root / f'case{ns.case}_{n}' / 'bag') for n in results}
+        bagplot.plot_comparison(sigs, root / f'case{ns.case}_comparison')
+    table = bagplot.metrics_table({f'{ns.case} {k}': v for k, v in results.items()})
+    root.mkdir(parents=True, exist_ok=True)
+    (root / f'case{ns.case}_metrics.md').write_text(table)
+    print(table, end='')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,155 @@
+"""spm_commander: set points in (task or joint space), validated reference segments out."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from geometry_msgs.msg import Vector3
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import Float64MultiArray, String
+
+from spm_control import kinematics as kin
+from spm_control.config import default_robot, node_parameters
+from spm_control.dynamics import default_model
+from spm_control.nodes.common import (REFERENCE_QOS, RELIABLE_QOS, STATUS_QOS, MessageError,
+                                      array_msg,
+                                      float_array, run_node, vector3_array)
+from spm_control.trajectory import FIELDS, PROFILES, Segment, minimum_duration
+
+
+def validate_task_goal(phi, geom=None) -> str:
+    """Return '' if phi [rad] is a safe set point, else the reason (workspace, singularity)."""
+    bad = kin.workspace_violations(phi, geom)
+    if bad:
+        return 'outside the workspace: ' + '; '.join(bad)
+    cond = kin.singularity_measure(phi, geom)
+    limit = (geom or default_robot().geometry).singular_cond
+    if not cond <= limit:
+        return f'too close to a singularity: cond(J_A) = {cond:.2f} > {limit}'
+    return ''
+
+
+class CommanderNode(Node):
+    """Validates every set point before anything moves; publishes one segment per set point."""
+
+    def __init__(self):
+        super().__init__('spm_commander')
+        defaults = node_parameters('spm_commander')
+        for name, text in (('profile', f'one of {PROFILES}'),
+                           ('duration', 'smooth profile duration [s], 0 = from the limits'),
+                           ('start_time', 'sim time of the next set point [s], < 0 = on receipt'),
+                           ('publish_rate_hz', 'segment publication rate [Hz]'),
+                           ('speed_fraction', 'fraction of the nominal motor speed'),
+                           ('thrust_fraction', 'fraction of the thrust headroom')):
+            self.declare_parameter(name, defaults[name], ParameterDescriptor(description=text))
+        self.robot = default_robot()
+        self.model = default_model()
+        self.goal_phi = np.zeros(3)          # last accepted goal (the robot's target)
+        self.current_phi = None              # latest measured orientation, if published
+        self.pending: Segment | None = None
+        self.seq = 0
+        self._pub_ref = self.create_publisher(Float64MultiArray, 'reference', REFERENCE_QOS)
+        self._pub_status = self.create_publisher(String, 'commander_status', STATUS_QOS)
+        self.create_subscription(Vector3, 'setpoint', self.on_setpoint, RELIABLE_QOS)
+        self.create_subscription(Float64MultiArray, 'joint_setpoint', self.on_joint_setpoint,
+                                 RELIABLE_QOS)
+        self.create_subscription(Vector3, 'orientation', self.on_orientation, RELIABLE_QOS)
+        rate = float(self.get_parameter('publish_rate_hz').value)
+        self.create_timer(1.0 / max(rate, 1e-3), self.on_publish_tick)
+        self.get_logger().info(
+            f"profile {self.get_parameter('profile').value}, fields of 'reference': "
+            f"{','.join(FIELDS)}")
+
+    # ------------------------------------------------------------------ callbacks
+    def on_orientation(self, msg: Vector3) -> None:
+        try:
+            self.current_phi = vector3_array(msg)
+        except MessageError:
+            pass
+
+    def on_setpoint(self, msg: Vector3) -> None:
+        try:
+            phi = vector3_array(msg)
+        except MessageError as exc:
+            self._refuse('setpoint', str(exc))
+            return
+        reason = validate_task_goal(phi)
+        if reason:
+            self._refuse('setpoint', f'phi = {phi.tolist()} rad {reason}')
+            return
+        self._accept(phi, phi, 'task')
+
+    def on_joint_setpoint(self, msg: Float64MultiArray) -> None:
+        try:
+            a = float_array(msg, 3)
+            phi = kin.dpk(a, hint=self.goal_phi)
+        except (MessageError, ValueError) as exc:
+            self._refuse('joint_setpoint', str(exc))
+            return
+        reason = validate_task_goal(phi)
+        if reason:
+            self._refuse('joint_setpoint', f'a = {a.tolist()} m {reason}')
+            return
+        self._accept(a, phi, 'joint')
+
+    def on_publish_tick(self) -> None:
+        if self.pending is None:
+            return
+        self._pub_ref.publish(array_msg(self.pending.to_array(),
+                                        [(','.join(FIELDS), len(FIELDS))]))
+        self.pending = None
+
+    # ------------------------------------------------------------------ helpers
+    def _refuse(self, topic: str, reason: str) -> None:
+        text = f'{topic} refused, keeping the last good reference: {reason}'
+        self.get_logger().warning(text, throttle_duration_sec=0.5)
+        self._pub_status.publish(String(data=text))
+
+    def _duration(self, phi_goal: np.ndarray, profile: str) -> float:
+        given = float(self.get_parameter('duration').value)
+        if profile == 'step':
+            return 0.0
+        if given > 0.0:
+            return given
+        start = self.current_phi if self.current_phi is not None else self.goal_phi
+        dist = np.abs(kin.ipk(phi_goal) - kin.ipk(start))
+        mot = self.robot.motors
+        v_max = mot.nominal_speed * float(self.get_parameter('speed_fraction').value)
+        # acceleration within the thrust headroom, for the heaviest effective axis
+        ja = kin.analytic_jacobian(start)
+        m_joint = np.linalg.inv(ja).T @ self.model.mass_matrix(start) @ np.linalg.inv(ja)
+        fg = np.abs(self.model.gravity_forces(start)).max()
+        fraction = float(self.get_parameter('thrust_fraction').value)
+        headroom = max(mot.force_limit - fg, 1.0) * fraction
+        a_max = headroom / np.diag(m_joint).max()
+        return max(minimum_duration(d, v_max, a_max, profile) for d in dist)
+
+    def _accept(self, goal, phi_goal, space: str) -> None:
+        profile = self.get_parameter('profile').value
+        if profile not in PROFILES:
+            self._refuse('setpoint', f'profile parameter {profile!r} is not one of {PROFILES}')
+            return
+        t0 = float(self.get_parameter('start_time').value)
+        self.seq += 1
+        seg = Segment(t0=t0 if math.isfinite(t0) else -1.0,
+                      duration=self._duration(phi_goal, profile),
+                      start=goal, goal=goal, space=space, profile=profile, seq=self.seq)
+        self.pending = seg                    # the newest valid set point wins
+        self.goal_phi = phi_goal
+        if t0 >= 0.0:
+            self.set_parameters([Parameter('start_time', value=-1.0)])
+        text = (f'{space} set point seq={self.seq} accepted: {np.round(goal, 6).tolist()} '
+                f'({profile}, {seg.duration:.3f} s, t0={seg.t0})')
+        self.get_logger().info(text, throttle_duration_sec=0.5)
+        self._pub_status.publish(String(data=text))
+
+
+def main(args=None) -> None:
+    """Entry point of ``ros2 run spm_control commander``."""
+    run_node(CommanderNode, args)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,110 @@
+"""spm_recorder: writes the graph's topics to a rosbag2 bag (MCAP), for machines without ros2 bag.
+
+The bag is what ``ros2 bag record -s mcap`` makes: a directory with ``metadata.yaml`` and one
+``.mcap`` file, CDR-serialised messages with their type definitions.  Messages are taken raw
+(never deserialised) and the subscription QoS follows the publishers' (reliable only when
+every publisher is, as rosbag2 adapts), so nothing is lost that the publishers deliver.
+"""
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from spm_control.nodes.common import run_node
+
+DEFAULT_TOPICS = ['joint_states', 'force_command', 'controller_state', 'reference', 'setpoint',
+                  'joint_setpoint', 'orientation', 'commander_status', 'controller_status',
+                  'plant_status', 'kinematics_status', '/clock']
+
+
+def message_class(type_name: str):
+    """Import the Python class of a ROS type name such as 'sensor_msgs/msg/JointState'."""
+    pkg, kind, name = type_name.split('/')
+    module = __import__(f'{pkg}.{kind}', fromlist=[name])
+    return getattr(module, name)
+
+
+def adapted_qos(infos) -> QoSProfile:
+    """Subscription QoS compatible with every publisher (rosbag2's adaptation)."""
+    reliable = bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+                                   for i in infos)
+    latched = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                                  for i in infos)
+    return QoSProfile(
+        depth=1000, history=HistoryPolicy.KEEP_LAST,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+class RecorderNode(Node):
+    """Subscribes to the topics as their publishers appear and writes them raw to MCAP."""
+
+    def __init__(self):
+        super().__init__('spm_recorder')
+        self.declare_parameter('output', f'spm_bag_{time.strftime("%Y%m%d_%H%M%S")}')
+        self.declare_parameter('topics', DEFAULT_TOPICS)
+        self.declare_parameter('stats_file', '')
+        self.out = Path(self.get_parameter('output').value)
+        if self.out.exists():
+            raise FileExistsError(f'bag directory {self.out} exists already')
+        self.typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.writer = Writer(self.out, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self.wanted = {self.resolve_topic_name(t): t for t in self.get_parameter('topics').value}
+        self.connections = {}
+        self.counts: dict[str, int] = {}
+        self._subs = []
+        self.create_timer(0.1, self.discover)
+        self.discover()
+        self.get_logger().info(f'recording {sorted(self.wanted)} to {self.out}')
+
+    def discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic not in self.wanted or topic in self.connections or not types:
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue
+            type_name = types[0]
+            conn = self.writer.add_connection(topic, type_name, typestore=self.typestore)
+            self.connections[topic] = conn
+            self.counts[topic] = 0
+            qos = adapted_qos(infos)
+
+            def callback(data, topic=topic, conn=conn):
+                self.writer.write(conn, time.time_ns(), data)
+                self.counts[topic] += 1
+
+            self._subs.append(self.create_subscription(message_class(type_name), topic,
+                                                       callback, qos, raw=True))
+            self.get_logger().info(f'recording {topic} [{type_name}], '
+                                   f'{qos.reliability.name.lower()}')
+
+    def destroy_node(self):
+        """Close the bag (writes metadata.yaml) and report the counts."""
+        try:
+            self.writer.close()
+        finally:
+            self.get_logger().info(f'bag {self.out} closed: {json.dumps(self.counts)}')
+            stats = self.get_parameter('stats_file').value
+            if stats:
+                tmp = f'{stats}.tmp{os.getpid()}'
+                Path(tmp).write_text(json.dumps(self.counts))
+                os.replace(tmp, stats)
+        return super().destroy_node()
+
+
+def main(args=None) -> None:
+    """Entry point of ``ros2 run spm_control record``."""
+    run_node(RecorderNode, args)
+
+
+if __name__ == '__main__':
+    main()
