@@ -41,7 +41,7 @@ class BagSignals:
         return default
 
     def phi_d(self) -> np.ndarray:
-        """The final set point [rad] (controller_state phi_d at the end)."""
+        """Return the final set point [rad] (controller_state phi_d at the end)."""
         return np.array([self.state[f'phi_d_{i}'][-1] for i in (1, 2, 3)])
 
     def metrics(self, step_time: float | None = None) -> dict:

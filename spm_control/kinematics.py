@@ -280,6 +280,10 @@ def workspace_violations(phi, geom: Geometry | None = None) -> list[str]:
     """Every limit (strokes, prismatic strokes, joint mobility, assembly mode) phi violates."""
     g = _geom(geom)
     phi = as_vector3(phi, 'phi')
+    out = [f'phi_{n} = {v:.6g} rad outside [-{lim:.4f}, {lim:.4f}] (principal Cardan range)'
+           for n, v, lim in zip('xyz', phi, (math.pi, math.pi / 2, math.pi)) if abs(v) > lim]
+    if out:
+        return out
     rot = base_rotation(phi, g)
     return stroke_violations(strokes_from_rotation(rot, g), g) + rotation_violations(rot, g)
 

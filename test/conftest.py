@@ -31,9 +31,11 @@ class NodeProcess:
         self.exe = exe
         self.log_path = (log_dir or Path('/tmp')) / f'{exe}-{os.getpid()}-{time.time_ns()}.log'
         self._log = open(self.log_path, 'wb')
+        env = dict(env or os.environ)
+        env.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')   # logs reach the file at once
+        env.setdefault('PYTHONUNBUFFERED', '1')
         self.proc = subprocess.Popen([str(path), *args], stdout=self._log,
-                                     stderr=subprocess.STDOUT, env=env or os.environ.copy(),
-                                     start_new_session=True)
+                                     stderr=subprocess.STDOUT, env=env, start_new_session=True)
 
     def alive(self) -> bool:
         """True while the process runs."""

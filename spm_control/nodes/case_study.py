@@ -126,10 +126,10 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
                    'the controller to accept the reference')
         # the loop starts once controller, kinematics and recorder listen to joint_states
         graph.start('plant', '--params-file', params, '-p', f'mode:={mode}',
-                    '-p', 'start_after_subscribers:=3')
+                    '-p', 'start_after_subscribers:=3', '-p', f'stop_time:={duration}')
         t_wall = time.monotonic()
         last_print = 0.0
-        while clock['t'] < duration:
+        while clock['t'] < duration - 1e-9:
             spin_until(lambda: True, 1.0, 'progress')
             if time.monotonic() - t_wall > 120.0 + 20.0 * duration:
                 raise TimeoutError(f'sim time stuck at {clock["t"]:.3f} s')

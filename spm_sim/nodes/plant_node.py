@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 
 import numpy as np
@@ -61,7 +62,11 @@ class PlantNode(Node):
         self.command_wall = -math.inf
         self.timed_out = True
         self.stats = {'steps': 0, 'fresh_steps': 0, 'commands': 0, 'refused': 0,
-                      'timeouts': 0, 'resends': 0, 'latency_ms': []}
+                      'timeouts': 0, 'resends': 0, 'published': 0, 'stale': 0,
+                      'latency_ms': []}
+        self._state_stamp_ns = -1
+        self._stopped = False
+        self._stats_file = p['stats_file']
         self._fresh = False
         self._problems = ReasonThrottle(self.get_logger())
         self._last_clock = -math.inf
@@ -125,6 +130,9 @@ class PlantNode(Node):
                                       0.0, 0.01),
             'encoder_noise': dec('encoder_noise', 0.0, 'encoder noise std [m]', 0.0, 0.01),
             'seed': dec('seed', 0, 'encoder noise seed'),
+            'stats_file': dec('stats_file', '', 'write the final counters (JSON) here at exit'),
+            'stop_time': dec('stop_time', 0.0, 'stop stepping at this sim time [s]; 0 = never',
+                             0.0, 1e9),
             'start_after_subscribers': dec(
                 'start_after_subscribers', 0,
                 'lockstep: publish the first state only once joint_states has this many '
@@ -144,6 +152,10 @@ class PlantNode(Node):
             self._problems.warn(problem_kind(exc),
                                 f'force_command refused, keeping the last good one: {exc}')
             return
+        stamp = command_stamp(msg)
+        if self.mode == 'lockstep' and stamp is not None and stamp != self._state_stamp_ns:
+            self.stats['stale'] += 1           # answers an older or a re-sent state: no step
+            return
         self.command = cmd
         self.command_wall = time.monotonic()
         self.stats['commands'] += 1
@@ -151,14 +163,14 @@ class PlantNode(Node):
         if self.timed_out:
             self.timed_out = False
             self.get_logger().info('force_command received: thrust on')
-        stamp = command_stamp(msg)
         if stamp is not None and self.mode == 'realtime':
             lat = (self.plant.time - stamp * 1e-9) * 1e3
             if 0.0 <= lat < 1e4 and len(self.stats['latency_ms']) < 200000:
                 self.stats['latency_ms'].append(lat)
         if self.mode == 'lockstep':
             self._advance(1)
-            self.publish_state()
+            if not self._stopped:
+                self.publish_state()
 
     def on_tick(self) -> None:
         target = int((time.monotonic() - self._wall0) / self.dt) + self._steps_at_wall0
@@ -170,9 +182,12 @@ class PlantNode(Node):
             n = 1
         self._check_timeout()
         self._advance(n)
-        self.publish_state()
+        if not self._stopped:
+            self.publish_state()
 
     def on_resend(self) -> None:
+        if self._stopped:
+            return
         if self._gate or \
                 time.monotonic() - self.command_wall > self.get_parameter('lockstep_resend').value:
             self.stats['resends'] += 1
@@ -186,6 +201,7 @@ class PlantNode(Node):
             return response
         self.command = np.zeros(3)
         self._last_clock = -math.inf
+        self._stopped = False
         if self.mode == 'realtime':
             self._wall0 = time.monotonic()
             self._steps_at_wall0 = self.stats['steps']
@@ -204,7 +220,13 @@ class PlantNode(Node):
                                       'zero thrust until commands return')
 
     def _advance(self, n: int) -> None:
+        stop = self.get_parameter('stop_time').value
         for _ in range(n):
+            if stop > 0.0 and self.plant.time >= stop - 1e-9:
+                if not self._stopped:
+                    self._stopped = True
+                    self.get_logger().info(f'stop_time {stop} s reached: the plant is frozen')
+                return
             self.plant.step(self.command, self.dt)
             self.stats['steps'] += 1
             if self._fresh:
@@ -221,11 +243,13 @@ class PlantNode(Node):
         msg = JointState()
         sec, nsec = seconds_stamp(self.plant.time)
         msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
+        self._state_stamp_ns = sec * 1_000_000_000 + nsec
         msg.name = list(JOINT_NAMES)
         msg.position = a.tolist()
         msg.velocity = v.tolist()
         msg.effort = self.plant.applied_force.tolist()
         self._pub_state.publish(msg)
+        self.stats['published'] += 1
         if self._pub_clock is not None and (
                 self.plant.time - self._last_clock >= self._clock_period - 1e-9
                 or self.plant.time < self._last_clock):
@@ -247,6 +271,15 @@ class PlantNode(Node):
 
     def publish_status(self) -> None:
         self._pub_status.publish(String(data=json.dumps(self.status())))
+
+    def destroy_node(self):
+        """Write the final counters to ``stats_file`` (if set), then destroy the node."""
+        if self._stats_file:
+            tmp = f'{self._stats_file}.tmp'
+            with open(tmp, 'w', encoding='utf-8') as f:
+                json.dump(self.status(), f)
+            os.replace(tmp, self._stats_file)
+        return super().destroy_node()
 
 
 def main(args=None) -> None:

@@ -1,0 +1,45 @@
+"""Start the spm_control graph: plant, kinematics, controller, commander.
+
+    ros2 launch spm_control spm.launch.py controller:=C2 mode:=lockstep use_sim_time:=false
+
+All nodes read config/spm.yaml; the arguments override what they name.  The plant is the
+clock source, so it never uses sim time itself.
+"""
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration, PythonExpression
+from launch_ros.actions import Node
+
+
+def generate_launch_description():
+    """Build the LaunchDescription of the four nodes (and the recorder with record:=true)."""
+    params = os.path.join(get_package_share_directory('spm_control'), 'config', 'spm.yaml')
+    controller = LaunchConfiguration('controller')
+    mode = LaunchConfiguration('mode')
+    use_sim_time = LaunchConfiguration('use_sim_time')
+    lockstep = PythonExpression(["'", mode, "' == 'lockstep'"])
+    return LaunchDescription([
+        DeclareLaunchArgument('controller', default_value='C1', description='C1 | C2 | C3'),
+        DeclareLaunchArgument('mode', default_value='realtime', description='realtime | lockstep'),
+        DeclareLaunchArgument('use_sim_time', default_value='false',
+                              description='controller, commander, kinematics on /clock'),
+        DeclareLaunchArgument('record', default_value='false',
+                              description='also start spm_recorder (rosbag2 MCAP)'),
+        DeclareLaunchArgument('bag', default_value='spm_bag', description='bag directory'),
+        Node(package='spm_control', executable='plant', name='spm_plant',
+             parameters=[params, {'mode': mode}], output='screen'),
+        Node(package='spm_control', executable='kinematics', name='spm_kinematics',
+             parameters=[params, {'use_sim_time': use_sim_time}], output='screen'),
+        Node(package='spm_control', executable='controller', name='spm_controller',
+             parameters=[params, {'controller': controller, 'use_sim_time': use_sim_time,
+                                  'feedback_reliable': lockstep}], output='screen'),
+        Node(package='spm_control', executable='commander', name='spm_commander',
+             parameters=[params, {'use_sim_time': use_sim_time}], output='screen'),
+        Node(package='spm_control', executable='record', name='spm_recorder',
+             parameters=[{'output': LaunchConfiguration('bag')}], output='screen',
+             condition=IfCondition(LaunchConfiguration('record'))),
+    ])

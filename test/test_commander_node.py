@@ -1,0 +1,108 @@
+"""spm_commander over DDS: every refusal, the reference it publishes, a burst of set points."""
+import math
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+from geometry_msgs.msg import Vector3  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from std_msgs.msg import Float64MultiArray, String  # noqa: E402
+
+from spm_control import kinematics as kin  # noqa: E402
+from spm_control.trajectory import Segment  # noqa: E402
+
+RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+@pytest.fixture
+def commander(start_node, ros_node):
+    proc = start_node('commander', ['--ros-args', '-p', 'profile:=quintic'])
+    io = {'ref': [], 'status': []}
+    ros_node.create_subscription(Float64MultiArray, 'reference', io['ref'].append, LATCHED)
+    ros_node.create_subscription(String, 'commander_status',
+                                 lambda m: io['status'].append(m.data), LATCHED)
+    io['sp'] = ros_node.create_publisher(Vector3, 'setpoint', RELIABLE)
+    io['jsp'] = ros_node.create_publisher(Float64MultiArray, 'joint_setpoint', RELIABLE)
+    assert ros_node.spin_until(lambda: io['sp'].get_subscription_count() > 0
+                               and io['jsp'].get_subscription_count() > 0, 20.0), proc.log()
+    io['proc'] = proc
+    return io
+
+
+def _send(ros_node, io, pub, msg, n_status=None):
+    n = len(io['status']) if n_status is None else n_status
+    io[pub].publish(msg)
+    assert ros_node.spin_until(lambda: len(io['status']) > n, 5.0), io['proc'].log()
+    return io['status'][-1]
+
+
+def test_valid_set_point_gives_a_smooth_segment(commander, ros_node):
+    phi = np.radians([-15.0, -15.0, -15.0])
+    status = _send(ros_node, commander, 'sp', Vector3(x=phi[0], y=phi[1], z=phi[2]))
+    assert 'accepted' in status
+    assert ros_node.spin_until(lambda: len(commander['ref']) > 0, 5.0)
+    seg = Segment.from_array(commander['ref'][-1].data)
+    np.testing.assert_allclose(seg.goal, phi)
+    assert seg.profile == 'quintic' and seg.space == 'task' and seg.duration > 0.05
+    assert seg.t0 < 0                                       # "start on receipt"
+
+
+@pytest.mark.parametrize('vec, reason', [
+    ((math.nan, 0.0, 0.0), 'non-finite vector'),
+    ((math.inf, 0.0, 0.0), 'non-finite vector'),
+    ((1e6, 0.0, 0.0), 'phi_x = 1e+06 rad outside [-3.1416, 3.1416]'),
+    ((math.radians(50), math.radians(50), 0.0), 'stroke a2 = 663.08 mm outside'),
+    ((math.radians(-37.9), math.radians(-29.1), math.radians(-27.9)),
+     'too close to a singularity: cond(J_A) = 8.73 > 8.0'),
+])
+def test_bad_set_points_refused_with_reason(commander, ros_node, vec, reason):
+    good = np.radians([5.0, 0.0, 0.0])
+    _send(ros_node, commander, 'sp', Vector3(x=good[0], y=good[1], z=good[2]))
+    ros_node.spin_until(lambda: len(commander['ref']) > 0, 5.0)
+    time.sleep(0.1)
+    ros_node.spin_until(lambda: False, 0.1)
+    n_ref = len(commander['ref'])
+    status = _send(ros_node, commander, 'sp', Vector3(x=vec[0], y=vec[1], z=vec[2]))
+    assert 'refused' in status and reason in status, status
+    ros_node.spin_until(lambda: False, 0.2)
+    assert len(commander['ref']) == n_ref                   # the last good reference stays
+    np.testing.assert_allclose(Segment.from_array(commander['ref'][-1].data).goal, good)
+
+
+@pytest.mark.parametrize('data, reason', [
+    ([0.5, 0.5], 'expected 3 values, got 2'),
+    ([0.5, math.nan, 0.5], 'non-finite values'),
+    ([0.2, 0.49, 0.49], 'stroke a1 = 200.00 mm outside'),
+])
+def test_bad_joint_set_points_refused(commander, ros_node, data, reason):
+    status = _send(ros_node, commander, 'jsp', Float64MultiArray(data=data))
+    assert 'joint_setpoint refused' in status and reason in status, status
+
+
+def test_joint_set_point_accepted(commander, ros_node):
+    a = kin.ipk(np.radians([15.0, 0.0, 0.0]))
+    status = _send(ros_node, commander, 'jsp', Float64MultiArray(data=a.tolist()))
+    assert 'joint set point' in status and 'accepted' in status
+    assert ros_node.spin_until(lambda: len(commander['ref']) > 0, 5.0)
+    seg = Segment.from_array(commander['ref'][-1].data)
+    assert seg.space == 'joint'
+    np.testing.assert_allclose(seg.goal, a)
+
+
+def test_burst_of_set_points_last_valid_wins(commander, ros_node):
+    n = 2000
+    for k in range(n):
+        x = math.radians(10.0 * k / n)
+        commander['sp'].publish(Vector3(x=x, y=0.0, z=0.0))
+    commander['sp'].publish(Vector3(x=math.nan, y=0.0, z=0.0))   # the very last is invalid
+    last_valid = math.radians(10.0 * (n - 1) / n)
+    assert ros_node.spin_until(
+        lambda: commander['ref']
+        and abs(Segment.from_array(commander['ref'][-1].data).goal[0] - last_valid) < 1e-12,
+        20.0), commander['proc'].log()[-500:]
+    assert len(commander['ref']) < n / 10                  # coalesced, not one per set point
+    assert commander['proc'].alive()

@@ -1,0 +1,101 @@
+"""The whole graph as separate processes: set point by topic, recording, lockstep determinism."""
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+from geometry_msgs.msg import Vector3  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+from conftest import EXE_DIR  # noqa: E402
+from spm_control import bagplot  # noqa: E402
+from spm_control import kinematics as kin  # noqa: E402
+
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def test_set_point_by_topic_is_reached_and_recorded(start_node, ros_node, tmp_path):
+    bag = tmp_path / 'bag'
+    rec = start_node('record', ['--ros-args', '-p', f'output:={bag}'])
+    start_node('controller', ['--ros-args', '-p', 'controller:=C2'])
+    start_node('commander', [])
+    plant = start_node('plant', [])
+    states = []
+    ros_node.create_subscription(JointState, 'joint_states', states.append, BEST_EFFORT)
+    pub = ros_node.create_publisher(Vector3, 'setpoint', RELIABLE)
+    assert ros_node.spin_until(lambda: pub.get_subscription_count() >= 2 and len(states) > 100,
+                               30.0), plant.log()
+    ros_node.spin_until(lambda: False, 1.0)                # the recorder finds 'setpoint'
+    phi = np.radians([15.0, 0.0, 0.0])
+    pub.publish(Vector3(x=phi[0], y=phi[1], z=phi[2]))
+    goal = kin.ipk(phi)
+    reached = ros_node.spin_until(
+        lambda: np.abs(np.array(states[-1].position) - goal).max() < 5e-4, 30.0)
+    assert reached, f'a = {states[-1].position}, goal {goal}'
+    assert rec.stop() == 0
+    sig = bagplot.read_bag(bag)
+    assert sig.counts['/setpoint'] == 1 and sig.counts['/joint_states'] > 500
+    assert np.abs(sig.a[-1] - goal).max() < 1e-3
+    assert np.abs(sig.phi[-1] - phi).max() < math.radians(0.3)      # 0.5 mm ~ 0.14 deg
+
+
+def test_recorder_loses_no_message_at_the_plant_rate(start_node, ros_node, tmp_path):
+    bag, stats = tmp_path / 'bag', tmp_path / 'plant.json'
+    rec = start_node('record', ['--ros-args', '-p', f'output:={bag}'])
+    start_node('controller', ['--ros-args', '-p', 'feedback_reliable:=true',
+                              '-p', 'watchdog_timeout:=1.0'])
+    plant = start_node('plant', ['--ros-args', '-p', 'mode:=lockstep',
+                                 '-p', 'start_after_subscribers:=2',
+                                 '-p', f'stats_file:={stats}'])
+    clock = {'t': 0.0}
+    ros_node.create_subscription(JointState, 'joint_states', lambda m: clock.__setitem__(
+        't', m.header.stamp.sec + m.header.stamp.nanosec * 1e-9), BEST_EFFORT)
+    assert ros_node.spin_until(lambda: clock['t'] > 1.5, 60.0), plant.log()
+    assert plant.stop() == 0
+    assert rec.stop() == 0
+    published = json.loads(stats.read_text())['published']
+    sig = bagplot.read_bag(bag)
+    assert published > 1500
+    assert sig.counts['/joint_states'] == published, (sig.counts, published)
+
+
+def _case_study(out):
+    res = subprocess.run([str(EXE_DIR / 'case_study'), '--case', 'B', '--controller', 'C3',
+                          '--duration', '1.0', '--out', str(out)], capture_output=True,
+                         text=True, timeout=300)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    m = json.loads((out / 'caseB_C3' / 'metrics.json').read_text())
+    for key in ('wall_time', 'wall_per_sim_s', 'bag_counts', 'recorder_counts'):
+        m.pop(key, None)
+    return m
+
+
+@pytest.mark.skipif(not (EXE_DIR / 'case_study').exists(), reason='not built')
+def test_lockstep_case_study_is_deterministic(tmp_path):
+    first = _case_study(tmp_path / 'one')
+    second = _case_study(tmp_path / 'two')
+    assert first == second
+    assert first['samples'] == 1001                  # t = 0, 1 ms, ..., 1.000 s
+    for png in ('task_trajectory.png', 'joint_errors.png', 'thrusts.png'):
+        assert (tmp_path / 'one' / 'caseB_C3' / png).stat().st_size > 10000
+
+
+def test_plot_tool_on_a_bag(tmp_path):
+    """The plot executable draws the same figures from any bag given on the command line."""
+    out = tmp_path / 'cs'
+    _case_study(out)
+    res = subprocess.run([sys.executable, '-m', 'spm_control.bagplot',
+                          str(out / 'caseB_C3' / 'bag'), '--out', str(tmp_path / 'plots'),
+                          '--labels', 'C3'], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert '| C3 |' in res.stdout
+    assert (tmp_path / 'plots' / 'C3' / 'thrusts.png').exists()
+    m = json.loads((tmp_path / 'plots' / 'metrics.json').read_text())['C3']
+    ref = json.loads((out / 'caseB_C3' / 'metrics.json').read_text())
+    assert m['settling_time'] == ref['settling_time']

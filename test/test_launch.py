@@ -1,0 +1,78 @@
+"""launch/spm.launch.py builds its LaunchDescription (real launch_ros, or recording stand-ins)."""
+import importlib.util
+import re
+import sys
+import types
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+LAUNCH = ROOT / 'launch' / 'spm.launch.py'
+
+
+class _Recorder:
+    def __init__(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
+
+
+def _stub_modules():
+    mods = {}
+    for name in ('launch', 'launch.actions', 'launch.conditions', 'launch.substitutions',
+                 'launch_ros', 'launch_ros.actions', 'ament_index_python',
+                 'ament_index_python.packages'):
+        mods[name] = types.ModuleType(name)
+    mods['launch'].LaunchDescription = lambda entities: list(entities)
+    mods['launch.actions'].DeclareLaunchArgument = type('DeclareLaunchArgument', (_Recorder,), {})
+    mods['launch.conditions'].IfCondition = type('IfCondition', (_Recorder,), {})
+    mods['launch.substitutions'].LaunchConfiguration = type('LaunchConfiguration', (_Recorder,),
+                                                            {})
+    mods['launch.substitutions'].PythonExpression = type('PythonExpression', (_Recorder,), {})
+    mods['launch_ros.actions'].Node = type('Node', (_Recorder,), {})
+    mods['ament_index_python.packages'].get_package_share_directory = \
+        lambda pkg: str(ROOT / 'install' / pkg / 'share' / pkg)
+    return mods
+
+
+def _load(monkeypatch):
+    real = importlib.util.find_spec('launch_ros') is not None
+    if not real:
+        for name, mod in _stub_modules().items():
+            monkeypatch.setitem(sys.modules, name, mod)
+    spec = importlib.util.spec_from_file_location('spm_launch', LAUNCH)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module, real
+
+
+def test_launch_file_builds_description(monkeypatch):
+    module, real = _load(monkeypatch)
+    desc = module.generate_launch_description()
+    if real:
+        assert len(desc.entities) >= 9
+        return
+    args = {e.args[0]: e.kwargs['default_value'] for e in desc
+            if type(e).__name__ == 'DeclareLaunchArgument'}
+    assert args == {'controller': 'C1', 'mode': 'realtime', 'use_sim_time': 'false',
+                    'record': 'false', 'bag': 'spm_bag'}
+    nodes = {e.kwargs['executable']: e.kwargs for e in desc if type(e).__name__ == 'Node'}
+    assert set(nodes) == {'plant', 'kinematics', 'controller', 'commander', 'record'}
+    assert nodes['controller']['name'] == 'spm_controller'
+    params_file = nodes['plant']['parameters'][0]
+    assert params_file.endswith('share/spm_control/config/spm.yaml')
+
+
+def test_every_launched_executable_is_installed_by_setup_py():
+    setup = (ROOT / 'setup.py').read_text()
+    launched = set(re.findall(r"executable='(\w+)'", LAUNCH.read_text()))
+    for exe in launched:
+        assert f"'{exe} = " in setup, exe
+    assert "glob('launch/*.launch.py')" in setup
+
+
+@pytest.mark.skipif(not (ROOT / 'install').exists(), reason='not built')
+def test_config_and_launch_are_installed():
+    share = ROOT / 'install' / 'spm_control' / 'share' / 'spm_control'
+    assert (share / 'config' / 'spm.yaml').exists() and (share / 'config' / 'robot.yaml').exists()
+    assert (share / 'launch' / 'spm.launch.py').exists()
+    assert (share / 'package.xml').exists()
