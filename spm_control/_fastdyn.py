@@ -113,27 +113,30 @@ def evaluate(phi, v, prm):
     grav_t = np.zeros(3)
     c = np.zeros(3)
     for i in range(3):
-        jsr, j1r, j2r = js[i].real, j1[i].real, j2[i].real
+        jsr = np.ascontiguousarray(js[i].real)
+        j1r = np.ascontiguousarray(j1[i].real)
+        j2r = np.ascontiguousarray(j2[i].real)
         mass += ms * jsr.T @ jsr + m1 * j1r.T @ j1r + m2 * j2r.T @ j2r
         grav_t -= ms * jsr.T @ grav + m1 * j1r.T @ grav + m2 * j2r.T @ grav
-        c += ms * jsr.T @ ((js[i].imag / _H) @ v) + m1 * j1r.T @ ((j1[i].imag / _H) @ v) \
-            + m2 * j2r.T @ ((j2[i].imag / _H) @ v)
-    jthr = jth.real
+        c += ms * jsr.T @ (np.ascontiguousarray(js[i].imag / _H) @ v) \
+            + m1 * j1r.T @ (np.ascontiguousarray(j1[i].imag / _H) @ v) \
+            + m2 * j2r.T @ (np.ascontiguousarray(j2[i].imag / _H) @ v)
+    jthr = np.ascontiguousarray(jth.real)
     mass += il * jthr.T @ jthr
-    c += il * jthr.T @ ((jth.imag / _H) @ v)
-    rotr, jwr = rot.real, jw.real
+    c += il * jthr.T @ (np.ascontiguousarray(jth.imag / _H) @ v)
+    rotr, jwr = np.ascontiguousarray(rot.real), np.ascontiguousarray(jw.real)
     iw = rotr @ io @ rotr.T
     mass += jwr.T @ iw @ jwr
     om = jwr @ v
     iom = iw @ om
     cx0, cx1, cx2 = _cross(om[0], om[1], om[2], iom[0], iom[1], iom[2])
-    wdot = iw @ ((jw.imag / _H) @ v)
+    wdot = iw @ (np.ascontiguousarray(jw.imag / _H) @ v)
     wdot[0] += cx0
     wdot[1] += cx1
     wdot[2] += cx2
     c += jwr.T @ wdot
-    grav_t -= mp * jp.real.T @ grav
-    return mass, c, grav_t, ja.real
+    grav_t -= mp * np.ascontiguousarray(jp.real).T @ grav
+    return mass, c, grav_t, np.ascontiguousarray(ja.real)
 
 
 @njit(cache=True)
@@ -264,3 +267,43 @@ def strokes_and_rates(phi, v, lim):
         a[i] = val.real
         adot[i] = val.imag / h
     return a, adot
+
+
+@njit(cache=True)
+def dpk_track(a, phi0, lim, max_iter, tol):
+    """Warm-started Newton on eq. (3): (phi, converged, feasible) for strokes a [m].
+
+    J_A by complex step of eq. (3); ``feasible``: inside the passive-joint stops and in the
+    assembly mode of home (det J_A > 0, as d^3 det Q > 0 at home).
+    """
+    phi = phi0.copy()
+    ja = np.empty((3, 3))
+    converged = False
+    for _ in range(max_iter):
+        res = np.empty(3)
+        for k in range(3):
+            e = np.zeros(3)
+            e[k] = 1.0
+            val, jac = strokes_and_rates(phi, e, lim)
+            res = val - a
+            ja[:, k] = jac
+        if np.abs(res).max() < tol:
+            converged = True
+            break
+        det = (ja[0, 0] * (ja[1, 1] * ja[2, 2] - ja[1, 2] * ja[2, 1])
+               - ja[0, 1] * (ja[1, 0] * ja[2, 2] - ja[1, 2] * ja[2, 0])
+               + ja[0, 2] * (ja[1, 0] * ja[2, 1] - ja[1, 1] * ja[2, 0]))
+        if not np.isfinite(det) or abs(det) < 1e-12:
+            return phi, False, False
+        step = np.linalg.solve(ja, res)
+        phi = phi - step
+        if not np.all(np.isfinite(phi)):
+            return phi, False, False
+    if not converged:
+        return phi, False, False
+    det = (ja[0, 0] * (ja[1, 1] * ja[2, 2] - ja[1, 2] * ja[2, 1])
+           - ja[0, 1] * (ja[1, 0] * ja[2, 2] - ja[1, 2] * ja[2, 0])
+           + ja[0, 2] * (ja[1, 0] * ja[2, 1] - ja[1, 1] * ja[2, 0]))
+    margins = limit_values(phi, lim)
+    feasible = det > 0.0 and margins[6:].max() <= 0.0 and abs(phi[1]) < np.pi / 2
+    return phi, True, feasible

@@ -183,7 +183,7 @@ class TaskPidGravity(Controller):
 
     def _pose(self, state):
         self.phi = kin.dpk(state.a, hint=self.phi, geom=self.geom)
-        _, _, grav, ja = self.model.evaluate(self.phi, np.zeros(3))
+        grav, ja = self.model.statics(self.phi)
         jinv_t, cond = damped_inverse_transpose(ja, self.sigma0)
         return self.phi, ja, jinv_t, grav, cond
 

@@ -56,6 +56,7 @@ class RigidBodyModel:
         i_cg = self.q @ np.diag(ms.platform_inertia) @ self.q.T  # about CoG, base axes
         r0 = self.r_p0
         self.i_o = i_cg + ms.platform_mass * (r0 @ r0 * np.eye(3) - np.outer(r0, r0))
+        self._packed = None
 
     # ---------------------------------------------------------------- body kinematics
     def bodies(self, phi):
@@ -178,6 +179,18 @@ class RigidBodyModel:
         omega = jw @ v
         c += jw.T @ (i_w @ (acc['jw'] @ v) + np.cross(omega, i_w @ omega))
         return mass, c, self._gravity_torques(bd), bd['ja']
+
+    def statics(self, phi):
+        """Return (G, J_A) at phi: gravity torques [N m] and J_A [m/rad], compiled if possible."""
+        from . import _fastdyn
+        phi = np.asarray(phi, dtype=float)
+        if _fastdyn.AVAILABLE:
+            if self._packed is None:
+                self._packed = _fastdyn.pack_params(self)
+            _, _, grav, ja = _fastdyn.evaluate(phi, np.zeros(3), self._packed)
+            return grav, ja
+        bd = self.bodies(phi)
+        return self._gravity_torques(bd), bd['ja']
 
     def forward_dynamics(self, phi, phi_dot, thrust) -> np.ndarray:
         """Angular acceleration phi_ddot [rad/s^2] under net actuator thrusts ``thrust`` [N]."""

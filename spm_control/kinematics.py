@@ -422,6 +422,23 @@ def dpk_newton(a, phi0, geom: Geometry | None = None, max_iter: int = 8):
     return phi, bool(np.abs(ipk(phi, g) - a).max() < STROKE_TOL)
 
 
+_LIMITS_CACHE: dict = {}
+
+
+def _compiled_limits(geom: Geometry):
+    """Packed limits for the compiled tracking path, or None without numba."""
+    key = id(geom)
+    if key not in _LIMITS_CACHE:
+        try:
+            from . import _fastdyn
+        except ImportError:                                    # pragma: no cover
+            _LIMITS_CACHE[key] = (geom, None)
+        else:
+            _LIMITS_CACHE[key] = (geom, _fastdyn.pack_limits(geom) if _fastdyn.AVAILABLE
+                                  else None)
+    return _LIMITS_CACHE[key][1]
+
+
 def dpk(a, hint=None, geom: Geometry | None = None, max_step: float = 0.2) -> np.ndarray:
     """Direct position kinematics: the feasible branch nearest ``hint`` (home when None).
 
@@ -435,9 +452,15 @@ def dpk(a, hint=None, geom: Geometry | None = None, max_step: float = 0.2) -> np
     a = check_strokes(a, g)
     if hint is not None:
         hint = as_vector3(hint, 'hint')
-        phi, ok = dpk_newton(a, hint, g)
-        if ok and np.abs(phi - hint).max() <= max_step \
-                and not rotation_violations(base_rotation(phi, g), g):
+        fast = _compiled_limits(g)
+        if fast is not None:
+            from . import _fastdyn
+            phi, ok, feasible = _fastdyn.dpk_track(a, hint, fast, 8, STROKE_TOL)
+            ok = ok and feasible
+        else:
+            phi, ok = dpk_newton(a, hint, g)
+            ok = ok and not rotation_violations(base_rotation(phi, g), g)
+        if ok and np.abs(phi - hint).max() <= max_step:
             return phi
     sols = dpk_solutions(a, g)
     if not sols:

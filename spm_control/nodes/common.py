@@ -44,10 +44,42 @@ def run_node(node_factory, args=None) -> None:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:                      # a callback caught mid-shutdown (Ctrl-C) is not
+        if rclpy.ok():                     # an error; anything else is
+            raise
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+class LatestSample:
+    """The newest message of a topic, taken on demand - no Python callback per message.
+
+    The subscription lives on a helper node that no executor spins: the middleware keeps the
+    newest sample (KEEP_LAST 1) in its own threads and :meth:`take` fetches it.  A node that
+    needs a 1 kHz stream only at 100 Hz then costs 100 Hz, not 1 kHz, of Python.
+    """
+
+    def __init__(self, node, msg_type, topic: str, qos=SENSOR_QOS):
+        self._helper = rclpy.create_node(f'{node.get_name()}_sampler',
+                                         namespace=node.get_namespace(), context=node.context,
+                                         start_parameter_services=False, enable_rosout=False)
+        self._sub = self._helper.create_subscription(msg_type, topic, lambda _m: None, qos)
+
+    def take(self):
+        """Return the newest message received since the last call, or None."""
+        latest = None
+        while True:
+            with self._sub.handle:
+                info = self._sub.handle.take_message(self._sub.msg_type, False)
+            if info is None:
+                return latest
+            latest = info[0]
+
+    def destroy(self) -> None:
+        """Destroy the helper node."""
+        self._helper.destroy_node()
 
 
 def joint_state_arrays(msg, need_velocity: bool = True):

@@ -46,6 +46,9 @@ class ControllerNode(Node):
         self.params = self._declare_parameters()
         self.controller = controller_from_params(self.params)
         self.model = default_model()
+        # load the compiled kinematics/dynamics now, not at the first update (no stall)
+        kin.dpk(kin.ipk(np.zeros(3)), hint=np.zeros(3))
+        self.model.statics(np.zeros(3))
         self.sampler = ReferenceSampler()
         self.sampler.hold(np.zeros(3))
         self.last_stamp = None          # sim time of the last joint_states [s]

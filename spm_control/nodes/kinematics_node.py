@@ -8,7 +8,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
 from spm_control import kinematics as kin
-from spm_control.nodes.common import (RELIABLE_QOS, SENSOR_QOS, STATUS_QOS, MessageError,
+from spm_control.nodes.common import (RELIABLE_QOS, STATUS_QOS, LatestSample, MessageError,
                                       array_msg,
                                       float_array, joint_state_arrays, run_node,
                                       stamp_seconds, vector3_array)
@@ -20,29 +20,33 @@ class KinematicsNode(Node):
     def __init__(self):
         super().__init__('spm_kinematics')
         self.declare_parameter('orientation_rate_hz', 100.0)
-        self._period = 1.0 / max(self.get_parameter('orientation_rate_hz').value, 1e-9)
+        rate = float(self.get_parameter('orientation_rate_hz').value)
         self._phi = None                    # last tracked solution [rad]
-        self._last_pub = -np.inf            # stamp of the last orientation published [s]
+        self._last_stamp = None
         self._pub_orientation = self.create_publisher(Vector3, 'orientation', RELIABLE_QOS)
         self._pub_ipk = self.create_publisher(Float64MultiArray, 'ipk_response', RELIABLE_QOS)
         self._pub_dpk = self.create_publisher(Float64MultiArray, 'dpk_response', RELIABLE_QOS)
         self._pub_status = self.create_publisher(String, 'kinematics_status', STATUS_QOS)
-        self.create_subscription(JointState, 'joint_states', self.on_joint_states, SENSOR_QOS)
+        # joint_states comes at 1 kHz; the newest sample is taken at orientation_rate_hz
+        self._joint_states = LatestSample(self, JointState, 'joint_states')
+        self.create_timer(1.0 / max(rate, 1e-3), self.on_orientation_tick)
         self.create_subscription(Vector3, 'ipk_request', self.on_ipk_request, RELIABLE_QOS)
         self.create_subscription(Float64MultiArray, 'dpk_request', self.on_dpk_request,
                                  RELIABLE_QOS)
-        self.get_logger().info(f'orientation at {1.0 / self._period:.1f} Hz of joint_states time')
+        self.get_logger().info(f'orientation from the newest joint_states at {rate:.1f} Hz')
 
     def _refuse(self, what: str, reason: str) -> None:
         self.get_logger().warning(f'{what} refused: {reason}')
         self._pub_status.publish(String(data=f'{what} refused: {reason}'))
 
-    def on_joint_states(self, msg: JointState) -> None:
-        t = stamp_seconds(msg.header.stamp)
-        if t < self._last_pub:              # time went back (plant reset): start again
-            self._last_pub = -np.inf
-        if t - self._last_pub < self._period - 1e-9:
+    def on_orientation_tick(self) -> None:
+        msg = self._joint_states.take()
+        if msg is None:
             return
+        t = stamp_seconds(msg.header.stamp)
+        if self._last_stamp is not None and t < self._last_stamp:
+            self._phi = None                # time went back (plant reset): track afresh
+        self._last_stamp = t
         try:
             a, _ = joint_state_arrays(msg, need_velocity=False)
             self._phi = kin.dpk(a, hint=self._phi)
@@ -51,9 +55,13 @@ class KinematicsNode(Node):
             self.get_logger().warning(f'no orientation for joint_states: {exc}',
                                       throttle_duration_sec=1.0)
             return
-        self._last_pub = t
         self._pub_orientation.publish(Vector3(x=float(self._phi[0]), y=float(self._phi[1]),
                                               z=float(self._phi[2])))
+
+    def destroy_node(self):
+        """Destroy the joint_states sampler with the node."""
+        self._joint_states.destroy()
+        return super().destroy_node()
 
     def on_ipk_request(self, msg: Vector3) -> None:
         try:
