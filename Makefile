@@ -29,6 +29,7 @@ $(STAMP_B): $(STAMP_V) $(PKG_SRC)
 	$(ENV) $(PY) -m colcon build --symlink-install --base-paths . \
 	  --event-handlers console_direct- 2>&1 | grep -v "local_setup" || true
 	test -x install/spm_control/lib/spm_control/kinematics
+	$(ENV) $(PY) -m spm_control.warmup
 	touch $@
 
 setup: $(STAMP_B)

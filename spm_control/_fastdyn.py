@@ -23,6 +23,62 @@ except ImportError:                                    # pragma: no cover
 _H = 1e-30
 
 
+@njit(cache=True)
+def _mm(a, b):
+    """Small dense product a @ b by loops (numba's @ calls BLAS: slow for 3 x 3)."""
+    n, k = a.shape
+    m = b.shape[1]
+    out = np.zeros((n, m)) + 0.0 * (a[0, 0] * b[0, 0])      # the promoted dtype
+    for i in range(n):
+        for j in range(m):
+            acc = out[i, j]
+            for r in range(k):
+                acc += a[i, r] * b[r, j]
+            out[i, j] = acc
+    return out
+
+
+@njit(cache=True)
+def _mv(a, x):
+    """Small matrix-vector product a @ x by loops."""
+    n, k = a.shape
+    out = np.zeros(n) + 0.0 * (a[0, 0] * x[0])
+    for i in range(n):
+        acc = out[i]
+        for r in range(k):
+            acc += a[i, r] * x[r]
+        out[i] = acc
+    return out
+
+
+@njit(cache=True)
+def _tmv(a, x):
+    """a.T @ x by loops."""
+    k, n = a.shape
+    out = np.zeros(n) + 0.0 * (a[0, 0] * x[0])
+    for i in range(n):
+        acc = out[i]
+        for r in range(k):
+            acc += a[r, i] * x[r]
+        out[i] = acc
+    return out
+
+
+@njit(cache=True)
+def _tmm(a, b):
+    """a.T @ b by loops."""
+    k, n = a.shape
+    m = b.shape[1]
+    out = np.zeros((n, m)) + 0.0 * (a[0, 0] * b[0, 0])      # the promoted dtype
+    for i in range(n):
+        for j in range(m):
+            acc = out[i, j]
+            for r in range(k):
+                acc += a[r, i] * b[r, j]
+            out[i, j] = acc
+    return out
+
+
 def pack_params(model) -> np.ndarray:
     """Flatten a RigidBodyModel into the float64 vector the compiled code reads."""
     return np.concatenate([
@@ -67,8 +123,8 @@ def evaluate(phi, v, prm):
     tm[2, 1] = sa
     tm[2, 2] = ca * cb
     qc = q.astype(np.complex128)
-    rot = qc @ rs @ qc.T
-    jw = qc @ tm
+    rot = _mm(_mm(qc, rs), qc.T.copy())
+    jw = _mm(qc, tm)
     fidx = (1, 2, 0)
     # per leg: p, P (d p / d phi), n, n_j, j_th, and the three CoG Jacobians
     js = np.zeros((3, 3, 3), np.complex128)
@@ -103,7 +159,7 @@ def evaluate(phi, v, prm):
                 j1[i, r, k] = e[r] * pj[i, k] + r1 * nj
                 j2[i, r, k] = pj[r, k] - l2 * nj
             jth[i, k] = th
-    rp = rot @ rp0.astype(np.complex128)
+    rp = _mv(rot, rp0.astype(np.complex128))
     jp = np.empty((3, 3), np.complex128)
     for k in range(3):
         c0, c1, c2 = _cross(jw[0, k], jw[1, k], jw[2, k], rp[0], rp[1], rp[2])
@@ -116,26 +172,26 @@ def evaluate(phi, v, prm):
         jsr = np.ascontiguousarray(js[i].real)
         j1r = np.ascontiguousarray(j1[i].real)
         j2r = np.ascontiguousarray(j2[i].real)
-        mass += ms * jsr.T @ jsr + m1 * j1r.T @ j1r + m2 * j2r.T @ j2r
-        grav_t -= ms * jsr.T @ grav + m1 * j1r.T @ grav + m2 * j2r.T @ grav
-        c += ms * jsr.T @ (np.ascontiguousarray(js[i].imag / _H) @ v) \
-            + m1 * j1r.T @ (np.ascontiguousarray(j1[i].imag / _H) @ v) \
-            + m2 * j2r.T @ (np.ascontiguousarray(j2[i].imag / _H) @ v)
+        mass += ms * _tmm(jsr, jsr) + m1 * _tmm(j1r, j1r) + m2 * _tmm(j2r, j2r)
+        grav_t -= ms * _tmv(jsr, grav) + m1 * _tmv(j1r, grav) + m2 * _tmv(j2r, grav)
+        c += ms * _tmv(jsr, _mv(js[i].imag / _H, v)) \
+            + m1 * _tmv(j1r, _mv(j1[i].imag / _H, v)) \
+            + m2 * _tmv(j2r, _mv(j2[i].imag / _H, v))
     jthr = np.ascontiguousarray(jth.real)
-    mass += il * jthr.T @ jthr
-    c += il * jthr.T @ (np.ascontiguousarray(jth.imag / _H) @ v)
+    mass += il * _tmm(jthr, jthr)
+    c += il * _tmv(jthr, _mv(jth.imag / _H, v))
     rotr, jwr = np.ascontiguousarray(rot.real), np.ascontiguousarray(jw.real)
-    iw = rotr @ io @ rotr.T
-    mass += jwr.T @ iw @ jwr
-    om = jwr @ v
-    iom = iw @ om
+    iw = _mm(_mm(rotr, io), rotr.T.copy())
+    mass += _tmm(jwr, _mm(iw, jwr))
+    om = _mv(jwr, v)
+    iom = _mv(iw, om)
     cx0, cx1, cx2 = _cross(om[0], om[1], om[2], iom[0], iom[1], iom[2])
-    wdot = iw @ (np.ascontiguousarray(jw.imag / _H) @ v)
+    wdot = _mv(iw, _mv(jw.imag / _H, v))
     wdot[0] += cx0
     wdot[1] += cx1
     wdot[2] += cx2
-    c += jwr.T @ wdot
-    grav_t -= mp * np.ascontiguousarray(jp.real).T @ grav
+    c += _tmv(jwr, wdot)
+    grav_t -= mp * _tmv(np.ascontiguousarray(jp.real), grav)
     return mass, c, grav_t, np.ascontiguousarray(ja.real)
 
 
@@ -162,9 +218,9 @@ def _solve3(m, r):
 def acceleration(phi, v, thrust, prm, fric):
     """Return phi_ddot [rad/s^2] under thrust [N], friction fric = (viscous, coulomb, v_eps)."""
     mass, c, grav_t, ja = evaluate(phi, v, prm)
-    adot = ja @ v
+    adot = _mv(ja, v)
     net = thrust - fric[0] * adot - fric[1] * np.tanh(adot / fric[2])
-    return _solve3(mass, ja.T @ net - c - grav_t)
+    return _solve3(mass, _tmv(ja, net) - c - grav_t)
 
 
 @njit(cache=True)
@@ -209,7 +265,7 @@ def limit_values(phi, lim):
     rs[2, 0] = -ca * sb * cg + sa * sg
     rs[2, 1] = ca * sb * sg + sa * cg
     rs[2, 2] = ca * cb
-    rot = q @ rs @ q.T
+    rot = _mm(_mm(q, rs), q.T.copy())
     out = np.empty(12)
     fidx = (1, 2, 0)
     gidx = (2, 0, 1)
@@ -258,7 +314,7 @@ def strokes_and_rates(phi, v, lim):
     rs[2, 1] = ca * sb * sg + sa * cg
     rs[2, 2] = ca * cb
     qc = q.astype(np.complex128)
-    rot = qc @ rs @ qc.T
+    rot = _mm(_mm(qc, rs), qc.T.copy())
     a = np.empty(3)
     adot = np.empty(3)
     fidx = (1, 2, 0)
@@ -307,3 +363,133 @@ def dpk_track(a, phi0, lim, max_iter, tol):
     margins = limit_values(phi, lim)
     feasible = det > 0.0 and margins[6:].max() <= 0.0 and abs(phi[1]) < np.pi / 2
     return phi, True, feasible
+
+
+@njit(cache=True)
+def _rodrigues(w0, w1, w2):
+    th = np.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    k = np.zeros((3, 3))
+    k[0, 1], k[0, 2], k[1, 2] = -w2, w1, -w0
+    k[1, 0], k[2, 0], k[2, 1] = w2, -w1, w0
+    if th < 1e-8:
+        s, c = 1.0 - th * th / 6.0, 0.5 - th * th / 24.0
+    else:
+        s, c = np.sin(th) / th, (1.0 - np.cos(th)) / (th * th)
+    return np.eye(3) + s * k + c * (k @ k)
+
+
+@njit(cache=True)
+def dpk_all(a, lim, iterations):
+    """All real DPK solutions in closed form (kinematics.dpk_branch_rotations), polished.
+
+    Returns (phi (8, 3), real (8,), feasible (8,), angle (8,)): user-frame Cardan angles,
+    which rows are real solutions, which respect the passive-joint stops and the assembly
+    mode of home, and each rotation's angle from home.  Duplicates are marked not real.
+    """
+    c, d = lim[0], lim[1]
+    q = lim[6:15].reshape((3, 3))
+    k1, k2, k3 = (c - a[0]) / d, (c - a[1]) / d, (c - a[2]) / d
+    kk = k1 * k2 - k3
+    bb = (1.0 - k1 * k1) * (1.0 - k2 * k2) + kk * kk - 2.0 * k1 * k2 * kk
+    disc = bb * bb - 4.0 * kk * kk
+    phis = np.zeros((8, 3))
+    real = np.zeros(8, np.bool_)
+    feas = np.zeros(8, np.bool_)
+    ang = np.full(8, np.inf)
+    if disc < -1e-12:
+        return phis, real, feas, ang
+    sd = np.sqrt(max(disc, 0.0))
+    root = np.sqrt(max((bb + sd) / 2.0, 0.0))
+    other = kk / root if root > 0.0 else 0.0
+    rv2, rw2 = 1.0 - k1 * k1, 1.0 - k2 * k2
+    rots = np.zeros((8, 3, 3))
+    n = 0
+    fidx = (1, 2, 0)
+    for big_is_vy in (True, False):
+        for s1 in (1.0, -1.0):
+            if big_is_vy:
+                vy, wx = s1 * root, s1 * other
+            else:
+                wx, vy = s1 * root, s1 * other
+            vz2, wz2 = rv2 - vy * vy, rw2 - wx * wx
+            pc = -(k1 * wx + k2 * vy)
+            for s2 in (1.0, -1.0):
+                if vz2 < -1e-9 or wz2 < -1e-9:
+                    n += 1
+                    continue
+                if vz2 >= wz2:
+                    vz = s2 * np.sqrt(max(vz2, 0.0))
+                    wz = pc / vz if vz != 0.0 else 0.0
+                else:
+                    wz = s2 * np.sqrt(max(wz2, 0.0))
+                    vz = pc / wz if wz != 0.0 else 0.0
+                r = np.empty((3, 3))
+                r[:, 1] = (k1, vy, vz)
+                r[:, 2] = (wx, k2, wz)
+                r[0, 0] = vy * wz - vz * k2
+                r[1, 0] = vz * wx - k1 * wz
+                r[2, 0] = k1 * k2 - vy * wx
+                # Newton on SO(3): residual of eq. (3), Jacobian rows (m_i x e_i)
+                for _ in range(iterations):
+                    res = np.empty(3)
+                    jac = np.empty((3, 3))
+                    for i in range(3):
+                        m = r[:, fidx[i]]
+                        res[i] = c - d * r[i, fidx[i]] - a[i]
+                        e = np.zeros(3)
+                        e[i] = 1.0
+                        jac[i, 0], jac[i, 1], jac[i, 2] = _cross(-d * m[0], -d * m[1],
+                                                                 -d * m[2], e[0], e[1], e[2])
+                    lhs = jac.T @ jac + 1e-18 * np.eye(3)
+                    delta = -np.linalg.solve(lhs, jac.T @ res)
+                    r = _rodrigues(delta[0], delta[1], delta[2]) @ r
+                    # re-orthonormalise (Gram-Schmidt on the columns)
+                    u = r[:, 0].copy()
+                    u = u / np.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+                    v = r[:, 1].copy()
+                    v = v - (u[0] * v[0] + u[1] * v[1] + u[2] * v[2]) * u
+                    v = v / np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+                    w0, w1, w2 = _cross(u[0], u[1], u[2], v[0], v[1], v[2])
+                    r[:, 0], r[:, 1] = u, v
+                    r[0, 2], r[1, 2], r[2, 2] = w0, w1, w2
+                err = 0.0
+                for i in range(3):
+                    err = max(err, abs(c - d * r[i, fidx[i]] - a[i]))
+                dup = False
+                for j in range(n):
+                    if real[j] and np.abs(rots[j] - r).max() < 1e-7:
+                        dup = True
+                if err < 1e-9 and not dup:
+                    rots[n] = r
+                    real[n] = True
+                    rs = q.T @ r @ q
+                    phis[n, 1] = np.arcsin(min(max(rs[0, 2], -1.0), 1.0))
+                    phis[n, 0] = np.arctan2(-rs[1, 2], rs[2, 2])
+                    phis[n, 2] = np.arctan2(-rs[0, 1], rs[0, 0])
+                    ang[n] = np.arccos(min(max((r[0, 0] + r[1, 1] + r[2, 2] - 1.0) / 2.0,
+                                               -1.0), 1.0))
+                    jg = np.empty((3, 3))
+                    for i in range(3):
+                        m = r[:, fidx[i]]
+                        e = np.zeros(3)
+                        e[i] = 1.0
+                        jg[i, 0], jg[i, 1], jg[i, 2] = _cross(-d * m[0], -d * m[1], -d * m[2],
+                                                              e[0], e[1], e[2])
+                    margins = limit_values(phis[n], lim)
+                    feas[n] = np.linalg.det(jg) > 0.0 and margins[6:].max() <= 0.0
+                n += 1
+    return phis, real, feas, ang
+
+
+@njit(cache=True)
+def substeps(phi, v, applied, h, n, prm, fric, lim):
+    """Up to n RK4 sub-steps of h [s]; stops after the first that violates a hard stop.
+
+    Returns (phi, v, done, violated): ``done`` sub-steps were taken; when ``violated`` the
+    caller projects the state onto the stops and continues.
+    """
+    for k in range(n):
+        phi, v = rk4_step(phi, v, applied, h, prm, fric)
+        if limit_values(phi, lim).max() > 0.0:
+            return phi, v, k + 1, True
+    return phi, v, n, False

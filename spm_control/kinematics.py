@@ -387,6 +387,12 @@ def dpk_all(a, geom: Geometry | None = None) -> np.ndarray:
     get their (infeasible) solutions; :func:`dpk` is the checked entry point.
     """
     g = _geom(geom)
+    fast = _compiled_limits(g)
+    if fast is not None:
+        from . import _fastdyn
+        phis, real, feasible, angle = _fastdyn.dpk_all(as_vector3(a, 'strokes a'), fast, 3)
+        order = np.lexsort((angle[real], ~feasible[real]))
+        return phis[real][order]
     rots = dpk_rotations(a, g)
     if not rots:
         return np.zeros((0, 3))
@@ -462,16 +468,20 @@ def dpk(a, hint=None, geom: Geometry | None = None, max_step: float = 0.2) -> np
             ok = ok and not rotation_violations(base_rotation(phi, g), g)
         if ok and np.abs(phi - hint).max() <= max_step:
             return phi
-    sols = dpk_solutions(a, g)
-    if not sols:
-        raise WorkspaceError(f'strokes {np.round(a * 1e3, 3).tolist()} mm have no real '
-                             'direct-kinematics solution')
-    feasible = [phi for phi, bad in sols if not bad]
+    fast = _compiled_limits(g)
+    if fast is not None:
+        from . import _fastdyn
+        phis, real, ok, _ = _fastdyn.dpk_all(a, fast, 3)
+        feasible = list(phis[real & ok])
+    else:
+        feasible = [phi for phi, bad in dpk_solutions(a, g) if not bad]
     if not feasible:
-        raise WorkspaceError(f'no feasible branch for strokes {np.round(a * 1e3, 3).tolist()} mm: '
-                             + ' | '.join('; '.join(bad) for _, bad in sols[:2]))
-    if hint is None:
-        return feasible[0]
-    r_hint = base_rotation(hint, g)
+        sols = dpk_solutions(a, g)
+        if not sols:
+            raise WorkspaceError(f'strokes {np.round(a * 1e3, 3).tolist()} mm have no real '
+                                 'direct-kinematics solution')
+        raise WorkspaceError(f'no feasible branch for strokes {np.round(a * 1e3, 3).tolist()} '
+                             'mm: ' + ' | '.join('; '.join(bad) for _, bad in sols[:2]))
+    r_hint = _EYE if hint is None else base_rotation(hint, g)
     dist = [float(rotation_angle(base_rotation(p, g) @ r_hint.T)) for p in feasible]
     return feasible[int(np.argmin(dist))]

@@ -154,16 +154,22 @@ class SpmPlant:
         dt = float(dt)
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f'dt must be a positive finite number of seconds, got {dt!r}')
-        applied = self.saturate(force)
+        lim = self.force_limit
+        applied = np.array([min(max(f, -lim), lim) for f in force])
         n = max(1, int(math.ceil(dt / self.max_substep - 1e-9)))
         h = dt / n
         phi, v = self.phi, self.phi_dot
-        for _ in range(n):
-            if self._compiled:
-                phi, v = _fastdyn.rk4_step(phi, v, applied, h, self._prm, self._fric)
+        left = n
+        while left:
+            if self._compiled:       # fast path: all sub-steps compiled, Python only at a stop
+                phi, v, done, hit = _fastdyn.substeps(phi, v, applied, h, left, self._prm,
+                                                      self._fric, self._lim)
+                left -= done
+                if hit or self.stop_active.any():
+                    phi, v = self._end_stops(phi, v)
             else:
-                phi, v = self._rk4_numpy(phi, v, applied, h)
-            phi, v = self._end_stops(phi, v)
+                phi, v = self._end_stops(*self._rk4_numpy(phi, v, applied, h))
+                left -= 1
         if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(v))):
             raise FloatingPointError(f'integration diverged at t = {self.time:.4f} s')
         self.phi, self.phi_dot = phi, v

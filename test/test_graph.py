@@ -59,10 +59,13 @@ def test_recorder_loses_no_message_at_the_plant_rate(start_node, ros_node, tmp_p
     assert ros_node.spin_until(lambda: clock['t'] > 1.5, 60.0), plant.log()
     assert plant.stop() == 0
     assert rec.stop() == 0
-    published = json.loads(stats.read_text())['published']
-    sig = bagplot.read_bag(bag)
-    assert published > 1500
-    assert sig.counts['/joint_states'] == published, (sig.counts, published)
+    final = json.loads(stats.read_text())
+    sig = bagplot.read_bag(bag)                      # one row per distinct stamp
+    steps = int(round(final['sim_time'] / 1e-3))
+    assert steps > 1500
+    # every state the plant published is in the bag: stamps 0, 1 ms, ..., its final time
+    np.testing.assert_allclose(sig.t, np.arange(steps + 1) * 1e-3, atol=1e-9)
+    assert sig.counts['/joint_states'] >= final['published'] - 1, (sig.counts, final)
 
 
 def _case_study(out):

@@ -17,6 +17,7 @@ from spm_control.nodes.common import (REFERENCE_QOS, RELIABLE_QOS, STATUS_QOS, M
                                       array_msg,
                                       float_array, run_node, vector3_array)
 from spm_control.trajectory import FIELDS, PROFILES, Segment, minimum_duration
+from spm_control.warmup import warm_up
 
 
 def validate_task_goal(phi, geom=None) -> str:
@@ -44,6 +45,7 @@ class CommanderNode(Node):
                            ('speed_fraction', 'fraction of the nominal motor speed'),
                            ('thrust_fraction', 'fraction of the thrust headroom')):
             self.declare_parameter(name, defaults[name], ParameterDescriptor(description=text))
+        warm_up()                  # compiled DPK now, not at the first joint set point
         self.robot = default_robot()
         self.model = default_model()
         self.goal_phi = np.zeros(3)          # last accepted goal (the robot's target)

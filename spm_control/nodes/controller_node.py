@@ -22,6 +22,7 @@ from spm_control.nodes.common import (REFERENCE_QOS, RELIABLE_QOS, SENSOR_QOS, S
                                       ReasonThrottle, array_msg, joint_state_arrays,
                                       problem_kind, run_node, stamp_seconds)
 from spm_control.trajectory import ReferenceSampler, Segment
+from spm_control.warmup import warm_up
 
 #: fields of ``controller_state`` (also the label of its layout dim, comma separated)
 STATE_FIELDS = (
@@ -46,9 +47,7 @@ class ControllerNode(Node):
         self.params = self._declare_parameters()
         self.controller = controller_from_params(self.params)
         self.model = default_model()
-        # load the compiled kinematics/dynamics now, not at the first update (no stall)
-        kin.dpk(kin.ipk(np.zeros(3)), hint=np.zeros(3))
-        self.model.statics(np.zeros(3))
+        warm_up()               # the compiled kernels now, not at the first update (no stall)
         self.sampler = ReferenceSampler()
         self.sampler.hold(np.zeros(3))
         self.last_stamp = None          # sim time of the last joint_states [s]

@@ -8,6 +8,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
 from spm_control import kinematics as kin
+from spm_control.warmup import warm_up
 from spm_control.nodes.common import (RELIABLE_QOS, STATUS_QOS, LatestSample, MessageError,
                                       array_msg,
                                       float_array, joint_state_arrays, run_node,
@@ -19,6 +20,7 @@ class KinematicsNode(Node):
 
     def __init__(self):
         super().__init__('spm_kinematics')
+        warm_up()
         self.declare_parameter('orientation_rate_hz', 100.0)
         rate = float(self.get_parameter('orientation_rate_hz').value)
         self._phi = None                    # last tracked solution [rad]
