@@ -130,25 +130,30 @@ def bench_controllers(out: dict) -> None:
 
 
 def bench_plant(out: dict) -> None:
+    """SpmPlant alone in free motion: gravity hold plus a sinusoidal thrust, 1 ms steps."""
+    from spm_control.dynamics import gravity_forces
+    start = np.radians([-5.0, 3.0, 2.0])
+    hold = gravity_forces(start)
     plant = SpmPlant()
-    plant.reset(kin.ipk(np.radians([-5.0, 3.0, 2.0])))
-    force = np.array([-60.0, -40.0, -50.0])
-    plant.step(force, 1e-3)
+    plant.reset(kin.ipk(start))
+    plant.step(hold, 1e-3)
     n = 2000
+    forces = [hold + 20.0 * np.sin(2 * np.pi * 2.0 * k * 1e-3) * np.array([1.0, -0.5, 0.3])
+              for k in range(n)]
 
     def run():
-        plant.reset(kin.ipk(np.radians([-5.0, 3.0, 2.0])))
-        for _ in range(n):
-            plant.step(force, 1e-3)
+        plant.reset(kin.ipk(start))
+        for f in forces:
+            plant.step(f, 1e-3)
 
     t_min, t_med = repeat(run)
     out['plant_realtime_factor'] = n * 1e-3 / t_med
     rows = []
     for dt in (0.25e-3, 0.5e-3, 1e-3, 2e-3, 5e-3):
         def run_dt(dt=dt):
-            plant.reset(kin.ipk(np.radians([-5.0, 3.0, 2.0])))
-            for _ in range(500):
-                plant.step(force, dt)
+            plant.reset(kin.ipk(start))
+            for f in forces[:500]:
+                plant.step(f, dt)
         t_min, t_med = repeat(run_dt, 3)
         rows.append({'dt_ms': dt * 1e3, 'us_per_step': t_med / 500 * 1e6,
                      'realtime_factor': 500 * dt / t_med})

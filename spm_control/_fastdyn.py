@@ -326,6 +326,43 @@ def strokes_and_rates(phi, v, lim):
 
 
 @njit(cache=True)
+def _strokes_and_jacobian(phi, lim):
+    """Strokes (eq. 3) and J_A = J_G T (eqs. 5-7) at phi, from one real rotation."""
+    c, d = lim[0], lim[1]
+    q = lim[6:15].reshape((3, 3))
+    sa, ca, sb, cb = np.sin(phi[0]), np.cos(phi[0]), np.sin(phi[1]), np.cos(phi[1])
+    sg, cg = np.sin(phi[2]), np.cos(phi[2])
+    rs = np.empty((3, 3))
+    rs[0, 0] = cb * cg
+    rs[0, 1] = -cb * sg
+    rs[0, 2] = sb
+    rs[1, 0] = sa * sb * cg + ca * sg
+    rs[1, 1] = -sa * sb * sg + ca * cg
+    rs[1, 2] = -sa * cb
+    rs[2, 0] = -ca * sb * cg + sa * sg
+    rs[2, 1] = ca * sb * sg + sa * cg
+    rs[2, 2] = ca * cb
+    rot = _mm(_mm(q, rs), q.T.copy())
+    tm = np.zeros((3, 3))
+    tm[0, 0] = 1.0
+    tm[0, 2] = sb
+    tm[1, 1] = ca
+    tm[1, 2] = -sa * cb
+    tm[2, 1] = sa
+    tm[2, 2] = ca * cb
+    jb = np.empty((3, 3))
+    a = np.empty(3)
+    fidx = (1, 2, 0)
+    for i in range(3):
+        m = rot[:, fidx[i]]
+        a[i] = c - d * m[i]
+        e = np.zeros(3)
+        e[i] = 1.0
+        jb[i, 0], jb[i, 1], jb[i, 2] = _cross(-d * m[0], -d * m[1], -d * m[2], e[0], e[1], e[2])
+    return a, _mm(_mm(jb, q), tm)
+
+
+@njit(cache=True)
 def dpk_track(a, phi0, lim, max_iter, tol):
     """Warm-started Newton on eq. (3): (phi, converged, feasible) for strokes a [m].
 
@@ -336,13 +373,8 @@ def dpk_track(a, phi0, lim, max_iter, tol):
     ja = np.empty((3, 3))
     converged = False
     for _ in range(max_iter):
-        res = np.empty(3)
-        for k in range(3):
-            e = np.zeros(3)
-            e[k] = 1.0
-            val, jac = strokes_and_rates(phi, e, lim)
-            res = val - a
-            ja[:, k] = jac
+        res, ja = _strokes_and_jacobian(phi, lim)
+        res = res - a
         if np.abs(res).max() < tol:
             converged = True
             break

@@ -455,9 +455,16 @@ def dpk(a, hint=None, geom: Geometry | None = None, max_step: float = 0.2) -> np
     when the strokes are out of range or no feasible branch exists.
     """
     g = _geom(geom)
-    a = check_strokes(a, g)
+    arr = np.asarray(a, dtype=float) if not isinstance(a, str) else None
+    if arr is not None and arr.shape == (3,) and g.a_lo <= arr[0] <= g.a_hi \
+            and g.a_lo <= arr[1] <= g.a_hi and g.a_lo <= arr[2] <= g.a_hi:
+        a = arr               # within both stroke and prismatic limits (NaN fails the test)
+    else:
+        a = check_strokes(a, g)                   # raises with the limit named
     if hint is not None:
-        hint = as_vector3(hint, 'hint')
+        hint = np.asarray(hint, dtype=float)
+        if hint.shape != (3,) or not np.all(np.isfinite(hint)):
+            hint = as_vector3(hint, 'hint')
         fast = _compiled_limits(g)
         if fast is not None:
             from . import _fastdyn

@@ -76,6 +76,7 @@ class SpmPlant:
         self.time = 0.0
         self.applied_force = np.zeros(3)
         self.stop_active = np.zeros(3, dtype=bool)
+        self._resting = False                 # on a stop at the end of the last sub-step
         self._noise = np.zeros(3)
 
     # ------------------------------------------------------------------ state
@@ -132,12 +133,13 @@ class SpmPlant:
         self.time = 0.0
         self.applied_force = np.zeros(3)
         self.stop_active[:] = False
+        self._resting = False
         self._rng = np.random.default_rng(self._seed)
         self._draw_noise()
 
     def _draw_noise(self) -> None:
-        self._noise = self._rng.normal(0.0, self.encoder_noise, 3) if self.encoder_noise > 0 \
-            else np.zeros(3)
+        if self.encoder_noise > 0:
+            self._noise = self._rng.normal(0.0, self.encoder_noise, 3)
 
     # ------------------------------------------------------------------ stepping
     def saturate(self, force) -> np.ndarray:
@@ -150,13 +152,18 @@ class SpmPlant:
         Raises ValueError for a non-finite or wrongly sized command or a dt that is not a
         positive finite number; the state is then unchanged.
         """
-        force = kin.as_vector3(force, 'force')
+        f = force if isinstance(force, np.ndarray) and force.shape == (3,) \
+            and force.dtype == np.float64 else kin.as_vector3(force, 'force')
+        f0, f1, f2 = f
+        if not (math.isfinite(f0) and math.isfinite(f1) and math.isfinite(f2)):
+            kin.as_vector3(f, 'force')                     # raises with the values
         dt = float(dt)
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f'dt must be a positive finite number of seconds, got {dt!r}')
         lim = self.force_limit
-        applied = np.array([min(max(f, -lim), lim) for f in force])
-        n = max(1, int(math.ceil(dt / self.max_substep - 1e-9)))
+        applied = np.array([min(max(f0, -lim), lim), min(max(f1, -lim), lim),
+                            min(max(f2, -lim), lim)])
+        n = 1 if dt <= self.max_substep else int(math.ceil(dt / self.max_substep - 1e-9))
         h = dt / n
         phi, v = self.phi, self.phi_dot
         left = n
@@ -165,12 +172,12 @@ class SpmPlant:
                 phi, v, done, hit = _fastdyn.substeps(phi, v, applied, h, left, self._prm,
                                                       self._fric, self._lim)
                 left -= done
-                if hit or self.stop_active.any():
+                if hit or self._resting:
                     phi, v = self._end_stops(phi, v)
             else:
                 phi, v = self._end_stops(*self._rk4_numpy(phi, v, applied, h))
                 left -= 1
-        if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(v))):
+        if not math.isfinite(phi[0] + phi[1] + phi[2] + v[0] + v[1] + v[2]):
             raise FloatingPointError(f'integration diverged at t = {self.time:.4f} s')
         self.phi, self.phi_dot = phi, v
         self.applied_force = applied
@@ -225,6 +232,7 @@ class SpmPlant:
         vals = self.limit_values(phi)
         if vals.max() <= 0.0:
             self.stop_active = vals[:6].reshape(2, 3).max(axis=0) > -1e-9
+            self._resting = bool(vals.max() > -1e-9)
             return phi, v
         mass = self._mass_matrix(phi)
         touched = vals > 0.0
@@ -248,6 +256,7 @@ class SpmPlant:
             minv_jt = np.linalg.solve(mass, jc.T)
             v = v - minv_jt @ np.linalg.lstsq(jc @ minv_jt, jc @ v, rcond=None)[0]
         self.stop_active = vals[:6].reshape(2, 3).max(axis=0) > -1e-9
+        self._resting = bool(vals.max() > -1e-9)
         return phi, v
 
 
