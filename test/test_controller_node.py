@@ -44,17 +44,24 @@ class Graph:
         self.a = kin.ipk(np.radians([-3.0, 2.0, 1.0]))
 
     def step(self, n=1, dt=1e-3, a=None):
-        """Publish n joint_states (sim time advancing) and wait for each command."""
+        """Publish n joint_states (sim time advancing); wait for the command answering each."""
         for _ in range(n):
             self.t += dt
-            k = len(self.cmds)
             msg = JointState(name=['a1', 'a2', 'a3'], position=list(self.a if a is None else a),
                              velocity=[0.0, 0.0, 0.0])
             sec = int(self.t)
             msg.header.stamp.sec, msg.header.stamp.nanosec = sec, int(round((self.t - sec) * 1e9))
+            label = f'stamp:{sec * 1_000_000_000 + msg.header.stamp.nanosec}'
             self.js.publish(msg)
-            assert self.node.spin_until(lambda: len(self.cmds) > k, 5.0), self.proc.log()
-        return np.array(self.cmds[-1].data)
+            assert self.node.spin_until(lambda: self._answer(label) is not None, 5.0), \
+                self.proc.log()
+        return np.array(self._answer(label).data)
+
+    def _answer(self, label):
+        for cmd in reversed(self.cmds[-50:]):
+            if cmd.layout.dim and cmd.layout.dim[0].label == label:
+                return cmd
+        return None
 
     def set(self, **values):
         req = SetParameters.Request(parameters=[Parameter(name=k.replace('__', '.'),
@@ -121,7 +128,7 @@ def test_thrust_is_gravity_hold_when_at_set_point_with_c2(graph):
 
 
 def test_watchdog_holds_gravity_and_resumes_without_jump(graph, ros_node):
-    graph.set(controller='C2')
+    assert graph.set(controller='C2').successful
     graph.step(100)
     last = np.array(graph.cmds[-1].data)
     n = len(graph.cmds)
