@@ -20,13 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-os.environ['ROS_DOMAIN_ID'] = os.environ.get('SPM_BENCH_ROS_DOMAIN_ID',
-                                             str(10 + (os.getpid() + 37) % 90))
-EXE = ROOT / 'install' / 'spm_control' / 'lib' / 'spm_control'
-PARAMS = ROOT / 'config' / 'spm.yaml'
+from _common import EXE, PARAMS, ROOT, isolate
+
+isolate('SPM_BENCH_ROS_DOMAIN_ID', 37)
 
 from spm_control import kinematics as kin  # noqa: E402
 from spm_control.config import node_parameters  # noqa: E402

@@ -52,31 +52,45 @@ def _mv(a, x):
 
 
 @njit(cache=True)
-def _tmv(a, x):
-    """a.T @ x by loops."""
-    k, n = a.shape
-    out = np.zeros(n) + 0.0 * (a[0, 0] * x[0])
-    for i in range(n):
-        acc = out[i]
-        for r in range(k):
-            acc += a[r, i] * x[r]
-        out[i] = acc
-    return out
+def _cardan(sa, ca, sb, cb, sg, cg):
+    """Rx Ry Rz of eq. (2)/(9) from the sines and cosines (real or complex)."""
+    z = 0.0 * sa
+    rs = np.empty((3, 3)) + z
+    rs[0, 0] = cb * cg
+    rs[0, 1] = -cb * sg
+    rs[0, 2] = sb
+    rs[1, 0] = sa * sb * cg + ca * sg
+    rs[1, 1] = -sa * sb * sg + ca * cg
+    rs[1, 2] = -sa * cb
+    rs[2, 0] = -ca * sb * cg + sa * sg
+    rs[2, 1] = ca * sb * sg + sa * cg
+    rs[2, 2] = ca * cb
+    return rs
 
 
 @njit(cache=True)
-def _tmm(a, b):
-    """a.T @ b by loops."""
-    k, n = a.shape
-    m = b.shape[1]
-    out = np.zeros((n, m)) + 0.0 * (a[0, 0] * b[0, 0])      # the promoted dtype
-    for i in range(n):
-        for j in range(m):
-            acc = out[i, j]
-            for r in range(k):
-                acc += a[r, i] * b[r, j]
-            out[i, j] = acc
-    return out
+def _rates(sa, ca, sb, cb):
+    """T of eq. (5) from the sines and cosines (real or complex)."""
+    tm = np.zeros((3, 3)) + 0.0 * sa
+    tm[0, 0] = 1.0
+    tm[0, 2] = sb
+    tm[1, 1] = ca
+    tm[1, 2] = -sa * cb
+    tm[2, 1] = sa
+    tm[2, 2] = ca * cb
+    return tm
+
+
+@njit(cache=True)
+def _mtm(a, b):
+    """a.T @ b."""
+    return _mm(np.ascontiguousarray(a.T), b)
+
+
+@njit(cache=True)
+def _mtv(a, x):
+    """a.T @ x."""
+    return _mv(np.ascontiguousarray(a.T), x)
 
 
 def pack_params(model) -> np.ndarray:
@@ -105,23 +119,8 @@ def evaluate(phi, v, prm):
     b = phi[1] + 1j * _H * v[1]
     g = phi[2] + 1j * _H * v[2]
     sa, ca, sb, cb, sg, cg = np.sin(a), np.cos(a), np.sin(b), np.cos(b), np.sin(g), np.cos(g)
-    rs = np.empty((3, 3), np.complex128)
-    rs[0, 0] = cb * cg
-    rs[0, 1] = -cb * sg
-    rs[0, 2] = sb
-    rs[1, 0] = sa * sb * cg + ca * sg
-    rs[1, 1] = -sa * sb * sg + ca * cg
-    rs[1, 2] = -sa * cb
-    rs[2, 0] = -ca * sb * cg + sa * sg
-    rs[2, 1] = ca * sb * sg + sa * cg
-    rs[2, 2] = ca * cb
-    tm = np.zeros((3, 3), np.complex128)
-    tm[0, 0] = 1.0
-    tm[0, 2] = sb
-    tm[1, 1] = ca
-    tm[1, 2] = -sa * cb
-    tm[2, 1] = sa
-    tm[2, 2] = ca * cb
+    rs = _cardan(sa, ca, sb, cb, sg, cg)
+    tm = _rates(sa, ca, sb, cb)
     qc = q.astype(np.complex128)
     rot = _mm(_mm(qc, rs), qc.T.copy())
     jw = _mm(qc, tm)
@@ -172,17 +171,17 @@ def evaluate(phi, v, prm):
         jsr = np.ascontiguousarray(js[i].real)
         j1r = np.ascontiguousarray(j1[i].real)
         j2r = np.ascontiguousarray(j2[i].real)
-        mass += ms * _tmm(jsr, jsr) + m1 * _tmm(j1r, j1r) + m2 * _tmm(j2r, j2r)
-        grav_t -= ms * _tmv(jsr, grav) + m1 * _tmv(j1r, grav) + m2 * _tmv(j2r, grav)
-        c += ms * _tmv(jsr, _mv(js[i].imag / _H, v)) \
-            + m1 * _tmv(j1r, _mv(j1[i].imag / _H, v)) \
-            + m2 * _tmv(j2r, _mv(j2[i].imag / _H, v))
+        mass += ms * _mtm(jsr, jsr) + m1 * _mtm(j1r, j1r) + m2 * _mtm(j2r, j2r)
+        grav_t -= ms * _mtv(jsr, grav) + m1 * _mtv(j1r, grav) + m2 * _mtv(j2r, grav)
+        c += ms * _mtv(jsr, _mv(js[i].imag / _H, v)) \
+            + m1 * _mtv(j1r, _mv(j1[i].imag / _H, v)) \
+            + m2 * _mtv(j2r, _mv(j2[i].imag / _H, v))
     jthr = np.ascontiguousarray(jth.real)
-    mass += il * _tmm(jthr, jthr)
-    c += il * _tmv(jthr, _mv(jth.imag / _H, v))
+    mass += il * _mtm(jthr, jthr)
+    c += il * _mtv(jthr, _mv(jth.imag / _H, v))
     rotr, jwr = np.ascontiguousarray(rot.real), np.ascontiguousarray(jw.real)
     iw = _mm(_mm(rotr, io), rotr.T.copy())
-    mass += _tmm(jwr, _mm(iw, jwr))
+    mass += _mtm(jwr, _mm(iw, jwr))
     om = _mv(jwr, v)
     iom = _mv(iw, om)
     cx0, cx1, cx2 = _cross(om[0], om[1], om[2], iom[0], iom[1], iom[2])
@@ -190,8 +189,8 @@ def evaluate(phi, v, prm):
     wdot[0] += cx0
     wdot[1] += cx1
     wdot[2] += cx2
-    c += _tmv(jwr, wdot)
-    grav_t -= mp * _tmv(np.ascontiguousarray(jp.real), grav)
+    c += _mtv(jwr, wdot)
+    grav_t -= mp * _mtv(np.ascontiguousarray(jp.real), grav)
     return mass, c, grav_t, np.ascontiguousarray(ja.real)
 
 
@@ -220,7 +219,7 @@ def acceleration(phi, v, thrust, prm, fric):
     mass, c, grav_t, ja = evaluate(phi, v, prm)
     adot = _mv(ja, v)
     net = thrust - fric[0] * adot - fric[1] * np.tanh(adot / fric[2])
-    return _solve3(mass, _tmv(ja, net) - c - grav_t)
+    return _solve3(mass, _mtv(ja, net) - c - grav_t)
 
 
 @njit(cache=True)
@@ -255,16 +254,7 @@ def limit_values(phi, lim):
     q = lim[6:15].reshape((3, 3))
     sa, ca, sb, cb = np.sin(phi[0]), np.cos(phi[0]), np.sin(phi[1]), np.cos(phi[1])
     sg, cg = np.sin(phi[2]), np.cos(phi[2])
-    rs = np.empty((3, 3))
-    rs[0, 0] = cb * cg
-    rs[0, 1] = -cb * sg
-    rs[0, 2] = sb
-    rs[1, 0] = sa * sb * cg + ca * sg
-    rs[1, 1] = -sa * sb * sg + ca * cg
-    rs[1, 2] = -sa * cb
-    rs[2, 0] = -ca * sb * cg + sa * sg
-    rs[2, 1] = ca * sb * sg + sa * cg
-    rs[2, 2] = ca * cb
+    rs = _cardan(sa, ca, sb, cb, sg, cg)
     rot = _mm(_mm(q, rs), q.T.copy())
     out = np.empty(12)
     fidx = (1, 2, 0)
@@ -303,16 +293,7 @@ def strokes_and_rates(phi, v, lim):
     pb = phi[1] + 1j * h * v[1]
     pg = phi[2] + 1j * h * v[2]
     sa, ca, sb, cb, sg, cg = np.sin(pa), np.cos(pa), np.sin(pb), np.cos(pb), np.sin(pg), np.cos(pg)
-    rs = np.empty((3, 3), np.complex128)
-    rs[0, 0] = cb * cg
-    rs[0, 1] = -cb * sg
-    rs[0, 2] = sb
-    rs[1, 0] = sa * sb * cg + ca * sg
-    rs[1, 1] = -sa * sb * sg + ca * cg
-    rs[1, 2] = -sa * cb
-    rs[2, 0] = -ca * sb * cg + sa * sg
-    rs[2, 1] = ca * sb * sg + sa * cg
-    rs[2, 2] = ca * cb
+    rs = _cardan(sa, ca, sb, cb, sg, cg)
     qc = q.astype(np.complex128)
     rot = _mm(_mm(qc, rs), qc.T.copy())
     a = np.empty(3)
@@ -332,24 +313,9 @@ def _strokes_and_jacobian(phi, lim):
     q = lim[6:15].reshape((3, 3))
     sa, ca, sb, cb = np.sin(phi[0]), np.cos(phi[0]), np.sin(phi[1]), np.cos(phi[1])
     sg, cg = np.sin(phi[2]), np.cos(phi[2])
-    rs = np.empty((3, 3))
-    rs[0, 0] = cb * cg
-    rs[0, 1] = -cb * sg
-    rs[0, 2] = sb
-    rs[1, 0] = sa * sb * cg + ca * sg
-    rs[1, 1] = -sa * sb * sg + ca * cg
-    rs[1, 2] = -sa * cb
-    rs[2, 0] = -ca * sb * cg + sa * sg
-    rs[2, 1] = ca * sb * sg + sa * cg
-    rs[2, 2] = ca * cb
+    rs = _cardan(sa, ca, sb, cb, sg, cg)
     rot = _mm(_mm(q, rs), q.T.copy())
-    tm = np.zeros((3, 3))
-    tm[0, 0] = 1.0
-    tm[0, 2] = sb
-    tm[1, 1] = ca
-    tm[1, 2] = -sa * cb
-    tm[2, 1] = sa
-    tm[2, 2] = ca * cb
+    tm = _rates(sa, ca, sb, cb)
     jb = np.empty((3, 3))
     a = np.empty(3)
     fidx = (1, 2, 0)

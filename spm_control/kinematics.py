@@ -163,7 +163,8 @@ def prismatic_strokes(a, geom: Geometry | None = None) -> np.ndarray:
     """Prismatic strokes b_i = sqrt(d^2 - (a_i - c)^2) [m] (distance of p_i from axis i)."""
     g = _geom(geom)
     x = np.asarray(a, dtype=float) - g.c
-    return np.sqrt(np.maximum(g.d**2 - x**2, 0.0))
+    with np.errstate(over='ignore', invalid='ignore'):
+        return np.sqrt(np.maximum(g.d**2 - x**2, 0.0))
 
 
 def joint_angles(rot):

@@ -94,7 +94,7 @@ def test_joint_set_point_accepted(commander, ros_node):
 
 
 def test_burst_of_set_points_last_valid_wins(commander, ros_node):
-    n = 2000
+    n = 10000
     for k in range(n):
         x = math.radians(10.0 * k / n)
         commander['sp'].publish(Vector3(x=x, y=0.0, z=0.0))

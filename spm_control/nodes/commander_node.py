@@ -72,29 +72,25 @@ class CommanderNode(Node):
             pass
 
     def on_setpoint(self, msg: Vector3) -> None:
-        try:
-            phi = vector3_array(msg)
-        except MessageError as exc:
-            self._refuse('setpoint', str(exc))
-            return
-        reason = validate_task_goal(phi)
-        if reason:
-            self._refuse('setpoint', f'phi = {phi.tolist()} rad {reason}')
-            return
-        self._accept(phi, phi, 'task')
+        self._handle('setpoint', 'task', lambda: vector3_array(msg), lambda phi: phi, 'rad')
 
     def on_joint_setpoint(self, msg: Float64MultiArray) -> None:
+        self._handle('joint_setpoint', 'joint', lambda: float_array(msg, 3),
+                     lambda a: kin.dpk(a, hint=self.goal_phi), 'm')
+
+    def _handle(self, topic, space, read, to_phi, unit) -> None:
+        """Validate a set point (read it, find its pose, check it) before accepting it."""
         try:
-            a = float_array(msg, 3)
-            phi = kin.dpk(a, hint=self.goal_phi)
+            goal = read()
+            phi = to_phi(goal)
         except (MessageError, ValueError) as exc:
-            self._refuse('joint_setpoint', str(exc))
+            self._refuse(topic, str(exc))
             return
         reason = validate_task_goal(phi)
         if reason:
-            self._refuse('joint_setpoint', f'a = {a.tolist()} m {reason}')
+            self._refuse(topic, f'{goal.tolist()} {unit} {reason}')
             return
-        self._accept(a, phi, 'joint')
+        self._accept(goal, phi, space)
 
     def on_publish_tick(self) -> None:
         if self.pending is None:

@@ -34,6 +34,10 @@ STATE_FIELDS = (
 
 #: sim time [s] over which control blends back in after a watchdog hold
 RESUME_RAMP = 0.1
+#: measured strokes beyond the travel by more than this [m] are not a measurement
+STROKE_MARGIN = 0.05
+#: a stamp that goes back to at most this sim time [s] is a plant (re)start or reset
+RESTART_WINDOW = 0.01
 
 GAIN_KEYS = [f'{c}.{g}' for c in CONTROLLER_NAMES for g in ('kp', 'ti', 'td')]
 
@@ -208,7 +212,21 @@ class ControllerNode(Node):
             self.invalid += 1
             self._problems.warn(problem_kind(exc), f'joint_states ignored: {exc}')
             return
+        g = self.model.robot.geometry
+        if np.any(a < g.a_min - STROKE_MARGIN) or np.any(a > g.a_max + STROKE_MARGIN):
+            self.invalid += 1
+            self._problems.warn('range', f'joint_states ignored: strokes {a.tolist()} m are '
+                                f'beyond the travel [{g.a_min}, {g.a_max}] m by more than '
+                                f'{STROKE_MARGIN} m')
+            return
         t = stamp_seconds(msg.header.stamp)
+        if not math.isfinite(t) or (self.last_stamp is not None and t < self.last_stamp
+                                    and t > RESTART_WINDOW):
+            # older than the last one but not a restart from zero: stale or out of order
+            self.invalid += 1
+            self._problems.warn('stamp', f'joint_states ignored: stamp {t:.4f} s is older than '
+                                f'the last one, {self.last_stamp:.4f} s')
+            return
         state = RobotState(a, v, t)
         dt = self.nominal_dt
         if self.last_stamp is None or t < self.last_stamp:

@@ -1,0 +1,123 @@
+"""Property-based fuzz of every message callback (hypothesis), nodes built in-process.
+
+Whatever arrives: no exception escapes a callback, and nothing published is NaN or beyond
+the thrust limit.
+"""
+import math
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+hypothesis = pytest.importorskip('hypothesis')
+from geometry_msgs.msg import Vector3  # noqa: E402
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+
+from spm_control.nodes.commander_node import CommanderNode  # noqa: E402
+from spm_control.nodes.controller_node import ControllerNode  # noqa: E402
+from spm_control.nodes.kinematics_node import KinematicsNode  # noqa: E402
+from spm_sim.nodes.plant_node import PlantNode  # noqa: E402
+
+FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64)
+ARRAYS = st.lists(st.one_of(FLOATS, st.sampled_from([0.49, 0.5, 0.0, 1e-9])), max_size=14)
+NAMES = st.lists(st.sampled_from(['a1', 'a2', 'a3', 'x', '']), max_size=4)
+SETTINGS = settings(max_examples=150, deadline=None,
+                    suppress_health_check=[HealthCheck.function_scoped_fixture])
+LIMIT = 184.0
+
+
+@pytest.fixture(scope='module')
+def nodes():
+    rclpy.init()
+    made = {'controller': ControllerNode(), 'plant': PlantNode(), 'commander': CommanderNode(),
+            'kinematics': KinematicsNode()}
+    sent = {name: [] for name in made}
+    made['controller']._pub_force.publish = sent['controller'].append
+    made['plant']._pub_state.publish = sent['plant'].append
+    made['kinematics']._pub_ipk.publish = sent['kinematics'].append
+    made['kinematics']._pub_dpk.publish = sent['kinematics'].append
+    yield made, sent
+    for node in made.values():
+        node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def _good_state(sec, nsec=0):
+    msg = JointState(name=['a1', 'a2', 'a3'], position=[0.49, 0.5, 0.48], velocity=[0.0] * 3)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
+    return msg
+
+
+def _check_force(msgs):
+    for m in msgs:
+        f = np.asarray(m.data)
+        assert f.shape == (3,) and np.all(np.isfinite(f)) and np.abs(f).max() <= LIMIT, f
+    msgs.clear()
+
+
+@SETTINGS
+@given(names=NAMES, pos=ARRAYS, vel=ARRAYS, sec=st.integers(-5, 5),
+       nsec=st.integers(0, 999_999_999))
+def test_controller_joint_states(nodes, names, pos, vel, sec, nsec):
+    made, sent = nodes
+    msg = JointState(name=names, position=pos, velocity=vel)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
+    made['controller'].on_joint_states(msg)
+    made['controller'].on_joint_states(_good_state(sec + 10, nsec))
+    _check_force(sent['controller'])
+
+
+@SETTINGS
+@given(data=ARRAYS)
+def test_controller_reference(nodes, data):
+    made, sent = nodes
+    made['controller'].on_reference(Float64MultiArray(data=data))
+    made['controller'].on_joint_states(_good_state(100))
+    _check_force(sent['controller'])
+
+
+@SETTINGS
+@given(data=ARRAYS)
+def test_plant_force_command(nodes, data):
+    made, sent = nodes
+    plant = made['plant']
+    plant.on_force_command(Float64MultiArray(data=data))
+    plant._advance(1)
+    plant.publish_state()
+    assert np.all(np.isfinite(plant.plant.applied_force))
+    assert np.abs(plant.plant.applied_force).max() <= LIMIT
+    for m in sent['plant']:
+        assert np.all(np.isfinite(m.position)) and np.all(np.isfinite(m.effort))
+    sent['plant'].clear()
+
+
+@SETTINGS
+@given(x=FLOATS, y=FLOATS, z=FLOATS, data=ARRAYS)
+def test_commander_set_points(nodes, x, y, z, data):
+    made, _ = nodes
+    cmd = made['commander']
+    cmd.on_setpoint(Vector3(x=x, y=y, z=z))
+    cmd.on_joint_setpoint(Float64MultiArray(data=data))
+    if cmd.pending is not None:
+        goal = np.array(cmd.pending.goal)
+        assert np.all(np.isfinite(goal))
+        phi = goal if cmd.pending.space == 'task' else None
+        if phi is not None:
+            from spm_control import kinematics as kin
+            assert kin.in_workspace(phi)
+
+
+@SETTINGS
+@given(x=FLOATS, y=FLOATS, z=FLOATS, data=ARRAYS)
+def test_kinematics_requests(nodes, x, y, z, data):
+    made, sent = nodes
+    made['kinematics'].on_ipk_request(Vector3(x=x, y=y, z=z))
+    made['kinematics'].on_dpk_request(Float64MultiArray(data=data))
+    responses = sent['kinematics']
+    assert len(responses) == 2                       # every request is answered
+    for m in responses:
+        assert all(math.isfinite(v) for v in m.data)  # a solution, or empty when refused
+    responses.clear()
