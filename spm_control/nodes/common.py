@@ -146,11 +146,6 @@ def seconds_stamp(t: float):
     return ns // 1_000_000_000, ns % 1_000_000_000
 
 
-def finite_or(value: float, default: float) -> float:
-    """``value`` when finite, else ``default``."""
-    return value if math.isfinite(value) else default
-
-
 class ReasonThrottle:
     """Count problems by kind and log each kind at most once per ``period`` seconds."""
 

@@ -21,6 +21,8 @@ from spm_control.nodes.common import (JOINT_NAMES, RELIABLE_QOS, MessageError, R
                                       float_array, problem_kind, run_node, seconds_stamp)
 from spm_sim.plant import SpmPlant
 
+#: latency statistics over the last this many commands (a fixed ring buffer: no growth)
+LATENCY_WINDOW = 20000
 #: realtime: sensor-data QoS both ways (newest wins, cheapest at 1 kHz); lockstep: reliable,
 #: so that no step is lost and the loop stays deterministic.
 QOS_BY_MODE = {
@@ -62,10 +64,13 @@ class PlantNode(Node):
         self.command_wall = -math.inf
         self.timed_out = True
         self.stats = {'steps': 0, 'fresh_steps': 0, 'commands': 0, 'refused': 0,
-                      'timeouts': 0, 'resends': 0, 'published': 0, 'stale': 0,
-                      'latency_ms': []}
+                      'timeouts': 0, 'resends': 0, 'published': 0, 'stale': 0}
+        self._latency = np.full(LATENCY_WINDOW, np.nan)      # ring buffer of the last ones
+        self._latency_n = 0
         self._state_stamp_ns = -1
         self._stopped = False
+        self._stop_time = p['stop_time']
+        self._resend_after = p['lockstep_resend']
         self._stats_file = p['stats_file']
         self._fresh = False
         self._problems = ReasonThrottle(self.get_logger())
@@ -165,8 +170,9 @@ class PlantNode(Node):
             self.get_logger().info('force_command received: thrust on')
         if stamp is not None and self.mode == 'realtime':
             lat = (self.plant.time - stamp * 1e-9) * 1e3
-            if 0.0 <= lat < 1e4 and len(self.stats['latency_ms']) < 200000:
-                self.stats['latency_ms'].append(lat)
+            if 0.0 <= lat < 1e4:
+                self._latency[self._latency_n % LATENCY_WINDOW] = lat
+                self._latency_n += 1
         if self.mode == 'lockstep':
             self._advance(1)
             if not self._stopped:
@@ -189,7 +195,7 @@ class PlantNode(Node):
         if self._stopped:
             return
         if self._gate or \
-                time.monotonic() - self.command_wall > self.get_parameter('lockstep_resend').value:
+                time.monotonic() - self.command_wall > self._resend_after:
             self.stats['resends'] += 1
             self.publish_state()
 
@@ -220,7 +226,7 @@ class PlantNode(Node):
                                       'zero thrust until commands return')
 
     def _advance(self, n: int) -> None:
-        stop = self.get_parameter('stop_time').value
+        stop = self._stop_time
         for _ in range(n):
             if stop > 0.0 and self.plant.time >= stop - 1e-9:
                 if not self._stopped:
@@ -259,14 +265,15 @@ class PlantNode(Node):
             self._pub_clock.publish(clock)
 
     def status(self) -> dict:
-        """Counters since start: steps, steps with a fresh command, refusals, latency."""
-        lat = self.stats['latency_ms']
-        out = {k: v for k, v in self.stats.items() if k != 'latency_ms'}
+        """Counters since start; latency percentiles of the last LATENCY_WINDOW commands."""
+        out = dict(self.stats)
         out['sim_time'] = self.plant.time
         out['missed_fraction'] = 1.0 - out['fresh_steps'] / max(out['steps'], 1)
-        if lat:
+        if self._latency_n:
+            lat = self._latency[:min(self._latency_n, LATENCY_WINDOW)]
             out['latency_ms_p50'] = float(np.percentile(lat, 50))
             out['latency_ms_p99'] = float(np.percentile(lat, 99))
+            out['latency_window'] = int(lat.size)
         return out
 
     def publish_status(self) -> None:
