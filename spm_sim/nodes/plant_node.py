@@ -10,7 +10,7 @@ import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
@@ -29,6 +29,12 @@ QOS_BY_MODE = {
     'realtime': QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
     'lockstep': QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
 }
+#: lockstep joint_states: also transient local with a deep history, so that a reader whose
+#: side of the discovery completes a little after the writer's (a recorder) loses nothing
+LOCKSTEP_STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: wall time [s] between the start gate opening and the first lockstep state
+GATE_GRACE = 0.2
 
 
 def command_stamp(msg) -> int | None:
@@ -59,6 +65,7 @@ class PlantNode(Node):
         self.plant.reset(self.initial)
         self.plant.step(np.zeros(3), self.dt)      # compiles the dynamics before the loop starts
         self._gate = int(p['start_after_subscribers']) if self.mode == 'lockstep' else 0
+        self._gate_open = None
         self.plant.reset(self.initial)
         self.command = np.zeros(3)
         self.command_wall = -math.inf
@@ -75,8 +82,9 @@ class PlantNode(Node):
         self._fresh = False
         self._problems = ReasonThrottle(self.get_logger())
         self._last_clock = -math.inf
-        self._pub_state = self.create_publisher(JointState, 'joint_states',
-                                                QOS_BY_MODE[self.mode])
+        self._pub_state = self.create_publisher(
+            JointState, 'joint_states',
+            LOCKSTEP_STATE_QOS if self.mode == 'lockstep' else QOS_BY_MODE[self.mode])
         self._pub_clock = self.create_publisher(ClockMsg, '/clock', 10) \
             if p['publish_clock'] else None
         self._pub_status = self.create_publisher(String, 'plant_status', RELIABLE_QOS)
@@ -242,7 +250,12 @@ class PlantNode(Node):
     def publish_state(self) -> None:
         if self._gate:
             if self._pub_state.get_subscription_count() < self._gate:
+                self._gate_open = None
                 return
+            if self._gate_open is None:
+                self._gate_open = time.monotonic()
+            if time.monotonic() - self._gate_open < GATE_GRACE:
+                return                # let the readers' side of the discovery complete
             self.get_logger().info(f'{self._gate} subscriber(s) on joint_states: starting')
             self._gate = 0
         a, v = self.plant.measured()
