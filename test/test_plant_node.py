@@ -127,3 +127,32 @@ def test_lockstep_is_one_step_per_command_and_bit_identical(start_node, ros_node
     states.clear()
     second = _lockstep_run(start_node, ros_node, states, cmd)
     assert np.array_equal(first, second)
+
+
+def test_reset_to_a_given_pose(start_node, ros_node, plant_io):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    states, _ = plant_io
+    _start(start_node, ros_node, states)
+    setp = ros_node.create_client(SetParameters, 'spm_plant/set_parameters')
+    assert setp.wait_for_service(timeout_sec=10.0)
+
+    def set_pose(values):
+        val = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=values)
+        fut = setp.call_async(SetParameters.Request(
+            parameters=[Parameter(name='initial_strokes', value=val)]))
+        assert ros_node.spin_until(fut.done, 10.0)
+        return fut.result().results[0]
+
+    bad = set_pose([0.2, 0.49, 0.49])
+    assert not bad.successful and 'stroke a1 = 200.00 mm outside' in bad.reason
+    pose = [0.5164, 0.4306, 0.4456]
+    assert set_pose(pose).successful
+    client = ros_node.create_client(Trigger, 'reset')
+    assert client.wait_for_service(timeout_sec=10.0)
+    fut = client.call_async(Trigger.Request())
+    assert ros_node.spin_until(fut.done, 10.0) and fut.result().success
+    n = len(states)
+    ros_node.spin_until(lambda: len(states) > n + 2, 5.0)
+    first = next(m for m in states[n:] if _stamp(m) < 0.05)
+    np.testing.assert_allclose(first.position, pose, atol=2e-4)

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import rclpy
 from geometry_msgs.msg import Vector3
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
@@ -188,7 +188,7 @@ def main(argv=None) -> int:
         for name in names:
             results[name] = run_one(ns.case, name, ns.duration, root / f'case{ns.case}_{name}',
                                     ns.mode, ns.profile, node)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):
         print('\ninterrupted: every node stopped', file=sys.stderr)
         return 130
     finally:

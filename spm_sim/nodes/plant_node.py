@@ -7,7 +7,7 @@ import os
 import time
 
 import numpy as np
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -16,6 +16,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
+from spm_control import kinematics as kin
 from spm_control.config import default_robot
 from spm_control.nodes.common import (JOINT_NAMES, RELIABLE_QOS, MessageError, ReasonThrottle,
                                       float_array, problem_kind, run_node, seconds_stamp)
@@ -91,6 +92,7 @@ class PlantNode(Node):
         self.create_subscription(Float64MultiArray, 'force_command', self.on_force_command,
                                  QOS_BY_MODE[self.mode])
         self.create_service(Trigger, 'reset', self.on_reset)
+        self.add_on_set_parameters_callback(self.on_set_parameters)
         steady = Clock(clock_type=ClockType.STEADY_TIME)   # the plant is the clock source
         if self.mode == 'realtime':
             self._wall0 = time.monotonic()
@@ -111,7 +113,7 @@ class PlantNode(Node):
         fr, mot = robot.friction, robot.motors
 
         def dec(name, value, text, lo=None, hi=None):
-            desc = ParameterDescriptor(description=text, read_only=True)
+            desc = ParameterDescriptor(description=text, read_only=name != 'initial_strokes')
             if lo is not None:
                 desc.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi)]
             self.declare_parameter(name, value, desc)
@@ -135,7 +137,8 @@ class PlantNode(Node):
             'publish_clock': dec('publish_clock', True, 'publish /clock'),
             'status_rate_hz': dec('status_rate_hz', 1.0, 'plant_status rate [Hz]', 0.0, 100.0),
             'initial_strokes': dec('initial_strokes', [robot.geometry.c] * 3,
-                                   'start and reset strokes [m]'),
+                                   'start and reset strokes [m]; settable: the pose the '
+                                   'reset service returns to'),
             'mass_scale': dec('mass_scale', 1.0, 'true masses / nominal', 0.1, 10.0),
             'stroke_offsets': dec('stroke_offsets', [0.0, 0.0, 0.0],
                                   'encoder calibration offsets [m]'),
@@ -206,6 +209,18 @@ class PlantNode(Node):
                 time.monotonic() - self.command_wall > self._resend_after:
             self.stats['resends'] += 1
             self.publish_state()
+
+    def on_set_parameters(self, params) -> SetParametersResult:
+        for p in params:
+            if p.name == 'initial_strokes':
+                try:
+                    pose = kin.check_strokes(list(p.value))
+                    kin.dpk(pose)
+                except (ValueError, TypeError) as exc:
+                    return SetParametersResult(successful=False,
+                                               reason=f'initial_strokes refused: {exc}')
+                self.initial = pose.tolist()
+        return SetParametersResult(successful=True)
 
     def on_reset(self, request, response):
         try:
