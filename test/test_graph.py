@@ -9,8 +9,9 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 from geometry_msgs.msg import Vector3  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
 
 from conftest import EXE_DIR  # noqa: E402
 from spm_control import bagplot  # noqa: E402
@@ -18,6 +19,8 @@ from spm_control import kinematics as kin  # noqa: E402
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def test_set_point_by_topic_is_reached_and_recorded(start_node, ros_node, tmp_path):
@@ -33,7 +36,13 @@ def test_set_point_by_topic_is_reached_and_recorded(start_node, ros_node, tmp_pa
                                30.0), plant.log()
     ros_node.spin_until(lambda: False, 1.0)                # the recorder finds 'setpoint'
     phi = np.radians([15.0, 0.0, 0.0])
-    pub.publish(Vector3(x=phi[0], y=phi[1], z=phi[2]))
+    status = []
+    ros_node.create_subscription(String, 'commander_status', lambda m: status.append(m.data),
+                                 LATCHED)
+    for _ in range(40):           # until the commander has it (discovery may drop the first)
+        pub.publish(Vector3(x=phi[0], y=phi[1], z=phi[2]))
+        if ros_node.spin_until(lambda: any('accepted' in s for s in status), 0.5):
+            break
     goal = kin.ipk(phi)
     reached = ros_node.spin_until(
         lambda: np.abs(np.array(states[-1].position) - goal).max() < 5e-4, 30.0)

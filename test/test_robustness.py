@@ -6,9 +6,9 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 from geometry_msgs.msg import Vector3  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
+from std_msgs.msg import Float64MultiArray, String  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from spm_control import dynamics as dyn  # noqa: E402
@@ -16,6 +16,8 @@ from spm_control import kinematics as kin  # noqa: E402
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 BEST_EFFORT = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
+LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LIMIT = 184.0
 PHI_B = np.radians([15.0, 0.0, 0.0])
 
@@ -30,6 +32,18 @@ class Io:
         node.create_subscription(Float64MultiArray, 'force_command', self.cmds.append,
                                  BEST_EFFORT)
         self.sp = node.create_publisher(Vector3, 'setpoint', RELIABLE)
+        self.status = []
+        node.create_subscription(String, 'commander_status', lambda m: self.status.append(m.data),
+                                 LATCHED)
+
+    def send_set_point(self, phi):
+        """Publish until the commander has accepted it (discovery may drop the first one)."""
+        n = len(self.status)
+        for _ in range(40):
+            self.sp.publish(Vector3(x=phi[0], y=phi[1], z=phi[2]))
+            if self.node.spin_until(lambda: any('accepted' in s for s in self.status[n:]), 0.5):
+                return
+        raise AssertionError('the commander never accepted the set point')
 
     def a(self):
         return np.array(self.states[-1].position)
@@ -61,7 +75,7 @@ def _graph(start_node, io):
     plant = start_node('plant', [])
     io.wait(lambda: io.sp.get_subscription_count() > 0 and len(io.states) > 50, 30.0,
             plant.log())
-    io.sp.publish(Vector3(x=PHI_B[0], y=PHI_B[1], z=PHI_B[2]))
+    io.send_set_point(PHI_B)
     io.reach(PHI_B)
     return ctrl, plant
 

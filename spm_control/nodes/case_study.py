@@ -121,7 +121,16 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
                    and all(s.get_publisher_count() > 0 for s in subs[:2]), 60.0,
                    'the commander and the controller')
         phi = [math.radians(v) for v in CASES[case]]
-        pub.publish(Vector3(x=phi[0], y=phi[1], z=phi[2]))
+        # a subscription matched on our side may not yet have matched us on its side: send
+        # again until the commander has it (only until then: it keeps start_time once)
+        for _ in range(120):
+            pub.publish(Vector3(x=phi[0], y=phi[1], z=phi[2]))
+            try:
+                spin_until(lambda: any('set point seq=1 accepted' in s for s in status), 0.5,
+                           'the commander')
+                break
+            except TimeoutError:
+                continue
         spin_until(lambda: any('reference seq=1 accepted' in s for s in status), 60.0,
                    'the controller to accept the reference')
         # the loop starts once controller, kinematics and recorder listen to joint_states
