@@ -19,6 +19,11 @@ os.environ['ROS_DOMAIN_ID'] = os.environ.get('SPM_TEST_ROS_DOMAIN_ID',
                                              str(10 + os.getpid() % 90))
 
 EXE_DIR = ROOT / 'install' / 'spm_control' / 'lib' / 'spm_control'
+#: make test / CI: the ROS parts must run - a missing rclpy or build fails, never skips
+REQUIRE_ROS = os.environ.get('SPM_REQUIRE_ROS') == '1'
+if REQUIRE_ROS:
+    import importlib
+    importlib.import_module('rclpy')     # ImportError here fails the whole run, loudly
 
 
 class NodeProcess:
@@ -27,6 +32,8 @@ class NodeProcess:
     def __init__(self, exe: str, args=(), log_dir: Path | None = None, env=None):
         path = EXE_DIR / exe
         if not path.exists():
+            if REQUIRE_ROS:
+                pytest.fail(f'{path} not built: run make setup')
             pytest.skip(f'{path} not built: run make setup')
         self.exe = exe
         self.log_path = (log_dir or Path('/tmp')) / f'{exe}-{os.getpid()}-{time.time_ns()}.log'
