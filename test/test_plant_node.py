@@ -84,18 +84,23 @@ def test_bad_commands_refused_last_good_kept_then_timeout(start_node, ros_node, 
     assert 'zero thrust until commands return' in log, log
 
 
-def test_reset_service_returns_home_and_restarts_time(start_node, ros_node, plant_io):
-    states, _ = plant_io
-    _start(start_node, ros_node, states)
-    ros_node.spin_until(lambda: False, 0.8)
-    assert np.array(states[-1].position).min() > 0.5
+def _reset(ros_node, states):
+    """Call the plant's reset service; return the first state after it (sim time ~0)."""
     client = ros_node.create_client(Trigger, 'reset')
     assert client.wait_for_service(timeout_sec=10.0)
     fut = client.call_async(Trigger.Request())
     assert ros_node.spin_until(fut.done, 10.0) and fut.result().success
     n = len(states)
     ros_node.spin_until(lambda: len(states) > n + 2, 5.0)
-    first = next(m for m in states[n:] if _stamp(m) < 0.1)
+    return next(m for m in states[n:] if _stamp(m) < 0.05)
+
+
+def test_reset_service_returns_home_and_restarts_time(start_node, ros_node, plant_io):
+    states, _ = plant_io
+    _start(start_node, ros_node, states)
+    ros_node.spin_until(lambda: False, 0.8)
+    assert np.array(states[-1].position).min() > 0.5
+    first = _reset(ros_node, states)
     np.testing.assert_allclose(first.position, [0.49] * 3, atol=2e-4)
 
 
@@ -148,11 +153,5 @@ def test_reset_to_a_given_pose(start_node, ros_node, plant_io):
     assert not bad.successful and 'stroke a1 = 200.00 mm outside' in bad.reason
     pose = [0.5164, 0.4306, 0.4456]
     assert set_pose(pose).successful
-    client = ros_node.create_client(Trigger, 'reset')
-    assert client.wait_for_service(timeout_sec=10.0)
-    fut = client.call_async(Trigger.Request())
-    assert ros_node.spin_until(fut.done, 10.0) and fut.result().success
-    n = len(states)
-    ros_node.spin_until(lambda: len(states) > n + 2, 5.0)
-    first = next(m for m in states[n:] if _stamp(m) < 0.05)
+    first = _reset(ros_node, states)
     np.testing.assert_allclose(first.position, pose, atol=2e-4)
