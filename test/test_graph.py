@@ -60,19 +60,20 @@ def test_recorder_loses_no_message_at_the_plant_rate(start_node, ros_node, tmp_p
     start_node('controller', ['--ros-args', '-p', 'feedback_reliable:=true',
                               '-p', 'watchdog_timeout:=1.0'])
     plant = start_node('plant', ['--ros-args', '-p', 'mode:=lockstep',
-                                 '-p', 'start_after_subscribers:=2',
+                                 '-p', 'start_after_subscribers:=2', '-p', 'stop_time:=1.6',
                                  '-p', f'stats_file:={stats}'])
     clock = {'t': 0.0}
     ros_node.create_subscription(JointState, 'joint_states', lambda m: clock.__setitem__(
         't', m.header.stamp.sec + m.header.stamp.nanosec * 1e-9), BEST_EFFORT)
-    assert ros_node.spin_until(lambda: clock['t'] > 1.5, 60.0), plant.log()
+    assert ros_node.spin_until(lambda: clock['t'] >= 1.59, 60.0), plant.log()
+    ros_node.spin_until(lambda: False, 0.5)          # frozen at stop_time: all delivered
     assert plant.stop() == 0
     assert rec.stop() == 0
     final = json.loads(stats.read_text())
     sig = bagplot.read_bag(bag)                      # one row per distinct stamp
-    steps = int(round(final['sim_time'] / 1e-3))
+    steps = int(round(final['last_published_time'] / 1e-3))
     assert steps > 1500
-    # every state the plant published is in the bag: stamps 0, 1 ms, ..., its final time
+    # every state the plant published is in the bag: stamps 0, 1 ms, ..., the last one
     np.testing.assert_allclose(sig.t, np.arange(steps + 1) * 1e-3, atol=1e-9)
     assert sig.counts['/joint_states'] >= final['published'] - 1, (sig.counts, final)
 

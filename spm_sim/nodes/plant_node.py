@@ -72,7 +72,8 @@ class PlantNode(Node):
         self.command_wall = -math.inf
         self.timed_out = True
         self.stats = {'steps': 0, 'fresh_steps': 0, 'commands': 0, 'refused': 0,
-                      'timeouts': 0, 'resends': 0, 'published': 0, 'stale': 0}
+                      'timeouts': 0, 'resends': 0, 'published': 0, 'stale': 0,
+                      'last_published_time': -1.0}
         self._latency = np.full(LATENCY_WINDOW, np.nan)      # ring buffer of the last ones
         self._latency_n = 0
         self._state_stamp_ns = -1
@@ -284,6 +285,7 @@ class PlantNode(Node):
         msg.effort = self.plant.applied_force.tolist()
         self._pub_state.publish(msg)
         self.stats['published'] += 1
+        self.stats['last_published_time'] = self.plant.time
         if self._pub_clock is not None and (
                 self.plant.time - self._last_clock >= self._clock_period - 1e-9
                 or self.plant.time < self._last_clock):
