@@ -65,7 +65,7 @@ def test_recorder_loses_no_message_at_the_plant_rate(start_node, ros_node, tmp_p
     clock = {'t': 0.0}
     ros_node.create_subscription(JointState, 'joint_states', lambda m: clock.__setitem__(
         't', m.header.stamp.sec + m.header.stamp.nanosec * 1e-9), BEST_EFFORT)
-    assert ros_node.spin_until(lambda: clock['t'] >= 1.59, 60.0), plant.log()
+    assert ros_node.spin_until(lambda: 'the plant is frozen' in plant.log(), 60.0), plant.log()
     ros_node.spin_until(lambda: False, 0.5)          # frozen at stop_time: all delivered
     assert plant.stop() == 0
     assert rec.stop() == 0
