@@ -8,7 +8,7 @@ package_name = 'spm_control'
 setup(
     name=package_name,
     version='0.1.0',
-    packages=['spm_control', 'spm_control.nodes', 'spm_sim', 'spm_sim.nodes'],
+    packages=['spm_control', 'spm_control.nodes', 'spm_control.tools', 'spm_sim', 'spm_sim.nodes'],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
@@ -25,13 +25,13 @@ setup(
     entry_points={
         'console_scripts': [
             'kinematics = spm_control.nodes.kinematics_node:main',
-            'kinematics_cli = spm_control.cli:main',
+            'kinematics_cli = spm_control.tools.cli:main',
             'plant = spm_sim.nodes.plant_node:main',
             'controller = spm_control.nodes.controller_node:main',
             'commander = spm_control.nodes.commander_node:main',
             'record = spm_control.nodes.recorder_node:main',
-            'case_study = spm_control.nodes.case_study:main',
-            'plot = spm_control.bagplot:main',
+            'case_study = spm_control.tools.case_study:main',
+            'plot = spm_control.tools.bagplot:main',
         ],
     },
 )

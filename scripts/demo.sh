@@ -7,7 +7,7 @@ mkdir -p results
 exe=install/spm_control/lib/spm_control
 "$exe/kinematics_cli" ipk -15 -15 -15 --deg > results/kinematics_demo.txt
 "$exe/kinematics_cli" dpk 516.4 430.6 445.6 --mm >> results/kinematics_demo.txt
-python -m spm_sim.plant_figures --out results/plant
+python -m spm_control.tools.plant_figures --out results/plant
 echo "case study A: set point (-15, -15, -15) deg applied at t = 0.5 s, 3 s of sim time"
 "$exe/case_study" --case A --controller all --duration 3.0 --out results --mode lockstep
 echo "results: $(ls -d results/caseA_* | tr '\n' ' ')"

@@ -14,7 +14,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from conftest import EXE_DIR  # noqa: E402
-from spm_control import bagplot  # noqa: E402
+from spm_control.tools import bagplot  # noqa: E402
 from spm_control import kinematics as kin  # noqa: E402
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -103,7 +103,7 @@ def test_plot_tool_on_a_bag(tmp_path):
     """The plot executable draws the same figures from any bag given on the command line."""
     out = tmp_path / 'cs'
     _case_study(out)
-    res = subprocess.run([sys.executable, '-m', 'spm_control.bagplot',
+    res = subprocess.run([sys.executable, '-m', 'spm_control.tools.bagplot',
                           str(out / 'caseB_C3' / 'bag'), '--out', str(tmp_path / 'plots'),
                           '--labels', 'C3'], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr

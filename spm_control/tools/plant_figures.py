@@ -1,6 +1,6 @@
 """Figures of the plant alone: the robot falling without thrust, and held by eq. (13).
 
-Usage: python -m spm_sim.plant_figures --out DIR   (writes fall.png and hold.png)
+Usage: python -m spm_control.tools.plant_figures --out DIR   (writes fall.png and hold.png)
 """
 from __future__ import annotations
 

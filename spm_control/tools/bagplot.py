@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import kinematics as kin
-from .metrics import step_metrics
+from spm_control import kinematics as kin
+from spm_control.metrics import step_metrics
 
 
 @dataclasses.dataclass

@@ -28,7 +28,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
-from spm_control import bagplot
+from spm_control.tools import bagplot
 from spm_control.config import config_dir
 
 CASES = {'A': (-15.0, -15.0, -15.0), 'B': (15.0, 0.0, 0.0)}

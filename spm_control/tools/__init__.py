@@ -1,0 +1,1 @@
+"""Tools: the case-study runner, bag plots, the kinematics CLI, the plant figures."""
