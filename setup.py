@@ -24,12 +24,12 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'kinematics = spm_control.nodes.kinematics_node:main',
+            'kinematics = spm_control.nodes:kinematics',
             'kinematics_cli = spm_control.tools.cli:main',
-            'plant = spm_sim.nodes.plant_node:main',
-            'controller = spm_control.nodes.controller_node:main',
-            'commander = spm_control.nodes.commander_node:main',
-            'record = spm_control.nodes.recorder_node:main',
+            'plant = spm_control.nodes:plant',
+            'controller = spm_control.nodes:controller',
+            'commander = spm_control.nodes:commander',
+            'record = spm_control.nodes:record',
             'case_study = spm_control.tools.case_study:main',
             'plot = spm_control.tools.bagplot:main',
         ],

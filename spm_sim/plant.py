@@ -184,6 +184,16 @@ class SpmPlant:
         self.time += dt
         self._draw_noise()
 
+    def hold(self, dt: float) -> None:
+        """Brakes engaged for ``dt`` [s]: the strokes held at rest, no thrust; time advances."""
+        dt = float(dt)
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f'dt must be a positive finite number of seconds, got {dt!r}')
+        self.phi_dot = np.zeros(3)
+        self.applied_force = np.zeros(3)
+        self.time += dt
+        self._draw_noise()
+
     def _acceleration(self, phi, v, thrust):
         ja = kin.analytic_jacobian(phi, self.geometry)
         adot = ja @ v

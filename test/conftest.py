@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -50,7 +51,8 @@ class NodeProcess:
 
     def log(self) -> str:
         """Everything the process printed so far."""
-        self._log.flush()
+        if not self._log.closed:
+            self._log.flush()
         return self.log_path.read_text(errors='replace')
 
     def stop(self, timeout: float = 5.0) -> int:
@@ -110,3 +112,90 @@ def ros_node():
     executor.shutdown()
     node.destroy_node()
     rclpy.shutdown(context=context)
+
+
+class GraphIo:
+    """Test-side view of a running graph: states, commands, set points, the status topics."""
+
+    LIMIT = 184.0
+
+    def __init__(self, node):
+        import json
+        from geometry_msgs.msg import Vector3
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64MultiArray, String
+        self._vector3 = Vector3
+        best_effort = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.node = node
+        self.states, self.cmds = [], []
+        self.status = {'commander_status': {}, 'controller_status': {}, 'plant_status': {}}
+        node.create_subscription(JointState, 'joint_states', self.states.append, best_effort)
+        node.create_subscription(Float64MultiArray, 'force_command', self.cmds.append,
+                                 best_effort)
+        for topic in self.status:
+            node.create_subscription(
+                String, topic, lambda m, t=topic: self.status.__setitem__(t, json.loads(m.data)),
+                latched)
+        self.sp = node.create_publisher(Vector3, 'setpoint',
+                                        QoSProfile(depth=10,
+                                                   reliability=ReliabilityPolicy.RELIABLE))
+
+    def send_set_point(self, phi):
+        """Publish until the commander's status shows it accepted (discovery may drop one)."""
+        seq = self.status['commander_status'].get('seq', 0)
+        for _ in range(60):
+            self.sp.publish(self._vector3(x=float(phi[0]), y=float(phi[1]), z=float(phi[2])))
+            if self.node.spin_until(
+                    lambda: self.status['commander_status'].get('seq', 0) > seq, 0.5):
+                return
+        raise AssertionError(f'the commander never accepted the set point: {self.status}')
+
+    def a(self):
+        """Latest measured strokes [m]."""
+        return np.array(self.states[-1].position)
+
+    def wait(self, pred, timeout, what):
+        """Spin until ``pred()``; fail with ``what`` (called if callable) after ``timeout``."""
+        if not self.node.spin_until(pred, timeout):
+            raise AssertionError(what() if callable(what) else what)
+
+    def error_deg(self, phi):
+        """Largest orientation error [deg] of the latest state against phi [rad]."""
+        from spm_control import kinematics as kin
+        return float(np.degrees(np.abs(kin.dpk(self.a(), hint=phi) - phi).max()))
+
+    def reach(self, phi, timeout=20.0, tol_deg=0.5):
+        """Wait until the robot is within ``tol_deg`` of phi [rad]."""
+        self.wait(lambda: self.states and self.error_deg(phi) < tol_deg, timeout,
+                  lambda: f'did not reach {np.degrees(phi)} deg within {tol_deg} deg: '
+                  f'a = {list(self.states[-1].position) if self.states else None}')
+
+    def commands_ok(self, cmds=None):
+        """Every controller command seen was 3 finite thrusts within the limit."""
+        from spm_control.nodes.common import parse_command_label
+        for c in self.cmds if cmds is None else cmds:
+            if not parse_command_label(c)[1]:
+                continue             # not a controller's (a test's own garbage)
+            f = np.array(c.data)
+            assert f.shape == (3,) and np.all(np.isfinite(f)) \
+                and np.abs(f).max() <= self.LIMIT, f
+
+
+@pytest.fixture
+def graph_io(ros_node):
+    """A :class:`GraphIo` on the test's rclpy node."""
+    return GraphIo(ros_node)
+
+
+@pytest.fixture
+def busy_machine():
+    """One busy process per core beside the test (the machine under load), stopped after."""
+    procs = [subprocess.Popen([sys.executable, '-c', 'while True: pass'],
+                              start_new_session=True) for _ in range(os.cpu_count() or 2)]
+    yield procs
+    for p in procs:
+        p.kill()
+        p.wait(5)

@@ -1,4 +1,5 @@
 """spm_commander over DDS: every refusal, the reference it publishes, a burst of set points."""
+import json
 import math
 import time
 
@@ -14,7 +15,7 @@ from spm_control import kinematics as kin  # noqa: E402
 from spm_control.trajectory import Segment  # noqa: E402
 
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
@@ -24,26 +25,30 @@ def commander(start_node, ros_node):
     io = {'ref': [], 'status': []}
     ros_node.create_subscription(Float64MultiArray, 'reference', io['ref'].append, LATCHED)
     ros_node.create_subscription(String, 'commander_status',
-                                 lambda m: io['status'].append(m.data), LATCHED)
+                                 lambda m: io['status'].append(json.loads(m.data)), LATCHED)
     io['sp'] = ros_node.create_publisher(Vector3, 'setpoint', RELIABLE)
     io['jsp'] = ros_node.create_publisher(Float64MultiArray, 'joint_setpoint', RELIABLE)
     assert ros_node.spin_until(lambda: io['sp'].get_subscription_count() > 0
                                and io['jsp'].get_subscription_count() > 0, 20.0), proc.log()
+    assert ros_node.spin_until(lambda: io['status'], 10.0), proc.log()
     io['proc'] = proc
     return io
 
 
-def _send(ros_node, io, pub, msg, n_status=None):
-    n = len(io['status']) if n_status is None else n_status
+def _send(ros_node, io, pub, msg):
+    """Publish a set point; return the commander's status that answers it (JSON, by count)."""
+    before = io['status'][-1]
     io[pub].publish(msg)
-    assert ros_node.spin_until(lambda: len(io['status']) > n, 5.0), io['proc'].log()
+    assert ros_node.spin_until(
+        lambda: (io['status'][-1]['seq'], io['status'][-1]['refused'])
+        != (before['seq'], before['refused']), 5.0), io['proc'].log()
     return io['status'][-1]
 
 
 def test_valid_set_point_gives_a_smooth_segment(commander, ros_node):
     phi = np.radians([-15.0, -15.0, -15.0])
     status = _send(ros_node, commander, 'sp', Vector3(x=phi[0], y=phi[1], z=phi[2]))
-    assert 'accepted' in status
+    assert status['last']['accepted'] and status['seq'] == 1, status
     assert ros_node.spin_until(lambda: len(commander['ref']) > 0, 5.0)
     seg = Segment.from_array(commander['ref'][-1].data)
     np.testing.assert_allclose(seg.goal, phi)
@@ -67,7 +72,8 @@ def test_bad_set_points_refused_with_reason(commander, ros_node, vec, reason):
     ros_node.spin_until(lambda: False, 0.1)
     n_ref = len(commander['ref'])
     status = _send(ros_node, commander, 'sp', Vector3(x=vec[0], y=vec[1], z=vec[2]))
-    assert 'refused' in status and reason in status, status
+    assert not status['last']['accepted'] and reason in status['last']['reason'], status
+    assert status['last']['topic'] == 'setpoint', status
     ros_node.spin_until(lambda: False, 0.2)
     assert len(commander['ref']) == n_ref                   # the last good reference stays
     np.testing.assert_allclose(Segment.from_array(commander['ref'][-1].data).goal, good)
@@ -80,13 +86,14 @@ def test_bad_set_points_refused_with_reason(commander, ros_node, vec, reason):
 ])
 def test_bad_joint_set_points_refused(commander, ros_node, data, reason):
     status = _send(ros_node, commander, 'jsp', Float64MultiArray(data=data))
-    assert 'joint_setpoint refused' in status and reason in status, status
+    assert not status['last']['accepted'] and reason in status['last']['reason'], status
+    assert status['last']['topic'] == 'joint_setpoint' and status['refused'] == 1, status
 
 
 def test_joint_set_point_accepted(commander, ros_node):
     a = kin.ipk(np.radians([15.0, 0.0, 0.0]))
     status = _send(ros_node, commander, 'jsp', Float64MultiArray(data=a.tolist()))
-    assert 'joint set point' in status and 'accepted' in status
+    assert status['last']['accepted'] and status['last']['space'] == 'joint', status
     assert ros_node.spin_until(lambda: len(commander['ref']) > 0, 5.0)
     seg = Segment.from_array(commander['ref'][-1].data)
     assert seg.space == 'joint'
@@ -106,3 +113,17 @@ def test_burst_of_set_points_last_valid_wins(commander, ros_node):
         20.0), commander['proc'].log()[-500:]
     assert len(commander['ref']) < n / 10                  # coalesced, not one per set point
     assert commander['proc'].alive()
+
+
+def test_a_late_reader_gets_the_newest_status(commander, ros_node):
+    """``ros2 topic echo --once /commander_status`` after a refusal prints the refusal."""
+    good = np.radians([5.0, 0.0, 0.0])
+    _send(ros_node, commander, 'sp', Vector3(x=good[0], y=good[1], z=good[2]))
+    _send(ros_node, commander, 'sp', Vector3(x=math.nan, y=0.0, z=0.0))
+    late = []
+    ros_node.create_subscription(String, 'commander_status',
+                                 lambda m: late.append(json.loads(m.data)), LATCHED)
+    assert ros_node.spin_until(lambda: late, 5.0)
+    ros_node.spin_until(lambda: False, 0.2)
+    assert len(late) == 1 and not late[0]['last']['accepted'], late
+    assert 'non-finite vector' in late[0]['last']['reason']

@@ -13,6 +13,7 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from spm_control import dynamics as dyn  # noqa: E402
 from spm_control import kinematics as kin  # noqa: E402
+from spm_control.nodes.common import parse_command_label  # noqa: E402
 
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -29,9 +30,10 @@ def _value(v):
 class Graph:
     """The controller alone; this test plays the plant with a synthetic joint_states loop."""
 
-    def __init__(self, start_node, ros_node):
+    def __init__(self, start_node, ros_node, *params):
         self.node = ros_node
-        self.proc = start_node('controller', ['--ros-args', '-p', 'feedback_reliable:=true'])
+        self.proc = start_node('controller', ['--ros-args', '-p', 'feedback_reliable:=true',
+                                              *[x for p in params for x in ('-p', p)]])
         self.cmds = []
         ros_node.create_subscription(Float64MultiArray, 'force_command', self.cmds.append,
                                      RELIABLE)
@@ -51,15 +53,15 @@ class Graph:
                              velocity=[0.0, 0.0, 0.0])
             sec = int(self.t)
             msg.header.stamp.sec, msg.header.stamp.nanosec = sec, int(round((self.t - sec) * 1e9))
-            label = f'stamp:{sec * 1_000_000_000 + msg.header.stamp.nanosec}'
+            label = sec * 1_000_000_000 + msg.header.stamp.nanosec
             self.js.publish(msg)
             assert self.node.spin_until(lambda: self._answer(label) is not None, 5.0), \
                 self.proc.log()
         return np.array(self._answer(label).data)
 
-    def _answer(self, label):
+    def _answer(self, stamp):
         for cmd in reversed(self.cmds[-50:]):
-            if cmd.layout.dim and cmd.layout.dim[0].label == label:
+            if parse_command_label(cmd)[0] == stamp:
                 return cmd
         return None
 
@@ -83,13 +85,14 @@ def graph(start_node, ros_node):
 
 
 @pytest.mark.parametrize('name, value, reason', [
-    ('C1__kp', [-1.0, 1.0, 1.0], r'kp[0] must be finite and >= 0'),
-    ('C2__ti', [math.nan, 1.0, 1.0], 'ti[0] must be > 0'),
-    ('C3__td', [0.1, 0.2], 'td must have 3 values'),
-    ('controller', 'C4', "controller must be one of ['C1', 'C2', 'C3']"),
-    ('force_limit', 500.0, 'force_limit must be in (0, 184.0] N'),
-    ('derivative_filter_n', -2.0, 'derivative filter N must be finite and > 0'),
+    ('C1__kp', [-1.0, 1.0, 1.0], 'C1.kp: element 0 must be in [0.0, 10000000.0], got -1.0'),
+    ('C2__ti', [math.nan, 1.0, 1.0], 'C2.ti: element 0 must not be NaN'),
+    ('C3__td', [0.1, 0.2], 'C3.td must be a list of 3 numbers'),
+    ('controller', 'C4', "controller must be one of ['C1', 'C2', 'C3'], got 'C4'"),
+    ('force_limit', 500.0, 'force_limit must be at most the motor limit 184.0 N, got 500.0'),
+    ('derivative_filter_n', -2.0, 'derivative_filter_n: value must be in [0.001'),
     ('antiwindup', 'sometimes', 'antiwindup must be one of'),
+    ('C1__kp', 'high', 'C1.kp must be a list of 3 numbers'),
 ])
 def test_invalid_parameters_refused_with_reason(graph, name, value, reason):
     before = graph.get(name.replace('__', '.'))
@@ -127,17 +130,20 @@ def test_thrust_is_gravity_hold_when_at_set_point_with_c2(graph):
     np.testing.assert_allclose(out, dyn.gravity_forces(np.radians([-3.0, 2.0, 1.0])), atol=0.5)
 
 
-def test_watchdog_holds_gravity_and_resumes_without_jump(graph, ros_node):
+def test_watchdog_holds_gravity_and_resumes_without_jump(start_node, ros_node):
+    # a watchdog far above this test's round trips, even on a busy machine
+    graph = Graph(start_node, ros_node, 'watchdog_timeout:=0.3')
     assert graph.set(controller='C2').successful
     graph.step(100)
     last = np.array(graph.cmds[-1].data)
     n = len(graph.cmds)
-    ros_node.spin_until(lambda: False, 0.3)          # feedback stops
+    n_log = graph.proc.log().count('no joint_states for')
+    ros_node.spin_until(lambda: False, 1.2)          # feedback stops
     held = graph.cmds[n:]
     assert len(held) >= 3, 'no hold commands while feedback is lost'
     fg = dyn.gravity_forces(kin.dpk(graph.a))
     np.testing.assert_allclose(held[-1].data, fg, atol=1e-6)
-    assert graph.proc.log().count('no joint_states for') == 1       # logged once
+    assert graph.proc.log().count('no joint_states for') == n_log + 1   # logged once
     resumed = graph.step(1)
     assert np.abs(resumed - fg).max() < 30.0
     assert 'control resumed' in graph.proc.log()

@@ -53,24 +53,44 @@ def test_publishes_joint_states_at_its_rate(start_node, ros_node, plant_io):
     assert len(states) > 150
 
 
-def test_falls_without_thrust_and_obeys_force_command(start_node, ros_node, plant_io):
+def test_brakes_hold_until_the_first_command_then_thrust_is_obeyed(
+        start_node, ros_node, plant_io):
     states, cmd = plant_io
-    _start(start_node, ros_node, states)
-    ros_node.spin_until(lambda: False, 1.0)
-    fallen = np.array(states[-1].position)
-    assert fallen.min() > 0.53, f'no thrust: the robot should have fallen, a = {fallen}'
-    # push every slider up at full thrust: strokes decrease
+    proc = _start(start_node, ros_node, states)
+    ros_node.spin_until(lambda: False, 1.0)          # nobody commands: the brakes hold
+    held = states[-1]
+    np.testing.assert_allclose(held.position, [0.49] * 3, atol=1e-12)
+    np.testing.assert_allclose(held.velocity, [0.0] * 3, atol=1e-12)
+    np.testing.assert_allclose(held.effort, [0.0] * 3)
+    assert _stamp(held) > 0.5, 'sim time advances while braked'
+    # push every slider up at full thrust: the brakes release, strokes decrease
     for _ in range(150):
         cmd.publish(Float64MultiArray(data=[-1000.0, -1000.0, -1000.0]))
         ros_node.spin_until(lambda: False, 0.01)
     last = states[-1]
-    assert np.array(last.position).max() < fallen.min() - 0.02, last.position
+    assert np.array(last.position).max() < 0.49 - 0.02, last.position
     np.testing.assert_allclose(last.effort, [-184.0] * 3)        # saturated at the limit
+    # silence: the brakes engage again, the robot is held at rest where it is
+    ros_node.spin_until(lambda: False, 0.5)
+    a0 = np.array(states[-1].position)
+    ros_node.spin_until(lambda: False, 0.3)
+    np.testing.assert_allclose(states[-1].position, a0, atol=1e-12)
+    np.testing.assert_allclose(states[-1].velocity, [0.0] * 3, atol=1e-12)
+    assert 'brakes released' in proc.log() and 'brakes on' in proc.log(), proc.log()
+
+
+def test_free_on_command_loss_lets_the_robot_fall(start_node, ros_node, plant_io):
+    states, cmd = plant_io
+    _start(start_node, ros_node, states, 'on_command_loss:=free')
+    cmd.publish(Float64MultiArray(data=[0.0, 0.0, 0.0]))   # releases the brakes, no thrust
+    assert ros_node.spin_until(lambda: min(states[-1].position) > 0.53, 5.0), \
+        f'no thrust: the robot should have fallen, a = {list(states[-1].position)}'
 
 
 def test_bad_commands_refused_last_good_kept_then_timeout(start_node, ros_node, plant_io):
     states, cmd = plant_io
-    proc = _start(start_node, ros_node, states, 'command_timeout:=0.3')
+    proc = _start(start_node, ros_node, states, 'command_timeout:=0.3',
+                  'on_command_loss:=free')
     cmd.publish(Float64MultiArray(data=HOLD.tolist()))
     ros_node.spin_until(lambda: False, 0.1)
     for bad in ([math.nan, 0.0, 0.0], [1.0, 2.0], [math.inf, 1.0, 1.0]):
@@ -81,27 +101,31 @@ def test_bad_commands_refused_last_good_kept_then_timeout(start_node, ros_node, 
     np.testing.assert_allclose(states[-1].effort, [0.0, 0.0, 0.0])  # timed out: zero thrust
     log = proc.log()
     assert 'non-finite values' in log and 'expected 3 values, got 2' in log, log
-    assert 'zero thrust until commands return' in log, log
+    assert 'zero thrust (on_command_loss: free)' in log, log
 
 
 def _reset(ros_node, states):
-    """Call the plant's reset service; return the first state after it (sim time ~0)."""
+    """Call the plant's reset service; return the first state of the new run."""
     client = ros_node.create_client(Trigger, 'reset')
     assert client.wait_for_service(timeout_sec=10.0)
+    run = states[-1].header.frame_id
     fut = client.call_async(Trigger.Request())
     assert ros_node.spin_until(fut.done, 10.0) and fut.result().success
-    n = len(states)
-    ros_node.spin_until(lambda: len(states) > n + 2, 5.0)
-    return next(m for m in states[n:] if _stamp(m) < 0.05)
+    assert ros_node.spin_until(lambda: states[-1].header.frame_id != run, 5.0)
+    first = next(m for m in states if m.header.frame_id == states[-1].header.frame_id)
+    assert first.header.frame_id.startswith('run:') and first.header.frame_id != run
+    return first
 
 
 def test_reset_service_returns_home_and_restarts_time(start_node, ros_node, plant_io):
-    states, _ = plant_io
-    _start(start_node, ros_node, states)
+    states, cmd = plant_io
+    _start(start_node, ros_node, states, 'on_command_loss:=free')
+    cmd.publish(Float64MultiArray(data=[0.0, 0.0, 0.0]))
     ros_node.spin_until(lambda: False, 0.8)
     assert np.array(states[-1].position).min() > 0.5
     first = _reset(ros_node, states)
     np.testing.assert_allclose(first.position, [0.49] * 3, atol=2e-4)
+    assert _stamp(first) < 0.05
 
 
 def _lockstep_run(start_node, ros_node, states, cmd, n_steps=300):

@@ -5,18 +5,17 @@ import math
 
 import numpy as np
 from geometry_msgs.msg import Vector3
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray, String
 
 from spm_control import kinematics as kin
-from spm_control.config import default_robot, node_parameters
+from spm_control.config import default_robot
 from spm_control.dynamics import default_model
 from spm_control.nodes.common import (REFERENCE_QOS, RELIABLE_QOS, STATUS_QOS, MessageError,
-                                      array_msg,
-                                      float_array, run_node, vector3_array)
-from spm_control.trajectory import FIELDS, PROFILES, Segment, minimum_duration
+                                      NodeParameters, array_msg, float_array, run_node,
+                                      status_msg, vector3_array)
+from spm_control.trajectory import FIELDS, Segment, minimum_duration
 from spm_control.warmup import warm_up
 
 
@@ -37,32 +36,27 @@ class CommanderNode(Node):
 
     def __init__(self):
         super().__init__('spm_commander')
-        defaults = node_parameters('spm_commander')
-        for name, text in (('profile', f'one of {PROFILES}'),
-                           ('duration', 'smooth profile duration [s], 0 = from the limits'),
-                           ('start_time', 'sim time of the next set point [s], < 0 = on receipt'),
-                           ('publish_rate_hz', 'segment publication rate [Hz]'),
-                           ('speed_fraction', 'fraction of the nominal motor speed'),
-                           ('thrust_fraction', 'fraction of the thrust headroom')):
-            self.declare_parameter(name, defaults[name], ParameterDescriptor(description=text))
+        self.params = NodeParameters(self, 'spm_commander')
         warm_up()                  # compiled DPK now, not at the first joint set point
         self.robot = default_robot()
         self.model = default_model()
         self.goal_phi = np.zeros(3)          # last accepted goal (the robot's target)
         self.current_phi = None              # latest measured orientation, if published
         self.pending: Segment | None = None
-        self.seq = 0
+        self.seq = 0                         # of the last accepted set point
+        self.refused = 0
+        self._last = {'accepted': None}
         self._pub_ref = self.create_publisher(Float64MultiArray, 'reference', REFERENCE_QOS)
         self._pub_status = self.create_publisher(String, 'commander_status', STATUS_QOS)
         self.create_subscription(Vector3, 'setpoint', self.on_setpoint, RELIABLE_QOS)
         self.create_subscription(Float64MultiArray, 'joint_setpoint', self.on_joint_setpoint,
                                  RELIABLE_QOS)
         self.create_subscription(Vector3, 'orientation', self.on_orientation, RELIABLE_QOS)
-        rate = float(self.get_parameter('publish_rate_hz').value)
-        self.create_timer(1.0 / max(rate, 1e-3), self.on_publish_tick)
+        self.create_timer(1.0 / self.params.values['publish_rate_hz'], self.on_publish_tick)
         self.get_logger().info(
-            f"profile {self.get_parameter('profile').value}, fields of 'reference': "
+            f"profile {self.params.values['profile']}, fields of 'reference': "
             f"{','.join(FIELDS)}")
+        self.publish_status()
 
     # ------------------------------------------------------------------ callbacks
     def on_orientation(self, msg: Vector3) -> None:
@@ -103,10 +97,18 @@ class CommanderNode(Node):
     def _refuse(self, topic: str, reason: str) -> None:
         text = f'{topic} refused, keeping the last good reference: {reason}'
         self.get_logger().warning(text, throttle_duration_sec=0.5)
-        self._pub_status.publish(String(data=text))
+        self.refused += 1
+        self._last = {'accepted': False, 'topic': topic, 'reason': reason}
+        self.publish_status()
+
+    def publish_status(self) -> None:
+        """commander_status: JSON - the last accepted seq, and what happened last."""
+        self._pub_status.publish(status_msg(seq=self.seq, refused=self.refused,
+                                            goal_phi=self.goal_phi, last=self._last))
 
     def _duration(self, phi_goal: np.ndarray, profile: str) -> float:
-        given = float(self.get_parameter('duration').value)
+        p = self.params.values
+        given = p['duration']
         if profile == 'step':
             return 0.0
         if given > 0.0:
@@ -114,22 +116,18 @@ class CommanderNode(Node):
         start = self.current_phi if self.current_phi is not None else self.goal_phi
         dist = np.abs(kin.ipk(phi_goal) - kin.ipk(start))
         mot = self.robot.motors
-        v_max = mot.nominal_speed * float(self.get_parameter('speed_fraction').value)
+        v_max = mot.nominal_speed * p['speed_fraction']
         # acceleration within the thrust headroom, for the heaviest effective axis
         ja = kin.analytic_jacobian(start)
         m_joint = np.linalg.inv(ja).T @ self.model.mass_matrix(start) @ np.linalg.inv(ja)
         fg = np.abs(self.model.gravity_forces(start)).max()
-        fraction = float(self.get_parameter('thrust_fraction').value)
-        headroom = max(mot.force_limit - fg, 1.0) * fraction
+        headroom = max(mot.force_limit - fg, 1.0) * p['thrust_fraction']
         a_max = headroom / np.diag(m_joint).max()
         return max(minimum_duration(d, v_max, a_max, profile) for d in dist)
 
     def _accept(self, goal, phi_goal, space: str) -> None:
-        profile = self.get_parameter('profile').value
-        if profile not in PROFILES:
-            self._refuse('setpoint', f'profile parameter {profile!r} is not one of {PROFILES}')
-            return
-        t0 = float(self.get_parameter('start_time').value)
+        profile = self.params.values['profile']
+        t0 = self.params.values['start_time']
         self.seq += 1
         seg = Segment(t0=t0 if math.isfinite(t0) else -1.0,
                       duration=self._duration(phi_goal, profile),
@@ -138,16 +136,19 @@ class CommanderNode(Node):
         self.goal_phi = phi_goal
         if t0 >= 0.0:
             self.set_parameters([Parameter('start_time', value=-1.0)])
-        text = (f'{space} set point seq={self.seq} accepted: {np.round(goal, 6).tolist()} '
-                f'({profile}, {seg.duration:.3f} s, t0={seg.t0})')
-        self.get_logger().info(text, throttle_duration_sec=0.5)
-        self._pub_status.publish(String(data=text))
+        self._last = {'accepted': True, 'seq': self.seq, 'space': space,
+                      'goal': np.round(goal, 9).tolist(), 'profile': profile,
+                      'duration': seg.duration, 't0': seg.t0}
+        self.get_logger().info(f'{space} set point seq={self.seq} accepted: '
+                               f'{np.round(goal, 6).tolist()} ({profile}, {seg.duration:.3f} s, '
+                               f't0={seg.t0})', throttle_duration_sec=0.5)
+        self.publish_status()
 
 
-def main(args=None) -> None:
+def main(args=None) -> int:
     """Entry point of ``ros2 run spm_control commander``."""
-    run_node(CommanderNode, args)
+    return run_node(CommanderNode, args)
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

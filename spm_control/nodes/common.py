@@ -4,16 +4,27 @@ Only node modules import this file (it imports rclpy and message types).
 """
 from __future__ import annotations
 
+import array
+import json
 import math
+import signal
+import sys
 import time
 
 import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.signals import SignalHandlerOptions
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+
+from spm_control.nodes.parameters import TABLES, coerce, defaults
 
 JOINT_NAMES = ('a1', 'a2', 'a3')
+#: longest wait of the node loop [s]: how soon a stop request is seen
+IDLE_WAIT = 0.05
 
 #: 1 kHz state/command streams: newest sample wins, no retransmission (FACTS.md 2).
 SENSOR_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -21,65 +32,153 @@ SENSOR_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
 #: user requests and low-rate topics: reliable.
 RELIABLE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                           history=HistoryPolicy.KEEP_LAST)
-#: status topics: latched (the last 10 kept), so a late subscriber still sees them.
-STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+#: status topics: latched in ROS's convention (depth 1, transient local): a late reader,
+#: ``ros2 topic echo --once`` included, gets the newest message.
+STATUS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: lockstep streams: reliable with a deep history, so that no state is lost to a slow reader
+LOCKSTEP_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                          history=HistoryPolicy.KEEP_LAST)
 #: the reference segment: latched, so that a (re)started controller gets the last one.
 REFERENCE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                            history=HistoryPolicy.KEEP_LAST,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
+class NodeParameters:
+    """A node's parameter table (:mod:`spm_control.nodes.parameters`) bound to the node.
+
+    Declares every parameter (description, range, read-only) with its default from config/;
+    a new value is checked in the on-set callback - its type and range, then ``check`` (the
+    node's cross-checks, through the core's own validation) on the whole candidate set - and
+    refused with the reason, the running values kept; once accepted it is applied in the
+    post-set callback (``apply(names)``), never while it is being validated.
+    ``values`` holds the applied values, as plain Python numbers, strings and lists.
+    """
+
+    def __init__(self, node, table_name: str, check=None, apply=None):
+        self._node = node
+        self._specs = {p.name: p for p in TABLES[table_name]}
+        self._check = check or (lambda cand: '')
+        self._apply = apply
+        values = {}
+        for name, value in defaults(table_name).items():
+            spec = self._specs[name]
+            desc = ParameterDescriptor(description=spec.description, read_only=spec.read_only,
+                                       dynamic_typing=True)
+            if spec.choices:
+                desc.additional_constraints = 'one of ' + ', '.join(spec.choices)
+            elif spec.lo is not None:
+                desc.additional_constraints = f'in [{spec.lo:g}, {spec.hi:g}]'
+            node.declare_parameter(name, value, desc)
+            values[name] = coerce(spec, _plain(node.get_parameter(name).value))
+        reason = self._check(values)
+        if reason:
+            raise ValueError(f'invalid parameters: {reason}')
+        self.values = values
+        node.add_on_set_parameters_callback(self._on_set)
+        node.add_post_set_parameters_callback(self._on_applied)
+
+    def _candidate(self, params) -> dict:
+        cand = dict(self.values)
+        for p in params:
+            if p.name in self._specs:
+                cand[p.name] = coerce(self._specs[p.name], _plain(p.value))
+        return cand
+
+    def _on_set(self, params) -> SetParametersResult:
+        try:
+            reason = self._check(self._candidate(params))
+        except ValueError as exc:
+            reason = str(exc)
+        if reason:
+            self._node.get_logger().warning(f'parameters refused: {reason}')
+            return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _on_applied(self, params) -> None:
+        self.values = self._candidate(params)
+        names = [p.name for p in params if p.name in self._specs]
+        if self._apply and names:
+            self._apply(names)
+
+
+def _plain(value):
+    """Parameter value as plain Python (arrays of the rcl types become lists)."""
+    if isinstance(value, (array.array, tuple)) or hasattr(value, 'tolist'):
+        return list(value.tolist() if hasattr(value, 'tolist') else value)
+    return value
+
+
 class MessageError(ValueError):
     """A received message is malformed (the text says what is wrong)."""
 
 
-def run_node(node_factory, args=None) -> None:
-    """Init, construct, spin, and tear down a node in the Jazzy form (ros2/examples)."""
-    rclpy.init(args=args)
-    node = None
+def run_node(node_factory, args=None) -> int:
+    """Init, construct, spin and tear down a node (the Jazzy form), on the EventsExecutor.
+
+    The executor is rclpy's EventsExecutor: it waits in C++ and wakes only for work, which
+    is what makes a 1 kHz loop in Python miss under 1 % of its cycles (the default
+    SingleThreadedExecutor rebuilds its wait set in Python at every wake-up and misses a
+    fifth of them).  A node that must act at wall-clock instants (the realtime plant)
+    defines ``next_deadline()`` (monotonic seconds, or None) and ``on_deadline()``: the loop
+    waits for events only until the next deadline, so the instants are absolute and never
+    drift, whatever the executor's timers do.
+
+    SIGINT and SIGTERM only ask the loop to stop: no KeyboardInterrupt is ever raised inside
+    a callback or a compiled kernel, the node is destroyed (and may still log) while its
+    context is valid, and the process exits 0.  Returns the exit code.
+    """
+    from spm_control.nodes import STOP_REQUESTS as stop_requests, _request_stop
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _request_stop)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    context = rclpy.get_default_context()
+    node = executor = None
+    code = 0
     try:
         node = node_factory()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        executor = EventsExecutor(context=context)
+        executor.add_node(node)
+        deadline_of = getattr(node, 'next_deadline', None)
+        while not stop_requests and context.ok():
+            deadline = deadline_of() if deadline_of else None
+            if deadline is None:
+                executor.spin_once(timeout_sec=IDLE_WAIT)
+                continue
+            wait = deadline - time.monotonic()
+            if wait > 0.0:
+                executor.spin_once(timeout_sec=min(wait, IDLE_WAIT))
+            else:
+                node.on_deadline()
+    except ExternalShutdownException:
         pass
-    except Exception:                      # a callback caught mid-shutdown (Ctrl-C) is not
-        if rclpy.ok():                     # an error; anything else is
-            raise
+    except (ValueError, FileExistsError) as exc:      # refused start-up parameters
+        print(f'[{getattr(node, "name", "node")}] cannot start: {exc}', file=sys.stderr)
+        code = 2
     finally:
+        # the teardown is short and bounded: a second Ctrl-C must not cut it (nor kill the
+        # interpreter while it finalises, when Python's handler is gone)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
+        if executor is not None:
+            executor.shutdown()
+        rclpy.try_shutdown(context=context)
+    return code
 
 
-class LatestSample:
-    """The newest message of a topic, taken on demand - no Python callback per message.
+def status_msg(**fields) -> String:
+    """A status message: JSON of plain numbers, strings, lists (never numpy reprs)."""
+    return String(data=json.dumps(fields, default=_json_plain, sort_keys=True))
 
-    The subscription lives on a helper node that no executor spins: the middleware keeps the
-    newest sample (KEEP_LAST 1) in its own threads and :meth:`take` fetches it.  A node that
-    needs a 1 kHz stream only at 100 Hz then costs 100 Hz, not 1 kHz, of Python.
-    """
 
-    def __init__(self, node, msg_type, topic: str, qos=SENSOR_QOS):
-        self._helper = rclpy.create_node(f'{node.get_name()}_sampler',
-                                         namespace=node.get_namespace(), context=node.context,
-                                         start_parameter_services=False, enable_rosout=False)
-        self._sub = self._helper.create_subscription(msg_type, topic, lambda _m: None, qos)
-
-    def take(self):
-        """Return the newest message received since the last call, or None."""
-        latest = None
-        while True:
-            with self._sub.handle:
-                info = self._sub.handle.take_message(self._sub.msg_type, False)
-            if info is None:
-                return latest
-            latest = info[0]
-
-    def destroy(self) -> None:
-        """Destroy the helper node."""
-        self._helper.destroy_node()
+def _json_plain(value):
+    if hasattr(value, 'tolist'):
+        return value.tolist()
+    raise TypeError(f'{type(value).__name__} is not JSON serialisable')
 
 
 def joint_state_arrays(msg, need_velocity: bool = True):
@@ -167,3 +266,40 @@ class ReasonThrottle:
 def problem_kind(exc: Exception) -> str:
     """Return a short key for a message problem: its text without the numbers."""
     return ''.join(ch for ch in str(exc) if not (ch.isdigit() or ch in '.-+e'))[:40]
+
+
+def command_label(stamp_ns: int | None, controller_id: str) -> str:
+    """Layout label of a force_command: the state it answers and who sent it."""
+    head = '' if stamp_ns is None else f'stamp:{stamp_ns} '
+    return f'{head}controller:{controller_id}'
+
+
+def parse_command_label(msg) -> tuple[int | None, str]:
+    """(stamp [ns] of the state answered or None, controller id or '') of a force_command.
+
+    A command typed by hand (``ros2 topic pub``) has neither: it answers no state and comes
+    from the anonymous controller ''.
+    """
+    stamp, sender = None, ''
+    if msg.layout.dim:
+        for word in msg.layout.dim[0].label.split():
+            key, _, value = word.partition(':')
+            if key == 'stamp':
+                try:
+                    stamp = int(value)
+                except ValueError:
+                    stamp = None
+            elif key == 'controller':
+                sender = value
+    return stamp, sender
+
+
+#: joint_states ``header.frame_id`` of a plant run: 'run:<id>', new at every start and reset
+RUN_PREFIX = 'run:'
+
+
+def raw_stamp_ns(data: bytes) -> int:
+    """header.stamp [ns] of a serialised (CDR, little-endian) message that starts with a Header."""
+    sec = int.from_bytes(data[4:8], 'little', signed=True)
+    nsec = int.from_bytes(data[8:12], 'little', signed=False)
+    return sec * 1_000_000_000 + nsec

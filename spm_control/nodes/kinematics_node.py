@@ -4,15 +4,16 @@ from __future__ import annotations
 import numpy as np
 from geometry_msgs.msg import Vector3
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
 from spm_control import kinematics as kin
+from spm_control.nodes.common import (LOCKSTEP_QOS, RELIABLE_QOS, SENSOR_QOS, STATUS_QOS,
+                                      MessageError, NodeParameters, array_msg, float_array,
+                                      joint_state_arrays, raw_stamp_ns, run_node, status_msg,
+                                      vector3_array)
 from spm_control.warmup import warm_up
-from spm_control.nodes.common import (RELIABLE_QOS, STATUS_QOS, LatestSample, MessageError,
-                                      array_msg,
-                                      float_array, joint_state_arrays, run_node,
-                                      stamp_seconds, vector3_array)
 
 
 class KinematicsNode(Node):
@@ -21,36 +22,47 @@ class KinematicsNode(Node):
     def __init__(self):
         super().__init__('spm_kinematics')
         warm_up()
-        self.declare_parameter('orientation_rate_hz', 100.0)
-        rate = float(self.get_parameter('orientation_rate_hz').value)
+        self.params = NodeParameters(self, 'spm_kinematics')
+        rate = self.params.values['orientation_rate_hz']
+        #: orientation for the states whose stamps cross a multiple of this [ns of sim time]:
+        #: decimated by the plant's clock, so the same states are chosen whatever the timing
+        self._period_ns = int(round(1e9 / rate)) if rate > 0 else 0
         self._phi = None                    # last tracked solution [rad]
-        self._last_stamp = None
+        self._last_stamp = None             # [ns]
+        self._refused = 0
         self._pub_orientation = self.create_publisher(Vector3, 'orientation', RELIABLE_QOS)
         self._pub_ipk = self.create_publisher(Float64MultiArray, 'ipk_response', RELIABLE_QOS)
         self._pub_dpk = self.create_publisher(Float64MultiArray, 'dpk_response', RELIABLE_QOS)
         self._pub_status = self.create_publisher(String, 'kinematics_status', STATUS_QOS)
-        # joint_states comes at 1 kHz; the newest sample is taken at orientation_rate_hz
-        self._joint_states = LatestSample(self, JointState, 'joint_states')
-        self.create_timer(1.0 / max(rate, 1e-3), self.on_orientation_tick)
+        # joint_states comes at 1 kHz: taken raw, only the stamp is read, and only the states
+        # chosen are deserialised (a few microseconds per message otherwise)
+        self.create_subscription(
+            JointState, 'joint_states', self.on_joint_states,
+            LOCKSTEP_QOS if self.params.values['feedback_reliable'] else SENSOR_QOS, raw=True)
         self.create_subscription(Vector3, 'ipk_request', self.on_ipk_request, RELIABLE_QOS)
         self.create_subscription(Float64MultiArray, 'dpk_request', self.on_dpk_request,
                                  RELIABLE_QOS)
-        self.get_logger().info(f'orientation from the newest joint_states at {rate:.1f} Hz')
+        self.get_logger().info(f'orientation of joint_states at {rate:g} Hz of sim time')
 
     def _refuse(self, what: str, reason: str) -> None:
         self.get_logger().warning(f'{what} refused: {reason}')
-        self._pub_status.publish(String(data=f'{what} refused: {reason}'))
+        self._refused += 1
+        self._pub_status.publish(status_msg(refused=self._refused, topic=what, reason=reason))
 
-    def on_orientation_tick(self) -> None:
-        msg = self._joint_states.take()
-        if msg is None:
-            return
-        t = stamp_seconds(msg.header.stamp)
-        if self._last_stamp is not None and t < self._last_stamp:
-            self._phi = None                # time went back (plant reset): track afresh
-        self._last_stamp = t
+    def on_joint_states(self, data: bytes) -> None:
         try:
-            a, _ = joint_state_arrays(msg, need_velocity=False)
+            t = raw_stamp_ns(data)
+        except (ValueError, IndexError):
+            return
+        last, self._last_stamp = self._last_stamp, t
+        if last is not None and t < last:
+            self._phi = None                # time went back (plant reset): track afresh
+        elif last is not None and self._period_ns and t // self._period_ns == \
+                last // self._period_ns:
+            return                          # not the first state of this period
+        try:
+            a, _ = joint_state_arrays(deserialize_message(data, JointState),
+                                      need_velocity=False)
             self._phi = kin.dpk(a, hint=self._phi)
         except ValueError as exc:
             self._phi = None
@@ -59,11 +71,6 @@ class KinematicsNode(Node):
             return
         self._pub_orientation.publish(Vector3(x=float(self._phi[0]), y=float(self._phi[1]),
                                               z=float(self._phi[2])))
-
-    def destroy_node(self):
-        """Destroy the joint_states sampler with the node."""
-        self._joint_states.destroy()
-        return super().destroy_node()
 
     def on_ipk_request(self, msg: Vector3) -> None:
         try:
@@ -94,10 +101,10 @@ class KinematicsNode(Node):
             self._pub_dpk.publish(Float64MultiArray())
 
 
-def main(args=None) -> None:
+def main(args=None) -> int:
     """Entry point of ``ros2 run spm_control kinematics``."""
-    run_node(KinematicsNode, args)
+    return run_node(KinematicsNode, args)
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

@@ -17,11 +17,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from spm_control.nodes.common import run_node
-
-DEFAULT_TOPICS = ['joint_states', 'force_command', 'controller_state', 'reference', 'setpoint',
-                  'joint_setpoint', 'orientation', 'commander_status', 'controller_status',
-                  'plant_status', 'kinematics_status', '/clock']
+from spm_control.nodes.common import NodeParameters, run_node
 
 
 def message_class(type_name: str):
@@ -48,16 +44,15 @@ class RecorderNode(Node):
 
     def __init__(self):
         super().__init__('spm_recorder')
-        self.declare_parameter('output', f'spm_bag_{time.strftime("%Y%m%d_%H%M%S")}')
-        self.declare_parameter('topics', DEFAULT_TOPICS)
-        self.declare_parameter('stats_file', '')
-        self.out = Path(self.get_parameter('output').value)
+        self.params = NodeParameters(self, 'spm_recorder')
+        p = self.params.values
+        self.out = Path(p['output'] or f'spm_bag_{time.strftime("%Y%m%d_%H%M%S")}')
         if self.out.exists():
             raise FileExistsError(f'bag directory {self.out} exists already')
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self.writer = Writer(self.out, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
-        self.wanted = {self.resolve_topic_name(t): t for t in self.get_parameter('topics').value}
+        self.wanted = {self.resolve_topic_name(t): t for t in p['topics']}
         self.connections = {}
         self.counts: dict[str, int] = {}
         self._subs = []
@@ -93,7 +88,7 @@ class RecorderNode(Node):
             self.writer.close()
         finally:
             self.get_logger().info(f'bag {self.out} closed: {json.dumps(self.counts)}')
-            stats = self.get_parameter('stats_file').value
+            stats = self.params.values['stats_file']
             if stats:
                 tmp = f'{stats}.tmp{os.getpid()}'
                 Path(tmp).write_text(json.dumps(self.counts))
@@ -101,10 +96,10 @@ class RecorderNode(Node):
         return super().destroy_node()
 
 
-def main(args=None) -> None:
+def main(args=None) -> int:
     """Entry point of ``ros2 run spm_control record``."""
-    run_node(RecorderNode, args)
+    return run_node(RecorderNode, args)
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

@@ -28,11 +28,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
-from spm_control.tools import bagplot
 from spm_control.config import config_dir
-
-CASES = {'A': (-15.0, -15.0, -15.0), 'B': (15.0, 0.0, 0.0)}
-STEP_TIME = 0.5
+from spm_control.tools import bagplot
+from spm_sim.closed_loop import CASES, STEP_TIME
 
 
 class Graph:
@@ -85,15 +83,20 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
     graph = Graph(out)
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
-    status: list[str] = []
+    # the nodes acknowledge with data, not prose: sequence numbers on their status topics
+    status = {'controller_status': {}, 'commander_status': {}}
     clock = {'t': -1.0}
     reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
-    latched = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+    def on_status(topic):
+        return lambda m: status.__setitem__(topic, json.loads(m.data))
+
     subs = [node.create_subscription(String, 'controller_status',
-                                     lambda m: status.append(m.data), latched),
+                                     on_status('controller_status'), latched),
             node.create_subscription(String, 'commander_status',
-                                     lambda m: status.append(m.data), latched),
+                                     on_status('commander_status'), latched),
             node.create_subscription(Clock, '/clock', lambda m: clock.__setitem__(
                 't', m.clock.sec + m.clock.nanosec * 1e-9), 10)]
     pub = node.create_publisher(Vector3, 'setpoint', reliable)
@@ -110,7 +113,8 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
     lockstep = mode == 'lockstep'
     try:
         graph.start('record', '-p', f'output:={bag}', '-p', f'stats_file:={out / "counts.json"}')
-        graph.start('kinematics', '--params-file', params)
+        graph.start('kinematics', '--params-file', params,
+                    '-p', f'feedback_reliable:={"true" if lockstep else "false"}')
         graph.start('controller', '--params-file', params, '-p', f'controller:={controller}',
                     '-p', f'feedback_reliable:={"true" if lockstep else "false"}',
                     # lockstep has no deadline: a pause of the machine is not a lost plant
@@ -126,12 +130,12 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
         for _ in range(120):
             pub.publish(Vector3(x=phi[0], y=phi[1], z=phi[2]))
             try:
-                spin_until(lambda: any('set point seq=1 accepted' in s for s in status), 0.5,
+                spin_until(lambda: status['commander_status'].get('seq', 0) >= 1, 0.5,
                            'the commander')
                 break
             except TimeoutError:
                 continue
-        spin_until(lambda: any('reference seq=1 accepted' in s for s in status), 60.0,
+        spin_until(lambda: status['controller_status'].get('reference_seq', 0) >= 1, 60.0,
                    'the controller to accept the reference')
         # the loop starts once controller, kinematics and recorder listen to joint_states
         graph.start('plant', '--params-file', params, '-p', f'mode:={mode}',

@@ -1,13 +1,21 @@
-"""spm_plant: the simulated 3-CPU SPM as a ROS node (joint_states out, force_command in)."""
+"""spm_plant: the simulated 3-CPU SPM as a ROS node (joint_states out, force_command in).
+
+Brakes: engaged from start until the first valid command, and again when the controller
+goes silent for ``command_timeout`` (``on_command_loss: brake``; ``free`` lets the robot fall).
+One controller drives: commands of a second one are refused until the first has been silent
+for ``command_timeout``.  Every start and every reset is a new run, named in the
+``header.frame_id`` of joint_states (``run:<id>``), so that the controller recognises it
+whatever its first stamp.
+"""
 from __future__ import annotations
 
 import json
 import math
 import os
+import secrets
 import time
 
 import numpy as np
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -17,35 +25,30 @@ from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from spm_control import kinematics as kin
-from spm_control.config import default_robot
-from spm_control.nodes.common import (JOINT_NAMES, RELIABLE_QOS, MessageError, ReasonThrottle,
-                                      float_array, problem_kind, run_node, seconds_stamp)
+from spm_control.nodes.common import (JOINT_NAMES, RUN_PREFIX, STATUS_QOS,
+                                      MessageError, NodeParameters, ReasonThrottle,
+                                      float_array, parse_command_label, problem_kind,
+                                      run_node, seconds_stamp, status_msg)
 from spm_sim.plant import SpmPlant
 
 #: latency statistics over the last this many commands (a fixed ring buffer: no growth)
 LATENCY_WINDOW = 20000
+#: the last this many published states are remembered (stamp, wall time) for the latency
+SENT_WINDOW = 16
 #: realtime: sensor-data QoS both ways (newest wins, cheapest at 1 kHz); lockstep: reliable,
 #: so that no step is lost and the loop stays deterministic.
 QOS_BY_MODE = {
     'realtime': QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
     'lockstep': QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
 }
-#: lockstep joint_states: also transient local with a deep history, so that a reader whose
-#: side of the discovery completes a little after the writer's (a recorder) loses nothing
-LOCKSTEP_STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: lockstep: what the plant publishes is also transient local with a deep history, so that a
+#: reader whose side of the discovery completes a little after the writer's loses nothing
+LOCKSTEP_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: wall time [s] between the start gate opening and the first lockstep state
 GATE_GRACE = 0.2
-
-
-def command_stamp(msg) -> int | None:
-    """Stamp [ns] of the joint_states a force_command answers (layout label 'stamp:<ns>')."""
-    if msg.layout.dim and msg.layout.dim[0].label.startswith('stamp:'):
-        try:
-            return int(msg.layout.dim[0].label[6:])
-        except ValueError:
-            return None
-    return None
+#: a realtime plant this far behind the wall clock [steps] drops the backlog (a stall)
+MAX_CATCH_UP = 20
 
 
 class PlantNode(Node):
@@ -53,8 +56,9 @@ class PlantNode(Node):
 
     def __init__(self):
         super().__init__('spm_plant')
-        robot = default_robot()
-        p = self._declare_parameters(robot)
+        self.params = NodeParameters(self, 'spm_plant', check=self._check,
+                                     apply=self._on_parameters)
+        p = self.params.values
         self.mode = p['mode']
         self.dt = 1.0 / p['rate_hz']
         self.plant = SpmPlant(
@@ -62,44 +66,37 @@ class PlantNode(Node):
             mass_scale=p['mass_scale'], stroke_offsets=p['stroke_offsets'],
             encoder_resolution=p['encoder_resolution'], encoder_noise=p['encoder_noise'],
             seed=p['seed'], max_substep=min(1e-3, self.dt))
-        self.initial = p['initial_strokes']
-        self.plant.reset(self.initial)
+        self.plant.reset(p['initial_strokes'])
         self.plant.step(np.zeros(3), self.dt)      # compiles the dynamics before the loop starts
-        self._gate = int(p['start_after_subscribers']) if self.mode == 'lockstep' else 0
-        self._gate_open = None
-        self.plant.reset(self.initial)
-        self.command = np.zeros(3)
-        self.command_wall = -math.inf
-        self.timed_out = True
         self.stats = {'steps': 0, 'fresh_steps': 0, 'commands': 0, 'refused': 0,
-                      'timeouts': 0, 'resends': 0, 'published': 0, 'stale': 0,
+                      'refused_foreign': 0, 'timeouts': 0, 'resends': 0, 'published': 0,
+                      'stale': 0, 'handovers': 0, 'resets': 0, 'braked_steps': 0,
                       'last_published_time': -1.0}
         self._latency = np.full(LATENCY_WINDOW, np.nan)      # ring buffer of the last ones
         self._latency_n = 0
-        self._state_stamp_ns = -1
-        self._stopped = False
-        self._stop_time = p['stop_time']
-        self._resend_after = p['lockstep_resend']
-        self._stats_file = p['stats_file']
-        self._fresh = False
+        self._sent_stamp = np.full(SENT_WINDOW, -1, dtype=np.int64)   # the last states sent
+        self._sent_wall = np.zeros(SENT_WINDOW)                       # and when [s]
+        self._gate = p['start_after_subscribers'] if self.mode == 'lockstep' else 0
+        self._gate_open = None
         self._problems = ReasonThrottle(self.get_logger())
-        self._last_clock = -math.inf
-        self._pub_state = self.create_publisher(
-            JointState, 'joint_states',
-            LOCKSTEP_STATE_QOS if self.mode == 'lockstep' else QOS_BY_MODE[self.mode])
-        self._pub_clock = self.create_publisher(ClockMsg, '/clock', 10) \
+        self._boot = secrets.token_hex(4)            # this process; a reset adds a counter
+        self._new_run(p['initial_strokes'])
+        self.owner = None                            # id of the controller in charge
+        self.owner_wall = -math.inf                  # its last valid command [s, monotonic]
+        self._foreign: dict[str, float] = {}         # refused controllers: id -> last seen
+        state_qos = LOCKSTEP_QOS if self.mode == 'lockstep' else QOS_BY_MODE['realtime']
+        self._pub_state = self.create_publisher(JointState, 'joint_states', state_qos)
+        self._pub_clock = self.create_publisher(
+            ClockMsg, '/clock', LOCKSTEP_QOS if self.mode == 'lockstep' else 10) \
             if p['publish_clock'] else None
-        self._pub_status = self.create_publisher(String, 'plant_status', RELIABLE_QOS)
+        self._pub_status = self.create_publisher(String, 'plant_status', STATUS_QOS)
         self.create_subscription(Float64MultiArray, 'force_command', self.on_force_command,
                                  QOS_BY_MODE[self.mode])
         self.create_service(Trigger, 'reset', self.on_reset)
-        self.add_on_set_parameters_callback(self.on_set_parameters)
         steady = Clock(clock_type=ClockType.STEADY_TIME)   # the plant is the clock source
-        if self.mode == 'realtime':
-            self._wall0 = time.monotonic()
-            self._steps_at_wall0 = 0
-            self.create_timer(self.dt, self.on_tick, clock=steady)
-        else:
+        self._wall0 = time.monotonic()
+        self._steps_at_wall0 = 0
+        if self.mode == 'lockstep':
             self.create_timer(p['lockstep_resend'], self.on_resend, clock=steady)
         if p['status_rate_hz'] > 0:
             self.create_timer(1.0 / p['status_rate_hz'], self.publish_status, clock=steady)
@@ -107,58 +104,75 @@ class PlantNode(Node):
         self.get_logger().info(
             f'mode={self.mode} rate={1 / self.dt:.0f} Hz force_limit={self.plant.force_limit} N '
             f'damping={self.plant.damping} N s/m friction={self.plant.friction} N '
-            f'command_timeout={self.command_timeout} s')
+            f"command_timeout={p['command_timeout']} s on_command_loss={p['on_command_loss']}; "
+            'brakes on until the first command')
         self.publish_state()
+        self.publish_status()
 
-    def _declare_parameters(self, robot):
-        fr, mot = robot.friction, robot.motors
+    # ------------------------------------------------------------------ parameters
+    @staticmethod
+    def _check(cand: dict) -> str:
+        try:
+            kin.dpk(kin.check_strokes(cand['initial_strokes']))
+        except ValueError as exc:
+            return f'initial_strokes {cand["initial_strokes"]} m refused: {exc}'
+        return ''
 
-        def dec(name, value, text, lo=None, hi=None):
-            desc = ParameterDescriptor(description=text, read_only=name != 'initial_strokes')
-            if lo is not None:
-                desc.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi)]
-            self.declare_parameter(name, value, desc)
-            return self.get_parameter(name).value
+    def _on_parameters(self, names) -> None:
+        self.get_logger().info('parameters applied: ' + ', '.join(
+            f'{n}={self.params.values[n]}' for n in names))
 
-        p = {
-            'mode': dec('mode', 'realtime', 'realtime | lockstep'),
-            'rate_hz': dec('rate_hz', 1000.0, 'simulation and publication rate [Hz]', 1.0, 1e5),
-            'force_limit': dec('force_limit', mot.force_limit, 'thrust saturation [N]',
-                               1.0, 1e4),
-            'damping': dec('damping', fr.viscous, 'viscous damping [N s/m]', 0.0, 1e5),
-            'friction': dec('friction', fr.coulomb, 'Coulomb friction [N]', 0.0, 1e4),
-            'command_timeout': dec('command_timeout', 0.1,
-                                   'zero thrust after this long without a command [s]',
-                                   1e-3, 1e3),
-            'lockstep_resend': dec('lockstep_resend', 0.05,
-                                   'lockstep: re-publish the state after this long [s]',
-                                   1e-3, 10.0),
-            'clock_rate_hz': dec('clock_rate_hz', 100.0, '/clock rate [Hz of sim time]',
-                                 0.0, 1e5),
-            'publish_clock': dec('publish_clock', True, 'publish /clock'),
-            'status_rate_hz': dec('status_rate_hz', 1.0, 'plant_status rate [Hz]', 0.0, 100.0),
-            'initial_strokes': dec('initial_strokes', [robot.geometry.c] * 3,
-                                   'start and reset strokes [m]; settable: the pose the '
-                                   'reset service returns to'),
-            'mass_scale': dec('mass_scale', 1.0, 'true masses / nominal', 0.1, 10.0),
-            'stroke_offsets': dec('stroke_offsets', [0.0, 0.0, 0.0],
-                                  'encoder calibration offsets [m]'),
-            'encoder_resolution': dec('encoder_resolution', 0.0, 'encoder quantum [m]',
-                                      0.0, 0.01),
-            'encoder_noise': dec('encoder_noise', 0.0, 'encoder noise std [m]', 0.0, 0.01),
-            'seed': dec('seed', 0, 'encoder noise seed'),
-            'stats_file': dec('stats_file', '', 'write the final counters (JSON) here at exit'),
-            'stop_time': dec('stop_time', 0.0, 'stop stepping at this sim time [s]; 0 = never',
-                             0.0, 1e9),
-            'start_after_subscribers': dec(
-                'start_after_subscribers', 0,
-                'lockstep: publish the first state only once joint_states has this many '
-                'subscribers (so that a recorder misses nothing)'),
-        }
-        if p['mode'] not in QOS_BY_MODE:
-            raise ValueError(f"mode must be 'realtime' or 'lockstep', got {p['mode']!r}")
-        self.command_timeout = p['command_timeout']
-        return p
+    # ------------------------------------------------------------------ runs and brakes
+    def _new_run(self, strokes) -> None:
+        """Put the robot at rest at ``strokes``, brakes on, sim time 0, under a new run id."""
+        self.plant.reset(strokes)
+        self.run_id = f'{self._boot}.{self.stats["resets"]}'
+        self.brake = True
+        self.command = np.zeros(3)
+        self._fresh = False
+        self._stopped = False
+        self._last_clock = -math.inf
+        self._state_stamp_ns = -1
+        self._sent_stamp[:] = -1
+
+    def _lost(self) -> bool:
+        return time.monotonic() - self.owner_wall > self.params.values['command_timeout']
+
+    def _check_timeout(self) -> None:
+        if self.owner is None or self.brake or not self._lost():
+            return
+        self.stats['timeouts'] += 1
+        self.command = np.zeros(3)
+        silent = self.params.values['command_timeout']
+        if self.params.values['on_command_loss'] == 'brake':
+            self.brake = True
+            what = 'brakes on: the strokes held at rest until commands return'
+        else:
+            what = 'zero thrust (on_command_loss: free)'
+        self.get_logger().warning(f'no force_command from {self.owner!r} for {silent} s: {what}')
+
+    def _accept_sender(self, sender: str) -> bool:
+        """One controller drives: the owner, or a newcomer once the owner has gone silent."""
+        now = time.monotonic()
+        if sender == self.owner:
+            return True
+        if self.owner is not None and not self._lost():
+            self.stats['refused_foreign'] += 1
+            if sender not in self._foreign:
+                self.get_logger().error(
+                    f'force_command from a second controller {sender!r} refused: '
+                    f'{self.owner!r} drives the plant (handover only after it is silent for '
+                    f"{self.params.values['command_timeout']} s)")
+            self._foreign[sender] = now
+            return False
+        if self.owner is not None:
+            self.stats['handovers'] += 1
+            self.get_logger().warning(f'controller {self.owner!r} silent: {sender!r} takes over')
+        else:
+            self.get_logger().info(f'controller {sender!r} drives the plant')
+        self._foreign.pop(sender, None)
+        self.owner = sender
+        return True
 
     # ------------------------------------------------------------------ callbacks
     def on_force_command(self, msg: Float64MultiArray) -> None:
@@ -169,126 +183,135 @@ class PlantNode(Node):
             self._problems.warn(problem_kind(exc),
                                 f'force_command refused, keeping the last good one: {exc}')
             return
-        stamp = command_stamp(msg)
-        if self.mode == 'lockstep' and stamp is not None and stamp != self._state_stamp_ns:
-            self.stats['stale'] += 1           # answers an older or a re-sent state: no step
+        stamp, sender = parse_command_label(msg)
+        if stamp is not None and stamp not in self._sent_stamp:
+            self.stats['stale'] += 1     # answers a state of an earlier run, or a lost one
             return
-        self.command = cmd
-        self.command_wall = time.monotonic()
+        if self.mode == 'lockstep' and (stamp != self._state_stamp_ns
+                                        if stamp is not None else sender != ''):
+            self.stats['stale'] += 1     # answers an older state, or a hold: no step
+            return
+        if not self._accept_sender(sender):
+            return
+        self.owner_wall = time.monotonic()
+        self.command = self.plant.saturate(cmd)
         self.stats['commands'] += 1
         self._fresh = True
-        if self.timed_out:
-            self.timed_out = False
-            self.get_logger().info('force_command received: thrust on')
-        if stamp is not None and self.mode == 'realtime':
-            lat = (self.plant.time - stamp * 1e-9) * 1e3
-            if 0.0 <= lat < 1e4:
-                self._latency[self._latency_n % LATENCY_WINDOW] = lat
-                self._latency_n += 1
+        if self.brake:
+            self.brake = False
+            self.get_logger().info(f'force_command from {sender!r}: brakes released')
+        if stamp is not None:
+            self._record_latency(stamp)
         if self.mode == 'lockstep':
             self._advance(1)
             if not self._stopped:
                 self.publish_state()
 
-    def on_tick(self) -> None:
+    def next_deadline(self) -> float | None:
+        """Realtime: wall time [s, monotonic] of the next step (run_node waits until then)."""
+        if self.mode != 'realtime' or self._stopped:
+            return None
+        return self._wall0 + (self.stats['steps'] - self._steps_at_wall0 + 1) * self.dt
+
+    def on_deadline(self) -> None:
+        """Realtime: the step's instant has come; catch up at most MAX_CATCH_UP steps."""
         target = int((time.monotonic() - self._wall0) / self.dt) + self._steps_at_wall0
         n = target - self.stats['steps']
-        if n <= 0:
-            return
-        if n > 20:      # far behind (the machine stalled): drop the backlog, stay real time
-            self._steps_at_wall0 += n - 1
+        if n > MAX_CATCH_UP:      # far behind (the machine stalled): drop the backlog
+            self._steps_at_wall0 -= n - 1
             n = 1
         self._check_timeout()
-        self._advance(n)
+        self._advance(max(n, 1))
         if not self._stopped:
             self.publish_state()
 
     def on_resend(self) -> None:
         if self._stopped:
             return
-        if self._gate or \
-                time.monotonic() - self.command_wall > self._resend_after:
+        if self._gate or time.monotonic() - self.owner_wall > \
+                self.params.values['lockstep_resend']:
             self.stats['resends'] += 1
             self.publish_state()
 
-    def on_set_parameters(self, params) -> SetParametersResult:
-        for p in params:
-            if p.name == 'initial_strokes':
-                try:
-                    pose = kin.check_strokes(list(p.value))
-                    kin.dpk(pose)
-                except (ValueError, TypeError) as exc:
-                    return SetParametersResult(successful=False,
-                                               reason=f'initial_strokes refused: {exc}')
-                self.initial = pose.tolist()
-        return SetParametersResult(successful=True)
-
     def on_reset(self, request, response):
         try:
-            self.plant.reset(self.initial)
+            strokes = self.params.values['initial_strokes']
+            self.stats['resets'] += 1
+            self._new_run(strokes)
         except ValueError as exc:
             response.success, response.message = False, str(exc)
             return response
-        self.command = np.zeros(3)
-        self._last_clock = -math.inf
-        self._stopped = False
-        if self.mode == 'realtime':
-            self._wall0 = time.monotonic()
-            self._steps_at_wall0 = self.stats['steps']
-        self.get_logger().info(f'reset to strokes {list(self.initial)} m, sim time 0')
+        self._wall0 = time.monotonic()
+        self._steps_at_wall0 = self.stats['steps']
+        self.get_logger().info(f'reset to strokes {strokes} m, sim time 0, run {self.run_id}, '
+                               'brakes on until the next command')
         self.publish_state()
-        response.success, response.message = True, f'reset to {list(self.initial)} m'
+        self.publish_status()
+        response.success, response.message = True, f'reset to {strokes} m, run {self.run_id}'
         return response
 
     # ------------------------------------------------------------------ helpers
-    def _check_timeout(self) -> None:
-        if not self.timed_out and time.monotonic() - self.command_wall > self.command_timeout:
-            self.timed_out = True
-            self.stats['timeouts'] += 1
-            self.command = np.zeros(3)
-            self.get_logger().warning(f'no force_command for {self.command_timeout} s: '
-                                      'zero thrust until commands return')
+    def _record_latency(self, stamp: int) -> None:
+        """Wall time from publishing the state ``stamp`` [ns] to receiving its command [ms]."""
+        slot = np.flatnonzero(self._sent_stamp == stamp)
+        if slot.size:
+            lat = (time.monotonic() - self._sent_wall[slot[0]]) * 1e3
+            self._latency[self._latency_n % LATENCY_WINDOW] = lat
+            self._latency_n += 1
 
     def _advance(self, n: int) -> None:
-        stop = self._stop_time
+        stop = self.params.values['stop_time']
         for _ in range(n):
             if stop > 0.0 and self.plant.time >= stop - 1e-9:
                 if not self._stopped:
                     self._stopped = True
                     self.get_logger().info(f'stop_time {stop} s reached: the plant is frozen')
                 return
-            self.plant.step(self.command, self.dt)
+            if self.brake:
+                self.plant.hold(self.dt)
+                self.stats['braked_steps'] += 1
+            else:
+                self.plant.step(self.command, self.dt)
             self.stats['steps'] += 1
             if self._fresh:
                 self.stats['fresh_steps'] += 1
                 self._fresh = False
 
+    def _gate_closed(self) -> bool:
+        """Lockstep start gate: every reader matched, then a grace for their side."""
+        pubs = [p for p in (self._pub_clock, self._pub_status) if p is not None]
+        if self._pub_state.get_subscription_count() < self._gate or \
+                any(p.get_subscription_count() < 1 for p in pubs):
+            self._gate_open = None
+            return True
+        if self._gate_open is None:
+            self._gate_open = time.monotonic()
+        if time.monotonic() - self._gate_open < GATE_GRACE:
+            return True
+        self.get_logger().info(f'{self._gate} subscriber(s) on joint_states: starting')
+        self._gate = 0
+        return False
+
     def publish_state(self) -> None:
-        if self._gate:
-            if self._pub_state.get_subscription_count() < self._gate:
-                self._gate_open = None
-                return
-            if self._gate_open is None:
-                self._gate_open = time.monotonic()
-            if time.monotonic() - self._gate_open < GATE_GRACE:
-                return                # let the readers' side of the discovery complete
-            self.get_logger().info(f'{self._gate} subscriber(s) on joint_states: starting')
-            self._gate = 0
+        if self._gate and self._gate_closed():
+            return
         a, v = self.plant.measured()
         msg = JointState()
         sec, nsec = seconds_stamp(self.plant.time)
         msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
+        msg.header.frame_id = RUN_PREFIX + self.run_id
         self._state_stamp_ns = sec * 1_000_000_000 + nsec
         msg.name = list(JOINT_NAMES)
         msg.position = a.tolist()
         msg.velocity = v.tolist()
         msg.effort = self.plant.applied_force.tolist()
         self._pub_state.publish(msg)
+        slot = self.stats['published'] % SENT_WINDOW
+        self._sent_stamp[slot], self._sent_wall[slot] = self._state_stamp_ns, time.monotonic()
         self.stats['published'] += 1
         self.stats['last_published_time'] = self.plant.time
         if self._pub_clock is not None and (
-                self.plant.time - self._last_clock >= self._clock_period - 1e-9
-                or self.plant.time < self._last_clock):
+                self.plant.time - self._last_clock >= self._clock_period - 1e-9):
             self._last_clock = self.plant.time
             clock = ClockMsg()
             clock.clock = msg.header.stamp
@@ -297,8 +320,11 @@ class PlantNode(Node):
     def status(self) -> dict:
         """Counters since start; latency percentiles of the last LATENCY_WINDOW commands."""
         out = dict(self.stats)
-        out['sim_time'] = self.plant.time
-        out['missed_fraction'] = 1.0 - out['fresh_steps'] / max(out['steps'], 1)
+        out.update(sim_time=self.plant.time, brake=self.brake, run=self.run_id,
+                   mode=self.mode, owner=self.owner,
+                   refused_controllers=sorted(self._foreign),
+                   missed_fraction=1.0 - out['fresh_steps'] / max(
+                       out['steps'] - out['braked_steps'], 1))
         if self._latency_n:
             lat = self._latency[:min(self._latency_n, LATENCY_WINDOW)]
             out['latency_ms_p50'] = float(np.percentile(lat, 50))
@@ -307,22 +333,26 @@ class PlantNode(Node):
         return out
 
     def publish_status(self) -> None:
-        self._pub_status.publish(String(data=json.dumps(self.status())))
+        now = time.monotonic()
+        self._foreign = {k: t for k, t in self._foreign.items()
+                         if now - t < 10 * self.params.values['command_timeout']}
+        self._pub_status.publish(status_msg(**self.status()))
 
     def destroy_node(self):
         """Write the final counters to ``stats_file`` (if set), then destroy the node."""
-        if self._stats_file:
-            tmp = f'{self._stats_file}.tmp'
+        path = self.params.values['stats_file']
+        if path:
+            tmp = f'{path}.tmp'
             with open(tmp, 'w', encoding='utf-8') as f:
                 json.dump(self.status(), f)
-            os.replace(tmp, self._stats_file)
+            os.replace(tmp, path)
         return super().destroy_node()
 
 
-def main(args=None) -> None:
+def main(args=None) -> int:
     """Entry point of ``ros2 run spm_control plant``."""
-    run_node(PlantNode, args)
+    return run_node(PlantNode, args)
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

@@ -1,0 +1,264 @@
+"""The parameters of every node, declared once: name, type, range, read-only, description.
+
+One table per node (the idea of generate_parameter_library, in Python).  From it the node
+declares its parameters, checks a new value when it is set (on-set callback) and applies it
+after (post-set callback), and the README's parameter tables are generated
+(``python -m spm_control.nodes.parameters`` prints them; a test keeps the README equal).
+
+Defaults are not written here: they come from ``config/spm.yaml`` (the nodes' settings) or,
+for physical values, from ``config/robot.yaml`` (``default`` names the robot field).  This
+module imports no ROS: the tables can be read, checked and documented without rclpy.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from spm_control.config import default_robot, node_parameters
+
+#: the three controllers' names (kept in step with spm_control.controllers.CONTROLLER_NAMES)
+CONTROLLERS = ('C1', 'C2', 'C3')
+
+
+@dataclasses.dataclass(frozen=True)
+class Param:
+    """One parameter: ``kind`` is double, int, bool, string, double[3] or string[]."""
+
+    name: str
+    kind: str
+    description: str
+    lo: float | None = None           # closed range, for double and int
+    hi: float | None = None
+    choices: tuple = ()
+    read_only: bool = False
+    default: str | None = None        # 'robot:<section>.<field>' or 'robot:home_strokes'
+
+
+def _gains() -> list[Param]:
+    units = {'C1': 'N/m', 'C2': 'N/m', 'C3': 'N m/rad'}
+    out = []
+    for c in CONTROLLERS:
+        out += [Param(f'{c}.kp', 'double[3]', f'{c} proportional gain per axis '
+                      f'[{units[c]}], eq. (12)/(14); Table 1', 0.0, 1e7),
+                Param(f'{c}.ti', 'double[3]', f'{c} integral time per axis [s] (.inf: none)',
+                      1e-6, math.inf),
+                Param(f'{c}.td', 'double[3]', f'{c} derivative time per axis [s]', 0.0, 1e3)]
+    return out
+
+
+TABLES: dict[str, list[Param]] = {
+    'spm_plant': [
+        Param('mode', 'string', 'realtime: stepped on the wall clock at rate_hz; lockstep: '
+              'one step per command that answers the current state (deterministic)',
+              choices=('realtime', 'lockstep'), read_only=True),
+        Param('rate_hz', 'double', 'simulation and publication rate [Hz]', 1.0, 1e5,
+              read_only=True),
+        Param('on_command_loss', 'string', 'after command_timeout without a valid command: '
+              'brake (hold the strokes at rest, as a real drive does) or free (zero thrust: '
+              'the robot falls onto its stops). The brakes are also on from start until the '
+              'first valid command', choices=('brake', 'free')),
+        Param('command_timeout', 'double', 'a controller silent this long has lost the plant '
+              '[s of wall time]: brake or free fall, and another controller may take over',
+              1e-3, 1e3),
+        Param('force_limit', 'double', 'thrust saturation [N]', 1.0, 1e4, read_only=True,
+              default='robot:motors.force_limit'),
+        Param('damping', 'double', 'viscous damping per actuator [N s/m]', 0.0, 1e5,
+              read_only=True, default='robot:friction.viscous'),
+        Param('friction', 'double', 'Coulomb friction per actuator [N]', 0.0, 1e4,
+              read_only=True, default='robot:friction.coulomb'),
+        Param('lockstep_resend', 'double', 'lockstep: re-publish the state after this long '
+              'without its command [s]', 1e-3, 10.0),
+        Param('clock_rate_hz', 'double', '/clock rate [Hz of sim time]; 0 = every step',
+              0.0, 1e5, read_only=True),
+        Param('publish_clock', 'bool', 'publish /clock (the plant is the clock source)',
+              read_only=True),
+        Param('status_rate_hz', 'double', 'plant_status rate [Hz of wall time]', 0.0, 100.0,
+              read_only=True),
+        Param('initial_strokes', 'double[3]', 'start and reset pose [m]: the pose the reset '
+              'service returns to (checked: reachable, one feasible DPK branch)', 0.0, 1.0,
+              default='robot:home_strokes'),
+        Param('mass_scale', 'double', 'model mismatch: true masses / nominal', 0.1, 10.0,
+              read_only=True),
+        Param('stroke_offsets', 'double[3]', 'encoder calibration offsets [m]', -0.05, 0.05,
+              read_only=True),
+        Param('encoder_resolution', 'double', 'encoder quantum [m]; 0 = ideal', 0.0, 0.01,
+              read_only=True),
+        Param('encoder_noise', 'double', 'encoder noise standard deviation [m]', 0.0, 0.01,
+              read_only=True),
+        Param('seed', 'int', 'encoder noise seed', 0, 2**31 - 1, read_only=True),
+        Param('stats_file', 'string', 'write the final counters (JSON) here at exit; '
+              "'' = none", read_only=True),
+        Param('stop_time', 'double', 'freeze the plant at this sim time [s]; 0 = never',
+              0.0, 1e9, read_only=True),
+        Param('start_after_subscribers', 'int', 'lockstep: publish the first state only once '
+              'joint_states has this many subscribers and every other plant topic one',
+              0, 100, read_only=True),
+    ],
+    'spm_controller': [
+        Param('controller', 'string', 'C1 joint PID | C2 joint PID + gravity compensation | '
+              'C3 task-space PID + gravity compensation; switchable at run time',
+              choices=CONTROLLERS),
+        *_gains(),
+        Param('derivative_filter_n', 'double', 'N of eq. (15)', 1e-3, 1e6),
+        Param('force_limit', 'double', 'thrust limit [N], at most the motor limit', 1e-3,
+              1e4, default='robot:motors.force_limit'),
+        Param('antiwindup', 'string', 'anti-windup of Fig. 6',
+              choices=('conditional', 'back_calculation', 'off')),
+        Param('tracking_time', 'double', 'back-calculation time constant [s]; 0 = '
+              'sqrt(T_I T_D) per axis', 0.0, 1e6),
+        Param('derivative_on', 'string', 'error (eq. 12 as written) or measurement (no '
+              'set-point kick)', choices=('error', 'measurement')),
+        Param('transfer_time', 'double', 'after a switch, a plant reset or a watchdog hold '
+              'the new output is blended in from the last thrust over this long [s of sim '
+              'time]: no thrust jump, and the new controller starts fresh', 1e-3, 10.0),
+        Param('rate_hz', 'double', 'nominal update rate [Hz]: dt of the first update of a '
+              'plant run', 1.0, 1e4, read_only=True),
+        Param('watchdog_timeout', 'double', 'no joint_states for this long [s of wall '
+              'time] -> hold the gravity thrust', 1e-3, 10.0, read_only=True),
+        Param('state_rate_hz', 'double', 'controller_state rate [Hz of sim time]; 0 = '
+              'every update', 0.0, 1e4),
+        Param('feedback_reliable', 'bool', 'joint_states and force_command over reliable QoS '
+              '(lockstep graphs)', read_only=True),
+    ],
+    'spm_commander': [
+        Param('profile', 'string', 'reference profile of the next set point',
+              choices=('step', 'quintic', 'trapezoid')),
+        Param('duration', 'double', 'smooth profile duration [s]; 0 = the shortest within '
+              'speed_fraction and thrust_fraction', 0.0, 1e3),
+        Param('start_time', 'double', 'sim time of the next set point [s]; < 0 = on '
+              'receipt (reset to -1 once used)', -1.0, 1e9),
+        Param('publish_rate_hz', 'double', 'set points are coalesced at this rate [Hz]: the '
+              'newest valid one wins', 0.1, 1e3, read_only=True),
+        Param('speed_fraction', 'double', 'smooth profiles: fraction of the nominal motor '
+              'speed', 1e-3, 1.0),
+        Param('thrust_fraction', 'double', 'smooth profiles: fraction of the thrust headroom '
+              'above gravity', 1e-3, 1.0),
+    ],
+    'spm_kinematics': [
+        Param('orientation_rate_hz', 'double', 'orientation rate [Hz of joint_states time]; '
+              '0 = every state', 0.0, 1e5, read_only=True),
+        Param('feedback_reliable', 'bool', 'joint_states over reliable QoS (lockstep graphs: '
+              'no state missed, so the decimation is deterministic)', read_only=True),
+    ],
+    'spm_recorder': [
+        Param('output', 'string', "bag directory; '' = spm_bag_<date>_<time>",
+              read_only=True),
+        Param('topics', 'string[]', 'topics to record (relative names follow the namespace)',
+              read_only=True),
+        Param('stats_file', 'string', "write the message counts (JSON) here at exit; '' = "
+              'none', read_only=True),
+    ],
+}
+
+
+def _robot_default(key: str):
+    robot = default_robot()
+    if key == 'home_strokes':
+        return [robot.geometry.c] * 3
+    section, field = key.split('.')
+    return float(getattr(getattr(robot, section), field))
+
+
+def _flatten(values: dict, prefix: str = '') -> dict:
+    out = {}
+    for key, value in values.items():
+        if isinstance(value, dict):
+            out.update(_flatten(value, f'{prefix}{key}.'))
+        else:
+            out[f'{prefix}{key}'] = value
+    return out
+
+
+def defaults(node: str) -> dict:
+    """Default value of every parameter of ``node`` (spm.yaml, or robot.yaml where named)."""
+    yaml_values = _flatten(node_parameters(node))
+    out = {}
+    for p in TABLES[node]:
+        if p.default is not None:
+            if p.name in yaml_values:
+                raise ValueError(f'{node}.{p.name} is a physical value: set it in robot.yaml, '
+                                 'not in spm.yaml')
+            out[p.name] = _robot_default(p.default.split(':', 1)[1])
+        elif p.name in yaml_values:
+            out[p.name] = coerce(p, yaml_values[p.name])
+        else:
+            raise ValueError(f'spm.yaml has no default for {node}.{p.name}')
+    unknown = sorted(set(yaml_values) - {p.name for p in TABLES[node]})
+    if unknown:
+        raise ValueError(f'spm.yaml sets unknown parameters of {node}: {unknown}')
+    return out
+
+
+def coerce(p: Param, value):
+    """Return ``value`` as the Python value of ``p`` (int accepted for double), or raise."""
+    def number(v, what):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ValueError(f'{p.name}: {what} must be a number, got {v!r}')
+        v = float(v)
+        if math.isnan(v):
+            raise ValueError(f'{p.name}: {what} must not be NaN')
+        if (p.lo is not None and v < p.lo) or (p.hi is not None and v > p.hi):
+            raise ValueError(f'{p.name}: {what} must be in [{p.lo}, {p.hi}], got {v}')
+        return v
+
+    if p.kind == 'double':
+        return number(value, 'value')
+    if p.kind == 'double[3]':
+        if isinstance(value, (str, bytes)) or not hasattr(value, '__len__') \
+                or len(value) != 3:
+            raise ValueError(f'{p.name} must be a list of 3 numbers, got {value!r}')
+        return [number(v, f'element {i}') for i, v in enumerate(value)]
+    if p.kind == 'int':
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f'{p.name} must be an integer, got {value!r}')
+        return int(number(value, 'value'))
+    if p.kind == 'bool':
+        if not isinstance(value, bool):
+            raise ValueError(f'{p.name} must be true or false, got {value!r}')
+        return value
+    if p.kind == 'string':
+        if not isinstance(value, str):
+            raise ValueError(f'{p.name} must be a string, got {value!r}')
+        if p.choices and value not in p.choices:
+            raise ValueError(f'{p.name} must be one of {list(p.choices)}, got {value!r}')
+        return value
+    if p.kind == 'string[]':
+        if isinstance(value, str) or not all(isinstance(v, str) for v in value):
+            raise ValueError(f'{p.name} must be a list of strings, got {value!r}')
+        return list(value)
+    raise ValueError(f'unknown kind {p.kind!r} of {p.name}')
+
+
+def _cell(value) -> str:
+    if isinstance(value, float):
+        return f'{value:g}'
+    if isinstance(value, list):
+        return '[' + ', '.join(_cell(v) for v in value) + ']'
+    if isinstance(value, bool):
+        return str(value).lower()
+    return repr(value) if value == '' else str(value)
+
+
+def markdown_table(node: str) -> str:
+    """The README table of ``node``'s parameters."""
+    values = defaults(node)
+    lines = ['| parameter | type | default | range | settable | description |',
+             '|---|---|---|---|---|---|']
+    for p in TABLES[node]:
+        rng = ' \\| '.join(p.choices) if p.choices else (
+            f'[{_cell(p.lo)}, {_cell(p.hi)}]' if p.lo is not None else '')
+        src = ' (robot.yaml)' if p.default else ''
+        lines.append(f'| `{p.name}` | {p.kind} | `{_cell(values[p.name])}`{src} | {rng} | '
+                     f'{"no" if p.read_only else "yes"} | {p.description.replace("|", "/")} |')
+    return '\n'.join(lines) + '\n'
+
+
+def main() -> int:
+    """Print every node's table (what the README holds between its markers)."""
+    for node in TABLES:
+        print(f'<!-- parameters:{node} -->\n{markdown_table(node)}<!-- /parameters -->\n')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
