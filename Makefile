@@ -14,9 +14,9 @@ EXE     ?= kinematics
 ARGS    ?=
 PKG_SRC := $(shell find spm_control spm_sim config launch -type f \( -name '*.py' -o -name '*.yaml' \) 2>/dev/null) setup.py setup.cfg package.xml
 
-.PHONY: help setup run test demo bench soak lint clean
+.PHONY: help setup run test demo bench soak chaos lint clean
 help:
-	@echo "make setup | make test | make demo | make bench | make soak | make run EXE=<name> ARGS='...' | make clean"
+	@echo "make setup | make test | make demo | make bench | make soak | make chaos | make run EXE=<name> ARGS='...' | make clean"
 
 $(STAMP_V): requirements.txt
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -47,6 +47,9 @@ demo: setup
 
 bench: setup
 	$(ENV) $(PY) benchmarks/run.py --out results/bench.json
+
+chaos: setup
+	$(ENV) $(PY) benchmarks/chaos.py --rounds $${CHAOS_ROUNDS:-10} --determinism $${CHAOS_DETERMINISM:-20} --out results
 
 soak: setup
 	$(ENV) $(PY) benchmarks/soak.py --seconds $${SOAK_SECONDS:-600} --out results/soak.json

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from spm_control.config import node_parameters
+from spm_control.config import default_robot, node_parameters
 from spm_control.controllers import RobotState, controller_from_params
 from spm_control.metrics import step_metrics
 from spm_control.trajectory import ReferenceSampler, Segment
@@ -56,6 +56,7 @@ def run_case(case: str = 'A', controller: str = 'C1', duration: float = 3.0, dt:
              profile_duration: float = 0.0, plant: SpmPlant | None = None) -> Run:
     """Run one case study without ROS and return its signals."""
     p = dict(node_parameters('spm_controller'))
+    p.setdefault('force_limit', default_robot().motors.force_limit)   # physics: robot.yaml
     p.update(params or {})
     ctrl = controller_from_params(p, controller)
     plant = plant or SpmPlant(force_limit=p['force_limit'])

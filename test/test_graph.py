@@ -15,6 +15,7 @@ from std_msgs.msg import String  # noqa: E402
 
 from conftest import EXE_DIR  # noqa: E402
 from spm_control.tools import bagplot  # noqa: E402
+from spm_control.tools.case_study import bag_digest  # noqa: E402
 from spm_control import kinematics as kin  # noqa: E402
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -37,11 +38,11 @@ def test_set_point_by_topic_is_reached_and_recorded(start_node, ros_node, tmp_pa
     ros_node.spin_until(lambda: False, 1.0)                # the recorder finds 'setpoint'
     phi = np.radians([15.0, 0.0, 0.0])
     status = []
-    ros_node.create_subscription(String, 'commander_status', lambda m: status.append(m.data),
-                                 LATCHED)
+    ros_node.create_subscription(String, 'commander_status',
+                                 lambda m: status.append(json.loads(m.data)), LATCHED)
     for _ in range(40):           # until the commander has it (discovery may drop the first)
         pub.publish(Vector3(x=phi[0], y=phi[1], z=phi[2]))
-        if ros_node.spin_until(lambda: any('accepted' in s for s in status), 0.5):
+        if ros_node.spin_until(lambda: status and status[-1]['seq'] >= 1, 0.5):
             break
     goal = kin.ipk(phi)
     reached = ros_node.spin_until(
@@ -78,23 +79,27 @@ def test_recorder_loses_no_message_at_the_plant_rate(start_node, ros_node, tmp_p
     assert sig.counts['/joint_states'] >= final['published'] - 1, (sig.counts, final)
 
 
-def _case_study(out):
+def _case_study(out, duration=1.0):
     res = subprocess.run([str(EXE_DIR / 'case_study'), '--case', 'B', '--controller', 'C3',
-                          '--duration', '1.0', '--out', str(out)], capture_output=True,
+                          '--duration', str(duration), '--out', str(out)], capture_output=True,
                          text=True, timeout=300)
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
     m = json.loads((out / 'caseB_C3' / 'metrics.json').read_text())
     for key in ('wall_time', 'wall_per_sim_s', 'bag_counts', 'recorder_counts'):
         m.pop(key, None)
+    m['bag'] = bag_digest(out / 'caseB_C3' / 'bag')
     return m
 
 
 @pytest.mark.skipif(not (EXE_DIR / 'case_study').exists(), reason='not built')
-def test_lockstep_case_study_is_deterministic(tmp_path):
+def test_lockstep_case_study_is_deterministic_on_a_busy_machine(tmp_path, busy_machine):
+    """Identical metrics and bags, whatever the start-up timing (20 runs in make chaos)."""
     first = _case_study(tmp_path / 'one')
-    second = _case_study(tmp_path / 'two')
-    assert first == second
     assert first['samples'] == 1001                  # t = 0, 1 ms, ..., 1.000 s
+    assert first['bag']['joint_states']['count'] == 1001
+    assert first['bag']['force_command']['count'] == 1000
+    for k in range(2):
+        assert _case_study(tmp_path / f'again{k}') == first
     for png in ('task_trajectory.png', 'joint_errors.png', 'thrusts.png'):
         assert (tmp_path / 'one' / 'caseB_C3' / png).stat().st_size > 10000
 

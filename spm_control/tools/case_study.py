@@ -33,6 +33,52 @@ from spm_control.tools import bagplot
 from spm_sim.closed_loop import CASES, STEP_TIME
 
 
+#: wall-clock diagnostics of controller_state: not part of what a deterministic run repeats
+WALL_FIELDS = ('loop_period', 'compute_time')
+
+
+def bag_digest(bag) -> dict:
+    """Per topic: count and SHA-256 of the distinct messages of a bag, in order.
+
+    What a deterministic lockstep run must repeat exactly: the states, commands, controller
+    states (but for its wall-clock timings), references, orientations, set points and clock.
+    A re-sent message (a lockstep state published again after a timeout, and its answer) is
+    one message; run and controller ids (random per process) and the status topics (wall-clock
+    driven) are left out.
+    """
+    import hashlib
+
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    seen: dict[str, dict] = {}
+    with Reader(Path(bag)) as reader:
+        for conn, _, raw in reader.messages():
+            if conn.topic.endswith('_status'):
+                continue
+            m = store.deserialize_cdr(raw, conn.msgtype)
+            if conn.msgtype == 'sensor_msgs/msg/JointState':
+                key = (m.header.stamp.sec, m.header.stamp.nanosec, tuple(m.position),
+                       tuple(m.velocity), tuple(m.effort))
+            elif conn.msgtype == 'std_msgs/msg/Float64MultiArray':
+                label = m.layout.dim[0].label if len(m.layout.dim) else ''
+                data = list(m.data)
+                if conn.topic.endswith('controller_state'):
+                    names = label.split(',')
+                    data = [v for n, v in zip(names, data) if n not in WALL_FIELDS]
+                    label = ''
+                label = ' '.join(w for w in label.split() if not w.startswith('controller:'))
+                key = (label, tuple(data))
+            elif conn.msgtype == 'rosgraph_msgs/msg/Clock':
+                key = (m.clock.sec, m.clock.nanosec)
+            else:
+                key = (m.x, m.y, m.z) if hasattr(m, 'x') else (repr(m),)
+            seen.setdefault(conn.topic, {})[key] = None
+    return {topic: {'count': len(keys),
+                    'sha256': hashlib.sha256(repr(list(keys)).encode()).hexdigest()}
+            for topic, keys in sorted(seen.items())}
+
+
 class Graph:
     """The node processes of one run; stopped by PID, bounded in time, in reverse order."""
 
