@@ -26,8 +26,14 @@ JOINT_NAMES = ('a1', 'a2', 'a3')
 #: longest wait of the node loop [s]: how soon a stop request is seen
 IDLE_WAIT = 0.05
 
-#: 1 kHz state/command streams: newest sample wins, no retransmission (FACTS.md 2).
+#: what a 1 kHz loop reads: the newest sample wins, no retransmission asked for.
 SENSOR_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
+                        history=HistoryPolicy.KEEP_LAST)
+#: what the 1 kHz streams are written with: reliable with a second of history, so that a
+#: reader that asks for it (a recorder, which adapts to its publishers) gets what a busy
+#: machine made it miss re-sent; the loop's own best-effort readers ask for nothing, and a
+#: KEEP_LAST writer never blocks.  Measured: no cost against best effort at 1 kHz.
+STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST)
 #: user requests and low-rate topics: reliable.
 RELIABLE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,

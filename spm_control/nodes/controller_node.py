@@ -26,6 +26,7 @@ from spm_control.controllers import (CONTROLLER_NAMES, RobotState, controller_fr
                                      pid_config_from_params)
 from spm_control.dynamics import default_model
 from spm_control.nodes.common import (REFERENCE_QOS, RELIABLE_QOS, SENSOR_QOS, STATUS_QOS,
+                                      STREAM_QOS,
                                       MessageError, NodeParameters, ReasonThrottle, array_msg,
                                       command_label, joint_state_arrays, problem_kind,
                                       run_node, stamp_seconds, status_msg)
@@ -82,10 +83,11 @@ class ControllerNode(Node):
         self._last_state_pub = -math.inf
         self._event = 'started'
         self._problems = ReasonThrottle(self.get_logger())
-        feedback_qos = (QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-                        if p['feedback_reliable'] else SENSOR_QOS)
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        feedback_qos = reliable if p['feedback_reliable'] else SENSOR_QOS
         self._pub_force = self.create_publisher(Float64MultiArray, 'force_command',
-                                                feedback_qos)
+                                                reliable if p['feedback_reliable']
+                                                else STREAM_QOS)
         self._pub_state = self.create_publisher(Float64MultiArray, 'controller_state',
                                                 RELIABLE_QOS)
         self._pub_status = self.create_publisher(String, 'controller_status', STATUS_QOS)

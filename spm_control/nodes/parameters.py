@@ -90,8 +90,9 @@ TABLES: dict[str, list[Param]] = {
               "'' = none", read_only=True),
         Param('stop_time', 'double', 'freeze the plant at this sim time [s]; 0 = never',
               0.0, 1e9, read_only=True),
-        Param('start_after_subscribers', 'int', 'lockstep: publish the first state only once '
-              'joint_states has this many subscribers and every other plant topic one',
+        Param('start_after_subscribers', 'int', 'start (sim time 0, the first state) only once '
+              'joint_states has this many subscribers and every other plant topic one, so '
+              'that a recorder misses nothing',
               0, 100, read_only=True),
     ],
     'spm_controller': [

@@ -25,7 +25,8 @@ from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from spm_control import kinematics as kin
-from spm_control.nodes.common import (JOINT_NAMES, RUN_PREFIX, STATUS_QOS,
+from spm_control.nodes.common import (JOINT_NAMES, RUN_PREFIX, SENSOR_QOS, STATUS_QOS,
+                                      STREAM_QOS,
                                       MessageError, NodeParameters, ReasonThrottle,
                                       float_array, parse_command_label, problem_kind,
                                       run_node, seconds_stamp, status_msg)
@@ -35,10 +36,10 @@ from spm_sim.plant import SpmPlant
 LATENCY_WINDOW = 20000
 #: the last this many published states are remembered (stamp, wall time) for the latency
 SENT_WINDOW = 16
-#: realtime: sensor-data QoS both ways (newest wins, cheapest at 1 kHz); lockstep: reliable,
-#: so that no step is lost and the loop stays deterministic.
-QOS_BY_MODE = {
-    'realtime': QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
+#: force_command as read: realtime, the newest wins (best effort, depth 1); lockstep:
+#: reliable, so that no step is lost and the loop stays deterministic.
+COMMAND_QOS = {
+    'realtime': SENSOR_QOS,
     'lockstep': QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
 }
 #: lockstep: what the plant publishes is also transient local with a deep history, so that a
@@ -76,7 +77,7 @@ class PlantNode(Node):
         self._latency_n = 0
         self._sent_stamp = np.full(SENT_WINDOW, -1, dtype=np.int64)   # the last states sent
         self._sent_wall = np.zeros(SENT_WINDOW)                       # and when [s]
-        self._gate = p['start_after_subscribers'] if self.mode == 'lockstep' else 0
+        self._gate = p['start_after_subscribers']        # readers to wait for before t = 0
         self._gate_open = None
         self._problems = ReasonThrottle(self.get_logger())
         self._boot = secrets.token_hex(4)            # this process; a reset adds a counter
@@ -84,19 +85,19 @@ class PlantNode(Node):
         self.owner = None                            # id of the controller in charge
         self.owner_wall = -math.inf                  # its last valid command [s, monotonic]
         self._foreign: dict[str, float] = {}         # refused controllers: id -> last seen
-        state_qos = LOCKSTEP_QOS if self.mode == 'lockstep' else QOS_BY_MODE['realtime']
+        state_qos = LOCKSTEP_QOS if self.mode == 'lockstep' else STREAM_QOS
         self._pub_state = self.create_publisher(JointState, 'joint_states', state_qos)
         self._pub_clock = self.create_publisher(
             ClockMsg, '/clock', LOCKSTEP_QOS if self.mode == 'lockstep' else 10) \
             if p['publish_clock'] else None
         self._pub_status = self.create_publisher(String, 'plant_status', STATUS_QOS)
         self.create_subscription(Float64MultiArray, 'force_command', self.on_force_command,
-                                 QOS_BY_MODE[self.mode])
+                                 COMMAND_QOS[self.mode])
         self.create_service(Trigger, 'reset', self.on_reset)
         steady = Clock(clock_type=ClockType.STEADY_TIME)   # the plant is the clock source
         self._wall0 = time.monotonic()
         self._steps_at_wall0 = 0
-        if self.mode == 'lockstep':
+        if self.mode == 'lockstep' or self._gate:
             self.create_timer(p['lockstep_resend'], self.on_resend, clock=steady)
         if p['status_rate_hz'] > 0:
             self.create_timer(1.0 / p['status_rate_hz'], self.publish_status, clock=steady)
@@ -209,7 +210,7 @@ class PlantNode(Node):
 
     def next_deadline(self) -> float | None:
         """Realtime: wall time [s, monotonic] of the next step (run_node waits until then)."""
-        if self.mode != 'realtime' or self._stopped:
+        if self.mode != 'realtime' or self._stopped or self._gate:
             return None
         return self._wall0 + (self.stats['steps'] - self._steps_at_wall0 + 1) * self.dt
 
@@ -226,7 +227,7 @@ class PlantNode(Node):
             self.publish_state()
 
     def on_resend(self) -> None:
-        if self._stopped:
+        if self._stopped or (self.mode == 'realtime' and not self._gate):
             return
         if self._gate or time.monotonic() - self.owner_wall > \
                 self.params.values['lockstep_resend']:
@@ -290,6 +291,8 @@ class PlantNode(Node):
             return True
         self.get_logger().info(f'{self._gate} subscriber(s) on joint_states: starting')
         self._gate = 0
+        self._wall0 = time.monotonic()            # realtime: the wall clock starts now
+        self._steps_at_wall0 = self.stats['steps']
         return False
 
     def publish_state(self) -> None:
@@ -310,8 +313,10 @@ class PlantNode(Node):
         self._sent_stamp[slot], self._sent_wall[slot] = self._state_stamp_ns, time.monotonic()
         self.stats['published'] += 1
         self.stats['last_published_time'] = self.plant.time
+        stop = self.params.values['stop_time']
         if self._pub_clock is not None and (
-                self.plant.time - self._last_clock >= self._clock_period - 1e-9):
+                self.plant.time - self._last_clock >= self._clock_period - 1e-9
+                or 0.0 < stop <= self.plant.time + 1e-9):       # the last one, always
             self._last_clock = self.plant.time
             clock = ClockMsg()
             clock.clock = msg.header.stamp
