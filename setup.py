@@ -12,7 +12,8 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.rviz')
+         + glob('config/*.json')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
     install_requires=['setuptools'],
@@ -32,6 +33,7 @@ setup(
             'record = spm_control.nodes.recorder_node:main',
             'case_study = spm_control.tools.case_study:main',
             'plot = spm_control.tools.bagplot:main',
+            'visualizer = spm_control.nodes.visualizer_node:main',
         ],
     },
 )

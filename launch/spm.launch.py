@@ -1,6 +1,7 @@
-"""Start the spm_control graph: plant, kinematics, controller, commander.
+"""Start the spm_control graph: plant, kinematics, controller, commander, visualizer.
 
     ros2 launch spm_control spm.launch.py controller:=C2 mode:=lockstep use_sim_time:=false
+    ros2 launch spm_control spm.launch.py visualize:=false      # without robot_markers
 
 All nodes read config/spm.yaml; the arguments override what they name.  The plant is the
 clock source, so it never uses sim time itself.
@@ -16,7 +17,7 @@ from launch_ros.actions import Node
 
 
 def generate_launch_description():
-    """Build the LaunchDescription of the four nodes (and the recorder with record:=true)."""
+    """Build the LaunchDescription: four nodes, visualizer (unless visualize:=false), recorder."""
     params = os.path.join(get_package_share_directory('spm_control'), 'config', 'spm.yaml')
     controller = LaunchConfiguration('controller')
     mode = LaunchConfiguration('mode')
@@ -30,6 +31,9 @@ def generate_launch_description():
         DeclareLaunchArgument('record', default_value='false',
                               description='also start spm_recorder (rosbag2 MCAP)'),
         DeclareLaunchArgument('bag', default_value='spm_bag', description='bag directory'),
+        DeclareLaunchArgument('visualize', default_value='true',
+                              description='also start spm_visualizer (robot_markers for RViz2 '
+                                          '/ Foxglove)'),
         Node(package='spm_control', executable='plant', name='spm_plant',
              parameters=[params, {'mode': mode}], output='screen'),
         Node(package='spm_control', executable='kinematics', name='spm_kinematics',
@@ -42,4 +46,7 @@ def generate_launch_description():
         Node(package='spm_control', executable='record', name='spm_recorder',
              parameters=[{'output': LaunchConfiguration('bag')}], output='screen',
              condition=IfCondition(LaunchConfiguration('record'))),
+        Node(package='spm_control', executable='visualizer', name='spm_visualizer',
+             parameters=[{'use_sim_time': use_sim_time}], output='screen',
+             condition=IfCondition(LaunchConfiguration('visualize'))),
     ])

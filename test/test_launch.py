@@ -49,14 +49,18 @@ def test_launch_file_builds_description(monkeypatch):
     module, real = _load(monkeypatch)
     desc = module.generate_launch_description()
     if real:
-        assert len(desc.entities) >= 9
+        assert len(desc.entities) >= 11
         return
     args = {e.args[0]: e.kwargs['default_value'] for e in desc
             if type(e).__name__ == 'DeclareLaunchArgument'}
     assert args == {'controller': 'C1', 'mode': 'realtime', 'use_sim_time': 'false',
-                    'record': 'false', 'bag': 'spm_bag'}
+                    'record': 'false', 'bag': 'spm_bag', 'visualize': 'true'}
     nodes = {e.kwargs['executable']: e.kwargs for e in desc if type(e).__name__ == 'Node'}
-    assert set(nodes) == {'plant', 'kinematics', 'controller', 'commander', 'record'}
+    assert set(nodes) == {'plant', 'kinematics', 'controller', 'commander', 'record',
+                          'visualizer'}
+    assert nodes['visualizer']['name'] == 'spm_visualizer'
+    condition = nodes['visualizer']['condition']          # visualize:=false drops it
+    assert condition.args[0].args[0] == 'visualize'
     assert nodes['controller']['name'] == 'spm_controller'
     params_file = nodes['plant']['parameters'][0]
     assert params_file.endswith('share/spm_control/config/spm.yaml')

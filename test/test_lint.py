@@ -10,8 +10,8 @@ SOURCES = ['spm_control', 'spm_sim', 'test', 'setup.py', 'launch', 'benchmarks']
 CORE = ['spm_control/warmup.py',
         'spm_control/config.py', 'spm_control/kinematics.py', 'spm_control/dynamics.py',
         'spm_control/pid.py', 'spm_control/controllers.py', 'spm_control/trajectory.py',
-        'spm_control/metrics.py', 'spm_control/tools/bagplot.py', 'spm_sim/plant.py',
-        'spm_sim/closed_loop.py']
+        'spm_control/metrics.py', 'spm_control/visual.py', 'spm_control/tools/bagplot.py',
+        'spm_sim/plant.py', 'spm_sim/closed_loop.py']
 
 
 def _run(args):

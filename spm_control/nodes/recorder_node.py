@@ -21,7 +21,7 @@ from spm_control.nodes.common import run_node
 
 DEFAULT_TOPICS = ['joint_states', 'force_command', 'controller_state', 'reference', 'setpoint',
                   'joint_setpoint', 'orientation', 'commander_status', 'controller_status',
-                  'plant_status', 'kinematics_status', '/clock']
+                  'plant_status', 'kinematics_status', 'robot_markers', '/clock']
 
 
 def message_class(type_name: str):

@@ -1,0 +1,166 @@
+"""spm_visualizer: the robot in 3D as visualization_msgs/MarkerArray on ``robot_markers``.
+
+On a timer (``rate_hz``, 30 Hz) the node takes the newest ``joint_states`` (no Python
+callback per 1 kHz message), finds the orientation by DPK (tracking, as the controllers do),
+asks :mod:`spm_control.visual` for the parts of the drawing and turns them into markers in
+frame ``spm_base`` (origin O, z up; see that module).  The set point's ghost comes from the
+latched ``reference`` segment (its goal), or from ``setpoint`` until a reference arrives.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import ColorRGBA, Float64MultiArray
+from visualization_msgs.msg import Marker, MarkerArray
+
+from spm_control import kinematics as kin
+from spm_control import visual
+from spm_control.config import default_robot
+from spm_control.nodes.common import (REFERENCE_QOS, RELIABLE_QOS, LatestSample, MessageError,
+                                      joint_state_arrays, run_node, vector3_array)
+from spm_control.trajectory import Segment
+from spm_control.warmup import warm_up
+
+MARKER_TYPES = {'lines': Marker.LINE_LIST, 'spheres': Marker.SPHERE_LIST,
+                'cubes': Marker.CUBE_LIST, 'triangles': Marker.TRIANGLE_LIST,
+                'text': Marker.TEXT_VIEW_FACING}
+#: name -> (default, description, lower bound, upper bound)
+PARAMETERS = {
+    'rate_hz': (30.0, 'marker publication rate [Hz] (node clock)', 0.1, 200.0),
+    'force_limit': (default_robot().motors.force_limit,
+                    'thrust limit [N]: a slider at it is drawn saturated', 1e-3, 1e4),
+}
+
+
+def _colour(rgba) -> ColorRGBA:
+    return ColorRGBA(r=float(rgba[0]), g=float(rgba[1]), b=float(rgba[2]), a=float(rgba[3]))
+
+
+def part_marker(part: visual.Part, header) -> Marker:
+    """One Marker (ADD) from a :class:`spm_control.visual.Part`."""
+    m = Marker(header=header, ns=part.ns, id=0, type=MARKER_TYPES[part.kind],
+               action=Marker.ADD)
+    q = visual.quaternion_xyzw(part.rotation)
+    m.pose = Pose(position=Point(x=float(part.position[0]), y=float(part.position[1]),
+                                 z=float(part.position[2])),
+                  orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]),
+                                         w=float(q[3])))
+    s = float(part.size)
+    m.scale = Vector3(x=s, y=s, z=s) if part.kind != 'lines' else Vector3(x=s)
+    m.color = _colour(part.colours[0])
+    if part.kind == 'text':
+        m.text = part.text
+    else:
+        m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in part.points]
+        m.colors = [_colour(c) for c in part.colours]
+    return m
+
+
+class VisualizerNode(Node):
+    """Publishes ``robot_markers`` from the newest ``joint_states`` and the set point."""
+
+    def __init__(self):
+        super().__init__('spm_visualizer')
+        warm_up()
+        for name, (default, text, lo, hi) in PARAMETERS.items():
+            self.declare_parameter(name, float(default), ParameterDescriptor(
+                description=text, floating_point_range=[FloatingPointRange(
+                    from_value=lo, to_value=hi)]))
+        self.declare_parameter('frame_id', 'spm_base', ParameterDescriptor(
+            description='frame of the markers (origin O, z up)', read_only=True))
+        self.frame_id = self.get_parameter('frame_id').value
+        self.force_limit = float(self.get_parameter('force_limit').value)
+        self._phi = None                 # tracked orientation [rad]
+        self._effort = np.zeros(3)
+        self._phi_d = None               # ghost [rad]
+        self._have_reference = False
+        self._pub = self.create_publisher(MarkerArray, 'robot_markers', RELIABLE_QOS)
+        self._joint_states = LatestSample(self, JointState, 'joint_states')
+        self.create_subscription(Float64MultiArray, 'reference', self.on_reference,
+                                 REFERENCE_QOS)
+        self.create_subscription(Vector3, 'setpoint', self.on_setpoint, RELIABLE_QOS)
+        self._timer = self.create_timer(1.0 / float(self.get_parameter('rate_hz').value),
+                                        self.on_tick)
+        self.add_on_set_parameters_callback(self._check_parameters)
+        self.get_logger().info(
+            f'robot_markers in frame {self.frame_id} at '
+            f"{self.get_parameter('rate_hz').value:.1f} Hz, force limit {self.force_limit} N")
+
+    def _check_parameters(self, params) -> SetParametersResult:
+        for p in params:
+            if p.name in PARAMETERS:
+                value = float(p.value)
+                _, _, lo, hi = PARAMETERS[p.name]
+                if not (math.isfinite(value) and lo <= value <= hi):
+                    return SetParametersResult(successful=False,
+                                               reason=f'{p.name} must be in [{lo}, {hi}], '
+                                                      f'got {value}')
+                if p.name == 'force_limit':
+                    self.force_limit = value
+                else:
+                    self._timer.timer_period_ns = int(1e9 / value)
+        return SetParametersResult(successful=True)
+
+    def on_reference(self, msg: Float64MultiArray) -> None:
+        try:
+            seg = Segment.from_array(msg.data)
+            goal = np.array(seg.goal)
+            self._phi_d = kin.dpk(goal, hint=self._phi) if seg.space == 'joint' else goal
+            self._have_reference = True
+        except ValueError as exc:
+            self.get_logger().warning(f'reference not shown: {exc}', throttle_duration_sec=1.0)
+
+    def on_setpoint(self, msg: Vector3) -> None:
+        if self._have_reference:         # the commander's accepted goal wins
+            return
+        try:
+            self._phi_d = vector3_array(msg)
+        except MessageError as exc:
+            self.get_logger().warning(f'setpoint not shown: {exc}', throttle_duration_sec=1.0)
+
+    def _update_state(self) -> None:
+        msg = self._joint_states.take()
+        if msg is None:
+            return
+        try:
+            a, _ = joint_state_arrays(msg, need_velocity=False)
+            self._phi = kin.dpk(a, hint=self._phi)
+            effort = np.asarray(msg.effort, dtype=float)
+            self._effort = effort if effort.size == 3 and np.all(np.isfinite(effort)) \
+                else np.zeros(3)
+        except ValueError as exc:
+            self.get_logger().warning(f'joint_states not shown: {exc}',
+                                      throttle_duration_sec=1.0)
+
+    def on_tick(self) -> None:
+        self._update_state()
+        if self._phi is None:
+            return
+        header = Marker().header
+        header.frame_id = self.frame_id
+        header.stamp = self.get_clock().now().to_msg()
+        try:
+            parts = visual.scene(self._phi, self._effort, self.force_limit, self._phi_d)
+        except ValueError as exc:
+            self.get_logger().warning(f'no markers: {exc}', throttle_duration_sec=1.0)
+            return
+        self._pub.publish(MarkerArray(markers=[part_marker(p, header) for p in parts]))
+
+    def destroy_node(self):
+        """Destroy the joint_states sampler with the node."""
+        self._joint_states.destroy()
+        return super().destroy_node()
+
+
+def main(args=None) -> None:
+    """Entry point of ``ros2 run spm_control visualizer``."""
+    run_node(VisualizerNode, args)
+
+
+if __name__ == '__main__':
+    main()
