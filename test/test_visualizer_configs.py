@@ -1,0 +1,98 @@
+"""config/spm.rviz and config/foxglove_layout.json name only topics that the graph publishes."""
+import json
+import re
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+NODE_SOURCES = sorted((ROOT / 'spm_control' / 'nodes').glob('*_node.py')) \
+    + sorted((ROOT / 'spm_sim' / 'nodes').glob('*_node.py'))
+
+
+def published_topics() -> set:
+    """Every topic name given to create_publisher in the node sources (leading / dropped)."""
+    found = set()
+    for path in NODE_SOURCES:
+        for name in re.findall(r"create_publisher\(\s*\w+,\s*'([^']+)'", path.read_text()):
+            found.add(name.lstrip('/'))
+    return found
+
+
+def _walk(node):
+    if isinstance(node, dict):
+        for key, value in node.items():
+            yield key, value
+            yield from _walk(value)
+    elif isinstance(node, list):
+        for value in node:
+            yield from _walk(value)
+
+
+def rviz_topics(path: Path) -> set:
+    """Topic names of every display of an RViz2 config (``Topic: {Value: name}``)."""
+    doc = yaml.safe_load(path.read_text())
+    return {v['Value'].lstrip('/') for k, v in _walk(doc)
+            if k == 'Topic' and isinstance(v, dict)}
+
+
+def foxglove_topics(path: Path) -> set:
+    """Topics of a Foxglove layout: the 3D panels' ``topics`` keys, the plots' message paths."""
+    doc = json.loads(path.read_text())
+    out = set()
+    for panel in doc['configById'].values():
+        out |= {t.lstrip('/') for t in panel.get('topics', {})}
+        out |= {re.match(r'/?([\w/]+?)\.', p['value']).group(1) for p in panel.get('paths', [])}
+    return out
+
+
+def test_the_graph_publishes_what_the_views_need():
+    pub = published_topics()
+    assert {'joint_states', 'controller_state', 'orientation', 'robot_markers',
+            'force_command', 'reference', 'clock'} <= pub, pub
+
+
+@pytest.mark.parametrize('reader,name', [(rviz_topics, 'spm.rviz'),
+                                         (foxglove_topics, 'foxglove_layout.json')])
+def test_every_topic_of_a_view_is_published(reader, name):
+    topics = reader(ROOT / 'config' / name)
+    assert 'robot_markers' in topics, topics
+    missing = topics - published_topics()
+    assert not missing, f'{name} names topics nobody publishes: {sorted(missing)}'
+
+
+def test_rviz_opens_on_spm_base_with_the_marker_array():
+    doc = yaml.safe_load((ROOT / 'config' / 'spm.rviz').read_text())
+    vm = doc['Visualization Manager']
+    assert vm['Global Options']['Fixed Frame'] == 'spm_base'
+    arrays = [d for d in vm['Displays'] if d['Class'] == 'rviz_default_plugins/MarkerArray']
+    assert [d['Topic']['Value'] for d in arrays] == ['robot_markers'] and arrays[0]['Enabled']
+
+
+def test_foxglove_layout_has_a_3d_panel_and_the_papers_plots():
+    doc = json.loads((ROOT / 'config' / 'foxglove_layout.json').read_text())
+    panels = doc['configById']
+    three_d = [p for k, p in panels.items() if k.startswith('3D!')]
+    assert len(three_d) == 1 and three_d[0]['followTf'] == 'spm_base'
+    assert three_d[0]['topics']['/robot_markers']['visible'] is True
+    paths = [p['value'] for k, p in panels.items() if k.startswith('Plot!') for p in p['paths']]
+    assert '/joint_states.effort[0]' in paths and '/orientation.x' in paths
+    used = set(re.findall(r'"((?:3D|Plot)![\w]+)"', json.dumps(doc['layout'])))
+    assert used == set(panels), (used, set(panels))     # every panel is in the layout tree
+    # controller_state indices point at the fields the plots say (controller_node labels)
+    pytest.importorskip('rclpy')
+    from spm_control.nodes.controller_node import STATE_FIELDS
+    labels = {p['value']: p['label'] for k, q in panels.items() if k.startswith('Plot!')
+              for p in q['paths']}
+    want = {'phi_d_x': 'phi_d_1', 'F_g1': 'gravity_1', 'e_a1': 'joint_error_1'}
+    for path, label in labels.items():
+        if path.startswith('/controller_state.data[') and label in want:
+            index = int(re.search(r'\[(\d+)\]', path).group(1))
+            assert STATE_FIELDS[index] == want[label], (path, label)
+
+
+@pytest.mark.skipif(not (ROOT / 'install').exists(), reason='not built')
+def test_views_are_installed():
+    share = ROOT / 'install' / 'spm_control' / 'share' / 'spm_control' / 'config'
+    assert (share / 'spm.rviz').exists() and (share / 'foxglove_layout.json').exists()
