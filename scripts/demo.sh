@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # make demo: the main job - case study A (eq. 16) with C1, C2 and C3 through the real ROS graph
-# (lockstep, deterministic), then bags, figures and the metrics table under results/.
+# (lockstep, deterministic), then bags, figures, the metrics table and an animation of the
+# robot per controller (results/animations/C1.gif ...) under results/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mkdir -p results
@@ -10,4 +11,7 @@ exe=install/spm_control/lib/spm_control
 python -m spm_control.tools.plant_figures --out results/plant
 echo "case study A: set point (-15, -15, -15) deg applied at t = 0.5 s, 3 s of sim time"
 "$exe/case_study" --case A --controller all --duration 3.0 --out results --mode lockstep
-echo "results: $(ls -d results/caseA_* | tr '\n' ' ')"
+echo "animations of the robot (GIF per controller): results/animations/"
+"$exe/plot" results/caseA_C1/bag results/caseA_C2/bag results/caseA_C3/bag --labels C1 C2 C3 \
+  --animate --out results/animations > /dev/null
+echo "results: $(ls -d results/caseA_* results/animations/*.gif | tr '\n' ' ')"
