@@ -1,0 +1,86 @@
+"""The README and docs/ stay true: their console examples run here and print what they show.
+
+A fenced block tagged ``console`` holds commands (lines starting with ``$ ``), each followed by
+its expected output.  Commands are ``make run EXE=<name> ARGS='...'`` (run as the installed
+executable, as make does) or ``python -m <module> ...``; output is compared exactly, line by
+line (trailing blanks ignored).  The closed-loop numbers are deterministic, so a changed digit
+is a change of behaviour.
+"""
+import os
+import re
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+EXE_DIR = ROOT / 'install' / 'spm_control' / 'lib' / 'spm_control'
+DOCS = [ROOT / 'README.md', *sorted((ROOT / 'docs').glob('*.md'))]
+
+
+def console_examples(path: Path):
+    """Yield (label, command line, expected output lines) of every console block of a file."""
+    text = path.read_text()
+    for block in re.finditer(r'^```console\n(.*?)^```', text, re.M | re.S):
+        line_no = text[:block.start()].count('\n') + 1
+        command, expected = None, []
+        for line in block.group(1).splitlines():
+            if line.startswith('$ '):
+                if command is not None:
+                    yield f'{path.name}:{line_no}', command, expected
+                command, expected = line[2:], []
+            else:
+                assert command is not None, f'{path.name}:{line_no}: output before a command'
+                expected.append(line.rstrip())
+        assert command is not None, f'{path.name}:{line_no}: console block without a command'
+        yield f'{path.name}:{line_no}', command, expected
+
+
+EXAMPLES = [ex for path in DOCS for ex in console_examples(path)]
+
+
+def argv_of(command: str) -> list:
+    """What to execute for a documented command line; fails for one that cannot run here."""
+    words = shlex.split(command)
+    if words[:2] == ['make', 'run']:
+        kv = dict(w.split('=', 1) for w in words[2:])
+        assert set(kv) <= {'EXE', 'ARGS'}, command
+        return [str(EXE_DIR / kv['EXE']), *shlex.split(kv.get('ARGS', ''))]
+    if words[:2] == ['python', '-m']:
+        return [sys.executable, *words[1:]]
+    pytest.fail(f'console example cannot run here (use a plain block for it): {command}')
+
+
+def test_the_readme_has_runnable_examples():
+    commands = [c for _, c, _ in EXAMPLES]
+    assert any(c.startswith('make run EXE=kinematics_cli ARGS=\'dpk ') for c in commands)
+    assert any(c.startswith('make run EXE=kinematics_cli ARGS=\'ipk ') for c in commands)
+    assert 'python -m spm_sim.closed_loop' in commands, commands
+
+
+@pytest.mark.parametrize('where,command,expected', EXAMPLES,
+                         ids=[f'{w}:{c.split("ARGS=")[-1][:30]}' for w, c, _ in EXAMPLES])
+def test_console_example_prints_what_the_docs_show(where, command, expected):
+    argv = argv_of(command)
+    if argv[0] != sys.executable and not Path(argv[0]).exists():
+        pytest.fail(f'{argv[0]} not built: run make setup')
+    res = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=600,
+                         env=dict(os.environ))
+    assert res.returncode == 0, f'{where}: {command}\n{res.stderr}'
+    got = [line.rstrip() for line in res.stdout.rstrip('\n').splitlines()]
+    assert got == expected, (f'{where}: `{command}` prints\n' + '\n'.join(got)
+                             + '\nbut the docs show\n' + '\n'.join(expected))
+
+
+def test_docs_stand_alone():
+    """No pointer to files outside the repository; every relative link resolves."""
+    for path in DOCS:
+        text = path.read_text()
+        for bad in ('FACTS.md', 'INTERFACE.md', '../shared', "{b['"):
+            assert bad not in text, f'{path.name} mentions {bad}'
+        for target in re.findall(r'\]\(([^)#\s]+)(?:#[^)]*)?\)', text):
+            if '://' in target:
+                continue
+            assert (path.parent / target).exists(), f'{path.name} links to missing {target}'
