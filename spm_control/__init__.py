@@ -1,5 +1,8 @@
 """spm_control: position control of the 3-CPU spherical parallel manipulator (ROS 2 Jazzy).
 
-The modules of this package import numpy, scipy and yaml only; the ROS nodes live in
-``spm_control.nodes`` and are the only code that imports rclpy.
+The core modules (kinematics, dynamics, pid, controllers, trajectory, metrics, visual, config)
+import numpy and yaml only; numba, when it is installed, compiles the hot equations
+(``_fastdyn``), which otherwise run in numpy.  The tools (``plot``, ``case_study``) also use
+matplotlib and rosbags.  The ROS nodes live in ``spm_control.nodes`` and, with ``case_study``,
+are the only code that imports rclpy.
 """

@@ -61,9 +61,28 @@ def view_frame(geom: Geometry | None = None) -> np.ndarray:
 
 
 def quaternion_xyzw(rot) -> np.ndarray:
-    """Return the quaternion (x, y, z, w), w >= 0, of a rotation matrix (geometry_msgs order)."""
-    from scipy.spatial.transform import Rotation
-    q = Rotation.from_matrix(np.asarray(rot, dtype=float)).as_quat()
+    """Return the quaternion (x, y, z, w), w >= 0, of a rotation matrix (geometry_msgs order).
+
+    Shepperd's method: the largest of the four squared components is taken from the diagonal
+    first, so the division is always by a number >= 1/2 (no loss of precision near 180 deg).
+    """
+    r = np.asarray(rot, dtype=float)
+    tr = np.trace(r)
+    big = np.argmax([tr, r[0, 0], r[1, 1], r[2, 2]])
+    if big == 0:
+        w = 0.5 * math.sqrt(1.0 + tr)
+        q = np.array([(r[2, 1] - r[1, 2]) / (4 * w), (r[0, 2] - r[2, 0]) / (4 * w),
+                      (r[1, 0] - r[0, 1]) / (4 * w), w])
+    else:
+        i = big - 1
+        j, k = (i + 1) % 3, (i + 2) % 3
+        v = 0.5 * math.sqrt(max(1.0 + r[i, i] - r[j, j] - r[k, k], 0.0))
+        q = np.empty(4)
+        q[i] = v
+        q[j] = (r[j, i] + r[i, j]) / (4 * v)
+        q[k] = (r[k, i] + r[i, k]) / (4 * v)
+        q[3] = (r[k, j] - r[j, k]) / (4 * v)
+    q /= np.linalg.norm(q)
     return -q if q[3] < 0 else q
 
 

@@ -90,8 +90,10 @@ def test_spm_base_has_z_up_and_x_towards_axis_a1():
 
 def test_quaternion_round_trip():
     rng = np.random.default_rng(14)
-    for _ in range(20):
-        rot = kin.rotation_exp(rng.normal(size=3))
+    half_turns = [math.pi * np.array(v) / np.linalg.norm(v)
+                  for v in ([1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1], [1, -2, 0.5])]
+    for delta in [*rng.normal(size=(20, 3)), *half_turns, np.zeros(3)]:
+        rot = kin.rotation_exp(delta)
         x, y, z, w = visual.quaternion_xyzw(rot)
         assert w >= 0
         back = np.array([
