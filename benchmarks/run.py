@@ -226,6 +226,37 @@ def bench_case_study(out: dict) -> None:
     out['case_study_wall_per_sim_s'] = m['wall_per_sim_s']
 
 
+class Progress:
+    """Progress lines on stderr: which benchmark runs, elapsed time, an estimate of what is left.
+
+    The estimate scales the nominal durations of the steps left by how the finished steps
+    compared with theirs (a loaded machine is slower throughout).
+    """
+
+    def __init__(self, nominal):
+        self.nominal = list(nominal)
+        self.t0 = time.monotonic()
+        self.step_t0 = self.t0
+
+    def _left(self, k_next: int) -> float:
+        done = sum(self.nominal[:k_next])
+        scale = (time.monotonic() - self.t0) / done if done > 0 else 1.0
+        return scale * sum(self.nominal[k_next:])
+
+    def start(self, k: int, name: str) -> None:
+        """Announce step k."""
+        self.step_t0 = time.monotonic()
+        print(f'[{k + 1}/{len(self.nominal)}] {name} ... (elapsed {self.step_t0 - self.t0:.0f} s, '
+              f'~{self._left(k):.0f} s left)', file=sys.stderr, flush=True)
+
+    def done(self, k: int, name: str) -> None:
+        """Report the duration of step k."""
+        now = time.monotonic()
+        print(f'[{k + 1}/{len(self.nominal)}] {name}: {now - self.step_t0:.1f} s '
+              f'(elapsed {now - self.t0:.0f} s, ~{self._left(k + 1):.0f} s left)',
+              file=sys.stderr, flush=True)
+
+
 def table(out: dict) -> str:
     lines = ['| key | value | target |', '|---|---|---|']
     for key, value in out.items():
@@ -258,14 +289,17 @@ def main(argv=None) -> int:
     out: dict = {'machine': f'{platform.machine()}, {os.cpu_count()} cores, '
                             f'Python {platform.python_version()}, {platform.platform()}',
                  'date': time.strftime('%Y-%m-%d %H:%M')}
-    steps = [bench_dpk, bench_controllers, bench_plant, bench_dpk_batch]
+    # (name, function, nominal seconds on the 2-core reference machine, for the estimate)
+    steps = [('dpk', bench_dpk, 3), ('controllers', bench_controllers, 5),
+             ('plant', bench_plant, 6), ('dpk_batch', bench_dpk_batch, 25)]
     if not ns.skip_graph:
-        steps += [lambda o: bench_loop(o, ns.loop_seconds), bench_graph_cpu, bench_case_study]
-    for step in steps:
-        t0 = time.monotonic()
+        steps += [('loop_1khz', lambda o: bench_loop(o, ns.loop_seconds), ns.loop_seconds + 5),
+                  ('graph_cpu', bench_graph_cpu, 22), ('case_study', bench_case_study, 45)]
+    progress = Progress([nominal for _, _, nominal in steps])
+    for k, (name, step, _) in enumerate(steps):
+        progress.start(k, name)
         step(out)
-        print(f'  {getattr(step, "__name__", "graph")}: {time.monotonic() - t0:.1f} s',
-              file=sys.stderr)
+        progress.done(k, name)
     path = Path(ns.out)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(out, indent=2))

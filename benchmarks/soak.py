@@ -10,6 +10,7 @@ import json
 import math
 import signal
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -48,6 +49,8 @@ def main(argv=None) -> int:
     procs = {n: subprocess.Popen([str(EXE / n), '--ros-args', '--params-file', str(PARAMS),
                                   *extra.get(n, [])], stdout=logs[n], stderr=subprocess.STDOUT,
                                  start_new_session=True) for n in names}
+    print(f'  soak: {", ".join(names)} started (logs in {tmp}); {ns.seconds:.0f} s, '
+          'a random set point every 2 s', file=sys.stderr, flush=True)
     rclpy.init()
     node = rclpy.create_node('spm_soak')
     pub = node.create_publisher(Vector3, 'setpoint',
@@ -69,9 +72,10 @@ def main(argv=None) -> int:
                 next_sp = now + 2.0
             if not samples or now - t0 - samples[-1]['t'] >= 10.0:
                 samples.append({'t': now - t0, **{n: rss_mib(p.pid) for n, p in procs.items()}})
-                print(f'\r  soak {now - t0:6.0f} / {ns.seconds:.0f} s, RSS '
+                print(f'\r  soak {now - t0:6.0f} / {ns.seconds:.0f} s '
+                      f'({max(ns.seconds - (now - t0), 0.0):.0f} s left), {sent} set points, RSS '
                       + ' '.join(f'{n} {samples[-1][n]:.0f}' for n in names) + ' MiB',
-                      end='', flush=True)
+                      end='', file=sys.stderr, flush=True)
             for n, p in procs.items():
                 if p.poll() is not None:
                     raise RuntimeError(f'{n} died with {p.returncode}')
@@ -87,7 +91,7 @@ def main(argv=None) -> int:
                 p.kill()
         node.destroy_node()
         rclpy.try_shutdown()
-    print()
+    print(file=sys.stderr)
     base = next((s for s in samples if s['t'] >= 30.0), samples[0])
     last = samples[-1]
     plant = json.loads(stats.read_text())
