@@ -191,20 +191,23 @@ def base_parts(geom: Geometry | None = None) -> list[Part]:
     ]
 
 
-def platform_parts(pose: RobotPose, colour, ns: str, geom: Geometry | None = None,
+def platform_parts(rotation, colour, ns: str, geom: Geometry | None = None,
                    axes: bool = True) -> list[Part]:
-    """Draw the platform triangle (and its axes) at home, posed by ``pose.rotation`` about O."""
+    """Draw the platform triangle (and its axes) at home, turned by ``rotation`` about O.
+
+    ``rotation`` is the platform's rotation from home in ``spm_base`` (RobotPose.rotation).
+    """
     g = default_geometry() if geom is None else geom
-    home = kin.universal_joint_centres(np.eye(3), g) @ view_frame(g)
-    parts = [Part(ns, 'triangles', home, _colours(colour, 3), 1.0, rotation=pose.rotation)]
+    w = view_frame(g)
+    home = kin.universal_joint_centres(np.eye(3), g) @ w
+    parts = [Part(ns, 'triangles', home, _colours(colour, 3), 1.0, rotation=rotation)]
     if axes:
-        w = view_frame(g)
         ends = AXIS_LENGTH * w                            # rows: x1, y1, z1 at home
         cols = np.repeat(np.array(AXIS_COLOURS), 2, axis=0)
         if colour[3] < 1.0:
             cols[:, 3] = colour[3]
         parts.append(Part(ns + '_axes', 'lines', _segments(np.zeros((3, 3)), ends), cols,
-                          0.008, rotation=pose.rotation))
+                          0.008, rotation=rotation))
     return parts
 
 
@@ -226,13 +229,15 @@ def robot_parts(pose: RobotPose, saturated=(False,) * 3, at_stop=(False,) * 3,
         Part('link2', 'lines', _segments(pose.knee, pose.ujoint), np.repeat(link2_c, 2, 0),
              0.015),
         Part('ujoints', 'spheres', pose.ujoint, _colours(COLOURS['ujoint'], 3), 0.035),
-        *platform_parts(pose, COLOURS['platform'], 'platform', geom),
+        *platform_parts(pose.rotation, COLOURS['platform'], 'platform', geom),
     ]
 
 
 def ghost_parts(phi_d, geom: Geometry | None = None) -> list[Part]:
     """Draw the set point: a translucent platform (and axes) at ``phi_d`` [rad]."""
-    return platform_parts(robot_pose(phi_d, geom), COLOURS['ghost'], 'setpoint_ghost', geom)
+    w = view_frame(geom)
+    rotation = w.T @ kin.base_rotation(kin.as_vector3(phi_d, 'phi_d'), geom) @ w
+    return platform_parts(rotation, COLOURS['ghost'], 'setpoint_ghost', geom)
 
 
 def status_text(pose: RobotPose, effort, notes) -> str:
@@ -242,19 +247,26 @@ def status_text(pose: RobotPose, effort, notes) -> str:
     return f'phi = ({deg}) deg   F = ({thrust}) N' + ('   ' + '; '.join(notes) if notes else '')
 
 
+def robot_scene(phi, effort=(0.0, 0.0, 0.0), force_limit: float = math.inf,
+                geom: Geometry | None = None) -> list[Part]:
+    """Draw the moving parts at ``phi`` [rad], coloured by the thrusts ``effort`` [N]; a status.
+
+    Saturation is judged against ``force_limit`` [N], stops against ``config/robot.yaml``.
+    """
+    pose = robot_pose(phi, geom)
+    saturated, at_stop, notes = leg_status(pose, effort, force_limit, geom)
+    top = np.array([0.0, 0.0, 0.35])
+    return robot_parts(pose, saturated, at_stop, geom) + [
+        Part('status', 'text', np.zeros((1, 3)), _colours(COLOURS['text'], 1), 0.03,
+             position=top, text=status_text(pose, effort, notes))]
+
+
 def scene(phi, effort=(0.0, 0.0, 0.0), force_limit: float = math.inf, phi_d=None,
           geom: Geometry | None = None) -> list[Part]:
-    """Every part of the view: base, robot at ``phi`` coloured by thrust and stops, ghost.
+    """Every part of the view: the base, the robot (:func:`robot_scene`) and the ghost.
 
     ``phi`` [rad] the measured orientation, ``effort`` [N] the applied thrusts,
     ``phi_d`` [rad] the set point (None: no ghost).
     """
-    pose = robot_pose(phi, geom)
-    saturated, at_stop, notes = leg_status(pose, effort, force_limit, geom)
-    parts = base_parts(geom) + robot_parts(pose, saturated, at_stop, geom)
-    if phi_d is not None:
-        parts += ghost_parts(phi_d, geom)
-    top = np.array([0.0, 0.0, 0.35])
-    parts.append(Part('status', 'text', np.zeros((1, 3)), _colours(COLOURS['text'], 1), 0.03,
-                      position=top, text=status_text(pose, effort, notes)))
-    return parts
+    ghost = [] if phi_d is None else ghost_parts(phi_d, geom)
+    return base_parts(geom) + robot_scene(phi, effort, force_limit, geom) + ghost

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
+from geometry_msgs.msg import Point, Pose, Vector3
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -37,28 +37,66 @@ PARAMETERS = {
 }
 
 
+_COLOURS: dict = {}             # the palette is small: one ColorRGBA per colour, shared
+
+
 def _colour(rgba) -> ColorRGBA:
-    return ColorRGBA(r=float(rgba[0]), g=float(rgba[1]), b=float(rgba[2]), a=float(rgba[3]))
+    key = tuple(float(v) for v in rgba)
+    if key not in _COLOURS:
+        _COLOURS[key] = ColorRGBA(r=key[0], g=key[1], b=key[2], a=key[3])
+    return _COLOURS[key]
+
+
+def _set_pose(pose: Pose, part: visual.Part) -> None:
+    q = visual.quaternion_xyzw(part.rotation)
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in part.position)
+    o = pose.orientation
+    o.x, o.y, o.z, o.w = (float(v) for v in q)
 
 
 def part_marker(part: visual.Part, header) -> Marker:
     """One Marker (ADD) from a :class:`spm_control.visual.Part`."""
     m = Marker(header=header, ns=part.ns, id=0, type=MARKER_TYPES[part.kind],
                action=Marker.ADD)
-    q = visual.quaternion_xyzw(part.rotation)
-    m.pose = Pose(position=Point(x=float(part.position[0]), y=float(part.position[1]),
-                                 z=float(part.position[2])),
-                  orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]),
-                                         w=float(q[3])))
+    _set_pose(m.pose, part)
     s = float(part.size)
     m.scale = Vector3(x=s, y=s, z=s) if part.kind != 'lines' else Vector3(x=s)
     m.color = _colour(part.colours[0])
-    if part.kind == 'text':
-        m.text = part.text
-    else:
+    m.text = part.text
+    if part.kind != 'text':
         m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in part.points]
         m.colors = [_colour(c) for c in part.colours]
     return m
+
+
+class MarkerCache:
+    """One Marker per part, kept and updated in place (a Marker costs ~0.1 ms to build).
+
+    Points and colours are rebuilt only when they change: a posed part (the platform) moves
+    by its pose alone.
+    """
+
+    def __init__(self):
+        self._kept: dict = {}            # ns -> (marker, points, colours)
+
+    def update(self, part: visual.Part, header) -> Marker:
+        """Return the marker of ``part``, stamped with ``header``."""
+        kept = self._kept.get(part.ns)
+        if kept is None or kept[0].type != MARKER_TYPES[part.kind]:
+            m = part_marker(part, header)
+        else:
+            m, points, colours = kept
+            m.header = header
+            _set_pose(m.pose, part)
+            m.text = part.text
+            if part.kind != 'text' and not np.array_equal(points, part.points):
+                m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
+                            for p in part.points]
+            if not np.array_equal(colours, part.colours):
+                m.color = _colour(part.colours[0])
+                m.colors = [_colour(c) for c in part.colours] if part.kind != 'text' else []
+        self._kept[part.ns] = (m, part.points.copy(), part.colours.copy())
+        return m
 
 
 class VisualizerNode(Node):
@@ -79,6 +117,10 @@ class VisualizerNode(Node):
         self._effort = np.zeros(3)
         self._phi_d = None               # ghost [rad]
         self._have_reference = False
+        # the base never moves and the ghost moves once per set point: their markers are kept
+        self._base_markers = [part_marker(p, Marker().header) for p in visual.base_parts()]
+        self._ghost_markers = []
+        self._moving = MarkerCache()
         self._pub = self.create_publisher(MarkerArray, 'robot_markers', RELIABLE_QOS)
         self._joint_states = LatestSample(self, JointState, 'joint_states')
         self.create_subscription(Float64MultiArray, 'reference', self.on_reference,
@@ -110,7 +152,7 @@ class VisualizerNode(Node):
         try:
             seg = Segment.from_array(msg.data)
             goal = np.array(seg.goal)
-            self._phi_d = kin.dpk(goal, hint=self._phi) if seg.space == 'joint' else goal
+            self._set_ghost(kin.dpk(goal, hint=self._phi) if seg.space == 'joint' else goal)
             self._have_reference = True
         except ValueError as exc:
             self.get_logger().warning(f'reference not shown: {exc}', throttle_duration_sec=1.0)
@@ -119,9 +161,14 @@ class VisualizerNode(Node):
         if self._have_reference:         # the commander's accepted goal wins
             return
         try:
-            self._phi_d = vector3_array(msg)
+            self._set_ghost(vector3_array(msg))
         except MessageError as exc:
             self.get_logger().warning(f'setpoint not shown: {exc}', throttle_duration_sec=1.0)
+
+    def _set_ghost(self, phi_d) -> None:
+        """Draw the set point ``phi_d`` [rad] (ValueError when it is not a valid 3-vector)."""
+        self._ghost_markers = [part_marker(p, Marker().header) for p in visual.ghost_parts(phi_d)]
+        self._phi_d = np.asarray(phi_d, dtype=float)
 
     def _update_state(self) -> None:
         msg = self._joint_states.take()
@@ -145,11 +192,15 @@ class VisualizerNode(Node):
         header.frame_id = self.frame_id
         header.stamp = self.get_clock().now().to_msg()
         try:
-            parts = visual.scene(self._phi, self._effort, self.force_limit, self._phi_d)
+            moving = [self._moving.update(p, header)
+                      for p in visual.robot_scene(self._phi, self._effort, self.force_limit)]
         except ValueError as exc:
             self.get_logger().warning(f'no markers: {exc}', throttle_duration_sec=1.0)
             return
-        self._pub.publish(MarkerArray(markers=[part_marker(p, header) for p in parts]))
+        for m in self._base_markers + self._ghost_markers:
+            m.header = header
+        self._pub.publish(MarkerArray(markers=self._base_markers + moving
+                                      + self._ghost_markers))
 
     def destroy_node(self):
         """Destroy the joint_states sampler with the node."""
