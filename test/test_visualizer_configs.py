@@ -78,6 +78,10 @@ def test_foxglove_layout_has_a_3d_panel_and_the_papers_plots():
     assert three_d[0]['topics']['/robot_markers']['visible'] is True
     paths = [p['value'] for k, p in panels.items() if k.startswith('Plot!') for p in p['paths']]
     assert '/joint_states.effort[0]' in paths and '/orientation.x' in paths
+    # one time base for all series: joint_states stamps are sim time, controller_state has none
+    methods = {p['timestampMethod'] for k, q in panels.items() if k.startswith('Plot!')
+               for p in q['paths']}
+    assert methods == {'receiveTime'}, methods
     used = set(re.findall(r'"((?:3D|Plot)![\w]+)"', json.dumps(doc['layout'])))
     assert used == set(panels), (used, set(panels))     # every panel is in the layout tree
     # controller_state indices point at the fields the plots say (controller_node labels)
