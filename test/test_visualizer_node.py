@@ -93,3 +93,26 @@ def test_bad_joint_states_are_ignored_and_node_keeps_running(viz, ros_node):
                      lambda ms: 'platform' in ms
                      and np.allclose(_quat(ms['platform']), home, atol=1e-6)), proc.log()
     assert 'joint_states not shown' in proc.log()
+
+
+def test_parameters_are_checked_and_applied_at_run_time():
+    from rclpy.parameter import Parameter
+    from spm_control.nodes.visualizer_node import VisualizerNode
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = VisualizerNode(context=context)
+        try:
+            assert node._timer.timer_period_ns == pytest.approx(1e9 / 30.0, abs=1)
+            assert node.set_parameters([Parameter('rate_hz', value=10.0)])[0].successful
+            assert node._timer.timer_period_ns == 100_000_000
+            res = node.set_parameters([Parameter('rate_hz', value=-1.0)])[0]
+            assert not res.successful and 'rate_hz' in res.reason
+            assert node._timer.timer_period_ns == 100_000_000         # the old value stays
+            assert node.set_parameters([Parameter('force_limit', value=100.0)])[0].successful
+            assert node.force_limit == 100.0
+            assert not node.set_parameters([Parameter('frame_id', value='x')])[0].successful
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)

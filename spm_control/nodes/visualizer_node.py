@@ -102,8 +102,8 @@ class MarkerCache:
 class VisualizerNode(Node):
     """Publishes ``robot_markers`` from the newest ``joint_states`` and the set point."""
 
-    def __init__(self):
-        super().__init__('spm_visualizer')
+    def __init__(self, **kwargs):
+        super().__init__('spm_visualizer', **kwargs)
         warm_up()
         for name, (default, text, lo, hi) in PARAMETERS.items():
             self.declare_parameter(name, float(default), ParameterDescriptor(
