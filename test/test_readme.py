@@ -85,3 +85,10 @@ def test_docs_stand_alone():
             if '://' in target:
                 continue
             assert (path.parent / target).exists(), f'{path.name} links to missing {target}'
+
+
+def test_images_in_docs_are_small():
+    """Figures and animations shipped with the docs stay light (< 1.5 MB each)."""
+    for path in sorted((ROOT / 'docs').iterdir()):
+        if path.suffix in ('.png', '.gif', '.jpg', '.mp4'):
+            assert path.stat().st_size < 1_500_000, (path.name, path.stat().st_size)
