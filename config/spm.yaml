@@ -73,10 +73,15 @@ spm_commander:
     speed_fraction: 0.1         # of the nominal speed v_n
     thrust_fraction: 0.5        # of (force_limit - |f_g|), divided by the axis' effective mass
 
+spm_visualizer:
+  ros__parameters:
+    rate_hz: 30.0               # robot_markers [Hz]
+    frame_id: spm_base          # origin O, z up (against gravity), x towards axis a1
+
 spm_recorder:
   ros__parameters:
     output: ''                  # bag directory; '' = spm_bag_<date>_<time>
     topics: [joint_states, force_command, controller_state, reference, setpoint,
              joint_setpoint, orientation, commander_status, controller_status, plant_status,
-             kinematics_status, /clock]
+             kinematics_status, robot_markers, /clock]
     stats_file: ''              # write the message counts (JSON) here at exit

@@ -48,3 +48,8 @@ def commander() -> int:
 def record() -> int:
     """``ros2 run spm_control record``."""
     return launch('spm_control.nodes.recorder_node')
+
+
+def visualizer() -> int:
+    """``ros2 run spm_control visualizer``."""
+    return launch('spm_control.nodes.visualizer_node')

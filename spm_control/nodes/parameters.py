@@ -141,6 +141,12 @@ TABLES: dict[str, list[Param]] = {
         Param('feedback_reliable', 'bool', 'joint_states over reliable QoS (lockstep graphs: '
               'no state missed, so the decimation is deterministic)', read_only=True),
     ],
+    'spm_visualizer': [
+        Param('rate_hz', 'double', 'robot_markers rate [Hz of the node clock]', 0.1, 200.0),
+        Param('force_limit', 'double', 'thrust limit [N]: a slider at it is drawn saturated',
+              1e-3, 1e4, default='robot:motors.force_limit'),
+        Param('frame_id', 'string', 'frame of the markers (origin O, z up)', read_only=True),
+    ],
     'spm_recorder': [
         Param('output', 'string', "bag directory; '' = spm_bag_<date>_<time>",
               read_only=True),

@@ -1,0 +1,198 @@
+"""spm_visualizer: the robot in 3D as visualization_msgs/MarkerArray on ``robot_markers``.
+
+On a timer (``rate_hz``, 30 Hz) the node takes the newest ``joint_states`` (no Python
+callback per 1 kHz message), finds the orientation by DPK (tracking, as the controllers do),
+asks :mod:`spm_control.visual` for the parts of the drawing and turns them into markers in
+frame ``spm_base`` (origin O, z up; see that module).  The set point's ghost comes from the
+latched ``reference`` segment (its goal), or from ``setpoint`` until a reference arrives.
+"""
+from __future__ import annotations
+
+import numpy as np
+from geometry_msgs.msg import Point, Pose, Vector3
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import ColorRGBA, Float64MultiArray
+from visualization_msgs.msg import Marker, MarkerArray
+
+from spm_control import kinematics as kin
+from spm_control import visual
+from spm_control.nodes.common import (REFERENCE_QOS, RELIABLE_QOS, SENSOR_QOS, MessageError,
+                                      NodeParameters, joint_state_arrays, run_node,
+                                      vector3_array)
+from spm_control.trajectory import Segment
+from spm_control.warmup import warm_up
+
+MARKER_TYPES = {'lines': Marker.LINE_LIST, 'spheres': Marker.SPHERE_LIST,
+                'cubes': Marker.CUBE_LIST, 'triangles': Marker.TRIANGLE_LIST,
+                'text': Marker.TEXT_VIEW_FACING}
+
+
+_COLOURS: dict = {}             # the palette is small: one ColorRGBA per colour, shared
+
+
+def _colour(rgba) -> ColorRGBA:
+    key = tuple(float(v) for v in rgba)
+    if key not in _COLOURS:
+        _COLOURS[key] = ColorRGBA(r=key[0], g=key[1], b=key[2], a=key[3])
+    return _COLOURS[key]
+
+
+def _set_pose(pose: Pose, part: visual.Part) -> None:
+    q = visual.quaternion_xyzw(part.rotation)
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in part.position)
+    o = pose.orientation
+    o.x, o.y, o.z, o.w = (float(v) for v in q)
+
+
+def part_marker(part: visual.Part, header) -> Marker:
+    """One Marker (ADD) from a :class:`spm_control.visual.Part`."""
+    m = Marker(header=header, ns=part.ns, id=0, type=MARKER_TYPES[part.kind],
+               action=Marker.ADD)
+    _set_pose(m.pose, part)
+    s = float(part.size)
+    m.scale = Vector3(x=s, y=s, z=s) if part.kind != 'lines' else Vector3(x=s)
+    m.color = _colour(part.colours[0])
+    m.text = part.text
+    if part.kind != 'text':
+        m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in part.points]
+        m.colors = [_colour(c) for c in part.colours]
+    return m
+
+
+class MarkerCache:
+    """One Marker per part, kept and updated in place (a Marker costs ~0.1 ms to build).
+
+    Points and colours are rebuilt only when they change: a posed part (the platform) moves
+    by its pose alone.
+    """
+
+    def __init__(self):
+        self._kept: dict = {}            # ns -> (marker, points, colours)
+
+    def update(self, part: visual.Part, header) -> Marker:
+        """Return the marker of ``part``, stamped with ``header``."""
+        kept = self._kept.get(part.ns)
+        if kept is None or kept[0].type != MARKER_TYPES[part.kind]:
+            m = part_marker(part, header)
+        else:
+            m, points, colours = kept
+            m.header = header
+            _set_pose(m.pose, part)
+            m.text = part.text
+            if part.kind != 'text' and not np.array_equal(points, part.points):
+                m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
+                            for p in part.points]
+            if not np.array_equal(colours, part.colours):
+                m.color = _colour(part.colours[0])
+                m.colors = [_colour(c) for c in part.colours] if part.kind != 'text' else []
+        self._kept[part.ns] = (m, part.points.copy(), part.colours.copy())
+        return m
+
+
+class VisualizerNode(Node):
+    """Publishes ``robot_markers`` from the newest ``joint_states`` and the set point."""
+
+    def __init__(self):
+        super().__init__('spm_visualizer')
+        warm_up()
+        self.params = NodeParameters(self, 'spm_visualizer', apply=self._on_parameters)
+        self.frame_id = self.params.values['frame_id']
+        self._phi = None                 # tracked orientation [rad]
+        self._effort = np.zeros(3)
+        self._phi_d = None               # ghost [rad]
+        self._have_reference = False
+        # the base never moves and the ghost moves once per set point: their markers are kept
+        self._base_markers = [part_marker(p, Marker().header) for p in visual.base_parts()]
+        self._ghost_markers = []
+        self._moving = MarkerCache()
+        self._pub = self.create_publisher(MarkerArray, 'robot_markers', RELIABLE_QOS)
+        # joint_states at 1 kHz: kept raw (no deserialisation per message), the newest one
+        # deserialised on the timer
+        self._latest_state = None
+        self.create_subscription(JointState, 'joint_states', self._keep_state, SENSOR_QOS,
+                                 raw=True)
+        self.create_subscription(Float64MultiArray, 'reference', self.on_reference,
+                                 REFERENCE_QOS)
+        self.create_subscription(Vector3, 'setpoint', self.on_setpoint, RELIABLE_QOS)
+        self._timer = self.create_timer(1.0 / self.params.values['rate_hz'], self.on_tick)
+        self.get_logger().info(
+            f'robot_markers in frame {self.frame_id} at {self.params.values["rate_hz"]:.1f} Hz, '
+            f'force limit {self.force_limit} N')
+
+    @property
+    def force_limit(self) -> float:
+        """Thrust drawn as saturated [N]."""
+        return self.params.values['force_limit']
+
+    def _on_parameters(self, names) -> None:
+        if 'rate_hz' in names:
+            self._timer.timer_period_ns = int(1e9 / self.params.values['rate_hz'])
+
+    def _keep_state(self, data: bytes) -> None:
+        self._latest_state = data
+
+    def on_reference(self, msg: Float64MultiArray) -> None:
+        try:
+            seg = Segment.from_array(msg.data)
+            goal = np.array(seg.goal)
+            self._set_ghost(kin.dpk(goal, hint=self._phi) if seg.space == 'joint' else goal)
+            self._have_reference = True
+        except ValueError as exc:
+            self.get_logger().warning(f'reference not shown: {exc}', throttle_duration_sec=1.0)
+
+    def on_setpoint(self, msg: Vector3) -> None:
+        if self._have_reference:         # the commander's accepted goal wins
+            return
+        try:
+            self._set_ghost(vector3_array(msg))
+        except MessageError as exc:
+            self.get_logger().warning(f'setpoint not shown: {exc}', throttle_duration_sec=1.0)
+
+    def _set_ghost(self, phi_d) -> None:
+        """Draw the set point ``phi_d`` [rad] (ValueError when it is not a valid 3-vector)."""
+        self._ghost_markers = [part_marker(p, Marker().header) for p in visual.ghost_parts(phi_d)]
+        self._phi_d = np.asarray(phi_d, dtype=float)
+
+    def _update_state(self) -> None:
+        data, self._latest_state = self._latest_state, None
+        if data is None:
+            return
+        try:
+            msg = deserialize_message(data, JointState)
+            a, _ = joint_state_arrays(msg, need_velocity=False)
+            self._phi = kin.dpk(a, hint=self._phi)
+            effort = np.asarray(msg.effort, dtype=float)
+            self._effort = effort if effort.size == 3 and np.all(np.isfinite(effort)) \
+                else np.zeros(3)
+        except ValueError as exc:
+            self.get_logger().warning(f'joint_states not shown: {exc}',
+                                      throttle_duration_sec=1.0)
+
+    def on_tick(self) -> None:
+        self._update_state()
+        if self._phi is None:
+            return
+        header = Marker().header
+        header.frame_id = self.frame_id
+        header.stamp = self.get_clock().now().to_msg()
+        try:
+            moving = [self._moving.update(p, header)
+                      for p in visual.robot_scene(self._phi, self._effort, self.force_limit)]
+        except ValueError as exc:
+            self.get_logger().warning(f'no markers: {exc}', throttle_duration_sec=1.0)
+            return
+        for m in self._base_markers + self._ghost_markers:
+            m.header = header
+        self._pub.publish(MarkerArray(markers=self._base_markers + moving
+                                      + self._ghost_markers))
+
+
+def main(args=None) -> int:
+    """Entry point of ``ros2 run spm_control visualizer``."""
+    return run_node(VisualizerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
