@@ -177,7 +177,7 @@ def run_node(node_factory, args=None) -> int:
 
 
 def status_msg(**fields) -> String:
-    """A status message: JSON of plain numbers, strings, lists (never numpy reprs)."""
+    """Build a status message: JSON of plain numbers, strings, lists (never numpy reprs)."""
     return String(data=json.dumps(fields, default=_json_plain, sort_keys=True))
 
 

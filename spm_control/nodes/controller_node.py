@@ -248,12 +248,12 @@ class ControllerNode(Node):
 
     # ------------------------------------------------------------------ helpers
     def _silent(self, wall: float) -> bool:
-        """True when the run followed has sent nothing for the watchdog timeout."""
+        """Return True when the run followed has sent nothing for the watchdog timeout."""
         return self.last_wall is None or \
             wall - self.last_wall > self.params.values['watchdog_timeout']
 
     def _start_run(self, run: str, state: RobotState) -> None:
-        """A plant run not seen before (start, reset, restart, a new plant): start afresh."""
+        """Start afresh on a plant run not seen before (start, reset, restart, a new plant)."""
         first = self.run is None
         if not first:
             self._old_runs = (self._old_runs + [self.run])[-OLD_RUNS:]

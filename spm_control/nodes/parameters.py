@@ -177,7 +177,7 @@ def _flatten(values: dict, prefix: str = '') -> dict:
 
 
 def defaults(node: str) -> dict:
-    """Default value of every parameter of ``node`` (spm.yaml, or robot.yaml where named)."""
+    """Return the default of every parameter of ``node`` (spm.yaml, or robot.yaml where named)."""
     yaml_values = _flatten(node_parameters(node))
     out = {}
     for p in TABLES[node]:
@@ -247,7 +247,7 @@ def _cell(value) -> str:
 
 
 def markdown_table(node: str) -> str:
-    """The README table of ``node``'s parameters."""
+    """Return the README table of ``node``'s parameters."""
     values = defaults(node)
     lines = ['| parameter | type | default | range | settable | description |',
              '|---|---|---|---|---|---|']

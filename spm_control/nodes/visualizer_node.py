@@ -94,8 +94,8 @@ class MarkerCache:
 class VisualizerNode(Node):
     """Publishes ``robot_markers`` from the newest ``joint_states`` and the set point."""
 
-    def __init__(self):
-        super().__init__('spm_visualizer')
+    def __init__(self, **kwargs):
+        super().__init__('spm_visualizer', **kwargs)
         warm_up()
         self.params = NodeParameters(self, 'spm_visualizer', apply=self._on_parameters)
         self.frame_id = self.params.values['frame_id']
