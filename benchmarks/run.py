@@ -33,8 +33,9 @@ from spm_sim.plant import SpmPlant  # noqa: E402
 TARGETS = {
     'dpk_speedup_vs_scipy': ('>=', 50), 'dpk_all_us': ('<=', 200),
     'controller_step_us_C3': ('<=', 100), 'loop_1khz_missed_fraction': ('<=', 0.01),
-    'graph_cpu_cores': ('<=', 1.5), 'plant_realtime_factor': ('>=', 20),
-    'case_study_wall_per_sim_s': ('<=', 2),
+    'graph_cpu_cores': ('<=', 0.8), 'plant_realtime_factor': ('>=', 20),
+    'case_study_wall_per_sim_s': ('<=', 0.5), 'loop_latency_p99_ms': ('<=', 0.8),
+    'joint_states_hz': ('>=', 995), 'lockstep_steps_per_s': ('>=', 3000),
 }
 
 
@@ -180,39 +181,143 @@ def stop(procs) -> None:
             p.wait(5)
 
 
-def bench_loop(out: dict, seconds: float) -> None:
-    """Plant (realtime, 1 kHz) and controller as separate processes: missed commands, latency."""
+class GraphProbe:
+    """The benchmark's view of a running graph: joint_states counted raw, plant_status kept."""
+
+    def __init__(self):
+        import threading
+
+        import rclpy
+        from rclpy.experimental import EventsExecutor
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import String
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(f'spm_bench_{os.getpid()}', context=self.context)
+        self.states = 0
+        self.status = {}
+        self.node.create_subscription(
+            JointState, 'joint_states', self._count,
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
+        self.node.create_subscription(
+            String, 'plant_status', lambda m: self.status.update(json.loads(m.data)),
+            QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self.executor = EventsExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._run = True
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _count(self, _data):
+        self.states += 1
+
+    def _spin(self):
+        while self._run:
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def wait(self, pred, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not pred():
+            time.sleep(0.05)
+        return pred()
+
+    def snapshot(self) -> dict:
+        """The plant's counters, at a fresh plant_status (1 Hz)."""
+        seen = self.status.get('steps')
+        self.wait(lambda: self.status.get('steps') != seen, 3.0)
+        return dict(self.status)
+
+    def close(self):
+        self._run = False
+        self._thread.join(5)
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+def _missed(s0: dict, s1: dict) -> float:
+    """Missed cycles between two plant_status snapshots (braked steps excluded)."""
+    steps = (s1['steps'] - s1['braked_steps']) - (s0['steps'] - s0['braked_steps'])
+    return 1.0 - (s1['fresh_steps'] - s0['fresh_steps']) / max(steps, 1)
+
+
+def _realtime_graph(seconds: float, load: bool = False, chrt: bool = False) -> dict:
+    """The whole graph in realtime (C3): missed cycles, latency, joint_states rate, CPU."""
+    names = ['plant', 'kinematics', 'controller', 'commander']
+    busy = [subprocess.Popen([sys.executable, '-c', 'while True: pass'],
+                             start_new_session=True)
+            for _ in range(os.cpu_count() or 2)] if load else []
     with tempfile.TemporaryDirectory() as tmp:
         stats = Path(tmp) / 'plant.json'
-        procs = [start('controller'), start('plant', '-p', f'stats_file:={stats}')]
+        extra = {'plant': ['-p', f'stats_file:={stats}'], 'controller': ['-p', 'controller:=C3']}
+        procs = [start(n, *extra.get(n, [])) for n in names]
+        if chrt:             # opt-in: the loop's two processes at a real-time priority
+            for p in procs[::2]:
+                subprocess.run(['chrt', '-a', '-f', '-p', '20', str(p.pid)], check=True,
+                               capture_output=True)
+        probe = GraphProbe()
         try:
+            probe.wait(lambda: probe.status.get('brake') is False, 60.0)
+            time.sleep(3.0)                                # discovery, caches, first steps
+            s0, c0, n0 = probe.snapshot(), [cpu_seconds(p.pid) for p in procs], probe.states
+            t0 = time.monotonic()
             time.sleep(seconds)
+            s1, c1, n1 = probe.snapshot(), [cpu_seconds(p.pid) for p in procs], probe.states
+            wall = time.monotonic() - t0
         finally:
+            probe.close()
             stop(procs[::-1])
-        s = json.loads(stats.read_text())
-    out['loop_1khz_missed_fraction'] = s['missed_fraction']
-    out['loop_latency_p50_ms'] = s.get('latency_ms_p50', float('nan'))
-    out['loop_latency_p99_ms'] = s.get('latency_ms_p99', float('nan'))
-    out['loop_sim_per_wall'] = s['sim_time'] / seconds
+            for p in busy:
+                p.kill()
+                p.wait(5)
+        final = json.loads(stats.read_text())
+    per = [(b - a) / wall for a, b in zip(c0, c1)]
+    return {'missed': _missed(s0, s1), 'hz': (n1 - n0) / wall, 'cpu': sum(per),
+            'cpu_per_node': dict(zip(names, per)), 'p50': final.get('latency_ms_p50'),
+            'p99': final.get('latency_ms_p99'), 'steps': s1['steps'] - s0['steps'],
+            'wall': wall}
+
+
+def bench_loop(out: dict, seconds: float) -> None:
+    """Plant (realtime, 1 kHz), kinematics, controller (C3), commander: the loop's quality."""
+    r = _realtime_graph(seconds)
+    out['loop_1khz_missed_fraction'] = r['missed']
+    out['loop_latency_p50_ms'] = r['p50']
+    out['loop_latency_p99_ms'] = r['p99']
+    out['joint_states_hz'] = r['hz']
+    out['graph_cpu_cores'] = r['cpu']
+    out['graph_cpu_per_node'] = r['cpu_per_node']
+    out['loop_sim_per_wall'] = r['steps'] * 1e-3 / r['wall']
     out['loop_seconds'] = seconds
 
 
-def bench_graph_cpu(out: dict, seconds: float = 10.0) -> None:
-    """CPU of plant, kinematics, controller, commander at default settings, in cores."""
-    procs = [start('plant'), start('kinematics'), start('controller'), start('commander')]
+def bench_loop_loaded(out: dict, seconds: float) -> None:
+    """The same beside one busy process per core; then with chrt -f 20 (opt-in, root)."""
+    out['loop_1khz_missed_fraction_loaded'] = _realtime_graph(seconds, load=True)['missed']
+    if os.geteuid() == 0:
+        out['loop_1khz_missed_fraction_loaded_chrt'] = _realtime_graph(
+            seconds, load=True, chrt=True)['missed']
+
+
+def bench_lockstep(out: dict, seconds: float = 10.0) -> None:
+    """Plant (lockstep) and controller alone: round trips, i.e. steps, per second."""
+    procs = [start('controller', '-p', 'feedback_reliable:=true', '-p', 'controller:=C3',
+                   '-p', 'watchdog_timeout:=1.0'),
+             start('plant', '-p', 'mode:=lockstep')]
+    probe = GraphProbe()
     try:
-        time.sleep(8.0)                                   # compile caches, discovery
-        c0 = [cpu_seconds(p.pid) for p in procs]
-        t0 = time.monotonic()
+        probe.wait(lambda: probe.status.get('brake') is False, 60.0)
+        time.sleep(2.0)
+        s0, t0 = probe.snapshot(), time.monotonic()
         time.sleep(seconds)
-        c1 = [cpu_seconds(p.pid) for p in procs]
-        wall = time.monotonic() - t0
+        s1, t1 = probe.snapshot(), time.monotonic()
     finally:
+        probe.close()
         stop(procs[::-1])
-    per = [(b - a) / wall for a, b in zip(c0, c1)]
-    out['graph_cpu_cores'] = sum(per)
-    out['graph_cpu_per_node'] = dict(zip(['plant', 'kinematics', 'controller', 'commander'],
-                                         per))
+    out['lockstep_steps_per_s'] = (s1['steps'] - s0['steps']) / (t1 - t0)
 
 
 def bench_case_study(out: dict) -> None:
@@ -293,8 +398,10 @@ def main(argv=None) -> int:
     steps = [('dpk', bench_dpk, 3), ('controllers', bench_controllers, 5),
              ('plant', bench_plant, 6), ('dpk_batch', bench_dpk_batch, 25)]
     if not ns.skip_graph:
-        steps += [('loop_1khz', lambda o: bench_loop(o, ns.loop_seconds), ns.loop_seconds + 5),
-                  ('graph_cpu', bench_graph_cpu, 22), ('case_study', bench_case_study, 45)]
+        steps += [('loop_1khz', lambda o: bench_loop(o, ns.loop_seconds), ns.loop_seconds + 12),
+                  ('loop_1khz_loaded', lambda o: bench_loop_loaded(o, ns.loop_seconds),
+                   2 * ns.loop_seconds + 24),
+                  ('lockstep', bench_lockstep, 20), ('case_study', bench_case_study, 20)]
     progress = Progress([nominal for _, _, nominal in steps])
     for k, (name, step, _) in enumerate(steps):
         progress.start(k, name)
