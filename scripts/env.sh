@@ -6,7 +6,8 @@
 export ROS_AUTOMATIC_DISCOVERY_RANGE ROS_DOMAIN_ID
 _spm_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 if [ -z "${SPM_NO_VENV:-}" ] && [ -d "$_spm_root/.venv" ]; then
-  # FACTS.md: the venv must be on AMENT_PREFIX_PATH before install/setup.bash is sourced.
+  # the venv must be on AMENT_PREFIX_PATH before install/setup.bash is sourced (else colcon's
+  # setup cannot find the wheels' packages).
   case ":${AMENT_PREFIX_PATH:-}:" in
     *":$_spm_root/.venv:"*) ;;
     *) export AMENT_PREFIX_PATH="$_spm_root/.venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}" ;;

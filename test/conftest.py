@@ -14,7 +14,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-# DDS on loopback and a domain of this test session's own (FACTS.md 3), before any rclpy.
+# DDS on loopback and a domain of this test session's own, before any rclpy.
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ['ROS_DOMAIN_ID'] = os.environ.get('SPM_TEST_ROS_DOMAIN_ID',
                                              str(10 + os.getpid() % 90))
