@@ -6,7 +6,7 @@ import pytest
 
 from spm_control import dynamics as dyn
 from spm_control import kinematics as kin
-from spm_control.config import node_parameters
+from spm_control.config import default_robot, node_parameters
 from spm_control.controllers import (RobotState, controller_from_params,
                                      damped_inverse_transpose, make_controller)
 from spm_control.pid import PidConfig, PidGains
@@ -14,6 +14,7 @@ from spm_control.trajectory import ReferenceSampler
 from spm_sim.closed_loop import run_case
 
 PARAMS = node_parameters('spm_controller')
+LIMIT = default_robot().motors.force_limit          # physics: robot.yaml
 
 
 @pytest.fixture(scope='module')
@@ -43,14 +44,14 @@ def test_c1_rests_where_proportional_action_balances_gravity(case):
 
 def test_thrust_never_exceeds_the_limit(runs):
     for key, run in runs.items():
-        assert np.abs(run.command).max() <= PARAMS['force_limit'] + 1e-9, key
-        assert np.abs(run.thrust).max() <= PARAMS['force_limit'] + 1e-9, key
+        assert np.abs(run.command).max() <= LIMIT + 1e-9, key
+        assert np.abs(run.thrust).max() <= LIMIT + 1e-9, key
 
 
 def test_the_step_saturates_the_actuators(runs):
     """Sect. 4.2: 'the application of the set point causes a peak ... which saturates'."""
     for key, run in runs.items():
-        assert run.metrics()['peak_force'] == pytest.approx(PARAMS['force_limit']), key
+        assert run.metrics()['peak_force'] == pytest.approx(LIMIT), key
 
 
 def test_measured_trends_reported_in_readme(runs):

@@ -96,10 +96,15 @@ def test_lockstep_case_study_is_deterministic_on_a_busy_machine(tmp_path, busy_m
     """Identical metrics and bags, whatever the start-up timing (20 runs in make chaos)."""
     first = _case_study(tmp_path / 'one')
     assert first['samples'] == 1001                  # t = 0, 1 ms, ..., 1.000 s
-    assert first['bag']['joint_states']['count'] == 1001
-    assert first['bag']['force_command']['count'] == 1000
+    assert first['bag']['/joint_states']['count'] == 1001
+    assert first['bag']['/force_command']['count'] == 1001      # the answer to t = 1 s too
+    assert first['bag']['/orientation']['count'] == 101
     for k in range(2):
-        assert _case_study(tmp_path / f'again{k}') == first
+        again = _case_study(tmp_path / f'again{k}')
+        bag, bag0 = again.pop('bag'), dict(first)['bag']
+        assert again == {m: v for m, v in first.items() if m != 'bag'}
+        assert bag == bag0, {t: (bag0.get(t), bag.get(t)) for t in set(bag) | set(bag0)
+                             if bag.get(t) != bag0.get(t)}
     for png in ('task_trajectory.png', 'joint_errors.png', 'thrusts.png'):
         assert (tmp_path / 'one' / 'caseB_C3' / png).stat().st_size > 10000
 

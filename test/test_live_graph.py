@@ -50,7 +50,8 @@ def test_start_order_does_not_matter(start_node, graph_io, first, second):
     graph_io.wait(lambda: graph_io.status['plant_status'].get('brake') is False, 30.0,
                   lambda: procs['plant'].log())
     braked = [m for m in graph_io.states if not np.any(m.effort)]
-    assert braked and all(np.allclose(m.position, HOME, atol=1e-12) for m in braked), \
+    assert braked or first == 'controller'        # a controller already up answers at once
+    assert all(np.allclose(m.position, HOME, atol=1e-12) for m in braked), \
         'the robot moved before the controller came up'
     graph_io.node.spin_until(lambda: False, 1.0)
     assert graph_io.error_deg(np.zeros(3)) < 0.05, graph_io.a()     # C2 holds home
@@ -113,7 +114,8 @@ def test_a_new_plant_run_is_followed_whatever_its_first_stamp(start_node, ros_no
 
 
 def test_a_second_controller_is_refused_until_the_first_goes_silent(start_node, graph_io):
-    plant = start_node('plant', [])
+    # a command timeout that a busy machine's pauses do not reach: only the kill hands over
+    plant = start_node('plant', ['--ros-args', '-p', 'command_timeout:=1.0'])
     first = start_node('controller', ['--ros-args', '-p', 'controller:=C2'])
     graph_io.wait(lambda: graph_io.status['plant_status'].get('owner'), 30.0, plant.log)
     owner = graph_io.status['plant_status']['owner']

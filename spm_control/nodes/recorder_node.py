@@ -15,9 +15,10 @@ from pathlib import Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
+from std_msgs.msg import String
 from rosbags.typesys import Stores, get_typestore
 
-from spm_control.nodes.common import NodeParameters, run_node
+from spm_control.nodes.common import STATUS_QOS, NodeParameters, run_node, status_msg
 
 
 def message_class(type_name: str):
@@ -56,7 +57,9 @@ class RecorderNode(Node):
         self.connections = {}
         self.counts: dict[str, int] = {}
         self._subs = []
+        self._pub_status = self.create_publisher(String, 'recorder_status', STATUS_QOS)
         self.create_timer(0.1, self.discover)
+        self.create_timer(0.2, self.publish_status)
         self.discover()
         self.get_logger().info(f'recording {sorted(self.wanted)} to {self.out}')
 
@@ -81,6 +84,10 @@ class RecorderNode(Node):
                                                        callback, qos, raw=True))
             self.get_logger().info(f'recording {topic} [{type_name}], '
                                    f'{qos.reliability.name.lower()}')
+
+    def publish_status(self) -> None:
+        """recorder_status: the bag and the messages written per topic so far (JSON)."""
+        self._pub_status.publish(status_msg(bag=str(self.out), counts=self.counts))
 
     def destroy_node(self):
         """Close the bag (writes metadata.yaml) and report the counts."""

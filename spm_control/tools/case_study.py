@@ -33,6 +33,11 @@ from spm_control.tools import bagplot
 from spm_sim.closed_loop import CASES, STEP_TIME
 
 
+#: the recorder's counts standing still this long [s of wall time] end a run
+QUIET = 0.5
+#: the types of the messages a lockstep plant re-sends (and the controller answers again); a
+#: set point is also re-sent, until the commander has it
+RESENT = ('sensor_msgs/msg/JointState', 'std_msgs/msg/Float64MultiArray')
 #: wall-clock diagnostics of controller_state: not part of what a deterministic run repeats
 WALL_FIELDS = ('loop_period', 'compute_time')
 
@@ -43,8 +48,8 @@ def bag_digest(bag) -> dict:
     What a deterministic lockstep run must repeat exactly: the states, commands, controller
     states (but for its wall-clock timings), references, orientations, set points and clock.
     A re-sent message (a lockstep state published again after a timeout, and its answer) is
-    one message; run and controller ids (random per process) and the status topics (wall-clock
-    driven) are left out.
+    one message; run and controller ids (random per process), the status topics and watchdog
+    holds (wall-clock driven) are left out.
     """
     import hashlib
 
@@ -62,6 +67,8 @@ def bag_digest(bag) -> dict:
                        tuple(m.velocity), tuple(m.effort))
             elif conn.msgtype == 'std_msgs/msg/Float64MultiArray':
                 label = m.layout.dim[0].label if len(m.layout.dim) else ''
+                if conn.topic.endswith('force_command') and 'stamp:' not in label:
+                    continue              # a watchdog hold: wall-clock driven
                 data = list(m.data)
                 if conn.topic.endswith('controller_state'):
                     names = label.split(',')
@@ -73,7 +80,11 @@ def bag_digest(bag) -> dict:
                 key = (m.clock.sec, m.clock.nanosec)
             else:
                 key = (m.x, m.y, m.z) if hasattr(m, 'x') else (repr(m),)
-            seen.setdefault(conn.topic, {})[key] = None
+            keys = seen.setdefault(conn.topic, {})
+            if conn.msgtype in RESENT or conn.topic.endswith('setpoint'):
+                keys[key] = None                  # a re-send is the same message
+            else:
+                keys[(len(keys),) + key] = None
     return {topic: {'count': len(keys),
                     'sha256': hashlib.sha256(repr(list(keys)).encode()).hexdigest()}
             for topic, keys in sorted(seen.items())}
@@ -130,9 +141,8 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     # the nodes acknowledge with data, not prose: sequence numbers on their status topics
-    status = {'controller_status': {}, 'commander_status': {}}
+    status = {'controller_status': {}, 'commander_status': {}, 'recorder_status': {}}
     clock = {'t': -1.0}
-    reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -143,9 +153,11 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
                                      on_status('controller_status'), latched),
             node.create_subscription(String, 'commander_status',
                                      on_status('commander_status'), latched),
+            node.create_subscription(String, 'recorder_status',
+                                     on_status('recorder_status'), latched),
             node.create_subscription(Clock, '/clock', lambda m: clock.__setitem__(
                 't', m.clock.sec + m.clock.nanosec * 1e-9), 10)]
-    pub = node.create_publisher(Vector3, 'setpoint', reliable)
+    pub = node.create_publisher(Vector3, 'setpoint', latched)     # a late recorder gets it
 
     def spin_until(pred, timeout, what):
         end = time.monotonic() + timeout
@@ -164,7 +176,7 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
         graph.start('controller', '--params-file', params, '-p', f'controller:={controller}',
                     '-p', f'feedback_reliable:={"true" if lockstep else "false"}',
                     # lockstep has no deadline: a pause of the machine is not a lost plant
-                    '-p', f'watchdog_timeout:={1.0 if lockstep else 0.05}')
+                    '-p', f'watchdog_timeout:={10.0 if lockstep else 0.05}')
         graph.start('commander', '--params-file', params, '-p', f'start_time:={STEP_TIME}',
                     '-p', f'profile:={profile}')
         spin_until(lambda: pub.get_subscription_count() > 0
@@ -199,6 +211,17 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
         wall = time.monotonic() - t_wall
         print(f'\r  case {case} {controller}: sim {duration:.2f} s in {wall:.1f} s wall'
               + ' ' * 20, flush=True)
+        # the plant is frozen: wait until what it caused (the last answer, orientation,
+        # controller state) has reached the bag - the recorder's counts stand still
+        quiet = {'counts': None, 'since': time.monotonic()}
+
+        def recorded_all():
+            counts = {k: v for k, v in status.get('recorder_status', {}).get('counts', {}).items()
+                      if not k.endswith('_status')}
+            if counts != quiet['counts']:
+                quiet.update(counts=counts, since=time.monotonic())
+            return bool(counts) and time.monotonic() - quiet['since'] > QUIET
+        spin_until(recorded_all, 30.0, 'the recorder to catch up')
     finally:
         graph.stop('plant')
         for exe in ('commander', 'controller', 'kinematics', 'record'):
