@@ -122,3 +122,26 @@ def test_plot_tool_on_a_bag(tmp_path):
     m = json.loads((tmp_path / 'plots' / 'metrics.json').read_text())['C3']
     ref = json.loads((out / 'caseB_C3' / 'metrics.json').read_text())
     assert m['settling_time'] == ref['settling_time']
+
+
+@pytest.mark.skipif(not (EXE_DIR / 'case_study').exists(), reason='not built')
+def test_realtime_gives_the_science_of_lockstep(tmp_path):
+    """Case A, C1/C2/C3: realtime and lockstep agree (settling 0.05 s, final error 0.05 deg).
+
+    The recorder keeps every state in lockstep and at least 99 % of them in realtime.
+    """
+    metrics = {}
+    for mode in ('lockstep', 'realtime'):
+        res = subprocess.run([str(EXE_DIR / 'case_study'), '--case', 'A', '--controller', 'all',
+                              '--duration', '3.0', '--mode', mode, '--out',
+                              str(tmp_path / mode)], capture_output=True, text=True, timeout=600)
+        assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+        for c in ('C1', 'C2', 'C3'):
+            metrics[mode, c] = json.loads(
+                (tmp_path / mode / f'caseA_{c}' / 'metrics.json').read_text())
+    for c in ('C1', 'C2', 'C3'):
+        ls, rt = metrics['lockstep', c], metrics['realtime', c]
+        assert abs(rt['settling_time'] - ls['settling_time']) <= 0.05, (c, rt, ls)
+        assert abs(rt['final_error_deg'] - ls['final_error_deg']) <= 0.05, (c, rt, ls)
+        assert ls['recorder_counts']['/joint_states'] == ls['plant_published'], (c, ls)
+        assert rt['recorder_counts']['/joint_states'] >= 0.99 * rt['plant_published'], (c, rt)

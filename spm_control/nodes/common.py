@@ -192,16 +192,19 @@ def joint_state_arrays(msg, need_velocity: bool = True):
 
     Raises MessageError with the reason when names, lengths or values are wrong.
     """
-    names = list(msg.name)
-    if sorted(names) != sorted(JOINT_NAMES) or len(names) != 3:
-        raise MessageError(f'joint names must be {list(JOINT_NAMES)}, got {names}')
+    names = msg.name
     if len(msg.position) != 3:
         raise MessageError(f'position must have 3 values, got {len(msg.position)}')
     if need_velocity and len(msg.velocity) != 3:
         raise MessageError(f'velocity must have 3 values, got {len(msg.velocity)}')
-    order = [names.index(n) for n in JOINT_NAMES]
-    pos = np.asarray(msg.position, dtype=float)[order]
-    vel = np.asarray(msg.velocity, dtype=float)[order] if len(msg.velocity) == 3 else np.zeros(3)
+    pos = np.array(msg.position, dtype=float)
+    vel = np.array(msg.velocity, dtype=float) if len(msg.velocity) == 3 else np.zeros(3)
+    if names != list(JOINT_NAMES):                     # the plant's order: no reordering
+        names = list(names)
+        if sorted(names) != sorted(JOINT_NAMES) or len(names) != 3:
+            raise MessageError(f'joint names must be {list(JOINT_NAMES)}, got {names}')
+        order = [names.index(n) for n in JOINT_NAMES]
+        pos, vel = pos[order], vel[order]
     if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(vel))):
         raise MessageError(f'non-finite joint state: position {pos.tolist()}, '
                            f'velocity {vel.tolist()}')

@@ -197,6 +197,7 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
                    'the controller to accept the reference')
         # the loop starts once controller, kinematics and recorder listen to joint_states
         graph.start('plant', '--params-file', params, '-p', f'mode:={mode}',
+                    '-p', f'stats_file:={out / "plant.json"}',
                     '-p', 'start_after_subscribers:=3', '-p', f'stop_time:={duration}')
         t_wall = time.monotonic()
         last_print = 0.0
@@ -217,7 +218,7 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
 
         def recorded_all():
             counts = {k: v for k, v in status.get('recorder_status', {}).get('counts', {}).items()
-                      if not k.endswith('_status')}
+                      if not k.endswith(('_status', 'force_command'))}   # not: wall-clock holds
             if counts != quiet['counts']:
                 quiet.update(counts=counts, since=time.monotonic())
             return bool(counts) and time.monotonic() - quiet['since'] > QUIET
@@ -235,6 +236,11 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
     metrics.update({'case': case, 'controller': controller, 'mode': mode, 'duration': duration,
                     'wall_time': wall, 'wall_per_sim_s': wall / duration,
                     'bag_counts': sig.counts})
+    plant_file = out / 'plant.json'
+    if plant_file.exists():             # what the plant published: the bag should hold it all
+        plant = json.loads(plant_file.read_text())
+        metrics['plant_published'] = plant['published']
+        metrics['plant_missed_fraction'] = plant['missed_fraction']
     counts_file = out / 'counts.json'
     if counts_file.exists():
         metrics['recorder_counts'] = json.loads(counts_file.read_text())
