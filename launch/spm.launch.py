@@ -23,6 +23,10 @@ def generate_launch_description():
     mode = LaunchConfiguration('mode')
     use_sim_time = LaunchConfiguration('use_sim_time')
     lockstep = PythonExpression(["'", mode, "' == 'lockstep'"])
+    # opt-in: the 1 kHz loop's two processes at a real-time priority (needs CAP_SYS_NICE)
+    priority = LaunchConfiguration('rt_priority')
+    rt_prefix = PythonExpression(["'chrt -f ", priority, "' if int('", priority,
+                                  "') > 0 else ''"])
     return LaunchDescription([
         DeclareLaunchArgument('controller', default_value='C1', description='C1 | C2 | C3'),
         DeclareLaunchArgument('mode', default_value='realtime', description='realtime | lockstep'),
@@ -31,15 +35,20 @@ def generate_launch_description():
         DeclareLaunchArgument('record', default_value='false',
                               description='also start spm_recorder (rosbag2 MCAP)'),
         DeclareLaunchArgument('bag', default_value='spm_bag', description='bag directory'),
+        DeclareLaunchArgument('rt_priority', default_value='0',
+                              description='> 0: run plant and controller under chrt -f at this '
+                                          'priority (a loaded machine misses far fewer 1 kHz '
+                                          'cycles; needs CAP_SYS_NICE)'),
         DeclareLaunchArgument('visualize', default_value='true',
                               description='also start spm_visualizer (robot_markers for RViz2 '
                                           '/ Foxglove)'),
-        Node(package='spm_control', executable='plant', name='spm_plant',
+        Node(package='spm_control', executable='plant', name='spm_plant', prefix=rt_prefix,
              parameters=[params, {'mode': mode}], output='screen'),
         Node(package='spm_control', executable='kinematics', name='spm_kinematics',
              parameters=[params, {'use_sim_time': use_sim_time,
                                   'feedback_reliable': lockstep}], output='screen'),
         Node(package='spm_control', executable='controller', name='spm_controller',
+             prefix=rt_prefix,
              parameters=[params, {'controller': controller, 'use_sim_time': use_sim_time,
                                   'feedback_reliable': lockstep}], output='screen'),
         Node(package='spm_control', executable='commander', name='spm_commander',

@@ -54,7 +54,8 @@ def test_launch_file_builds_description(monkeypatch):
     args = {e.args[0]: e.kwargs['default_value'] for e in desc
             if type(e).__name__ == 'DeclareLaunchArgument'}
     assert args == {'controller': 'C1', 'mode': 'realtime', 'use_sim_time': 'false',
-                    'record': 'false', 'bag': 'spm_bag', 'visualize': 'true'}
+                    'record': 'false', 'bag': 'spm_bag', 'visualize': 'true',
+                    'rt_priority': '0'}
     nodes = {e.kwargs['executable']: e.kwargs for e in desc if type(e).__name__ == 'Node'}
     assert set(nodes) == {'plant', 'kinematics', 'controller', 'commander', 'record',
                           'visualizer'}
