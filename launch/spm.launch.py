@@ -50,7 +50,11 @@ def generate_launch_description():
         Node(package='spm_control', executable='controller', name='spm_controller',
              prefix=rt_prefix,
              parameters=[params, {'controller': controller, 'use_sim_time': use_sim_time,
-                                  'feedback_reliable': lockstep}], output='screen'),
+                                  'feedback_reliable': lockstep,
+                                  # lockstep has no deadline: a pause is not a lost plant
+                                  'watchdog_timeout': PythonExpression(
+                                      ['10.0 if ', lockstep, ' else 0.05'])}],
+             output='screen'),
         Node(package='spm_control', executable='commander', name='spm_commander',
              parameters=[params, {'use_sim_time': use_sim_time}], output='screen'),
         Node(package='spm_control', executable='record', name='spm_recorder',

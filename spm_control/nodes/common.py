@@ -7,6 +7,7 @@ from __future__ import annotations
 import array
 import json
 import math
+import re
 import signal
 import sys
 import time
@@ -43,9 +44,6 @@ RELIABLE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
 STATUS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: lockstep streams: reliable with a deep history, so that no state is lost to a slow reader
-LOCKSTEP_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                          history=HistoryPolicy.KEEP_LAST)
 #: the reference segment: latched, so that a (re)started controller gets the last one.
 REFERENCE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                            history=HistoryPolicy.KEEP_LAST,
@@ -144,7 +142,11 @@ def run_node(node_factory, args=None) -> int:
     node = executor = None
     code = 0
     try:
-        node = node_factory()
+        try:
+            node = node_factory()
+        except (ValueError, FileExistsError) as exc:      # refused start-up parameters
+            print(f'[{node_factory.__name__}] cannot start: {exc}', file=sys.stderr)
+            return 2
         executor = EventsExecutor(context=context)
         executor.add_node(node)
         deadline_of = getattr(node, 'next_deadline', None)
@@ -158,20 +160,18 @@ def run_node(node_factory, args=None) -> int:
                 executor.spin_once(timeout_sec=min(wait, IDLE_WAIT))
             else:
                 node.on_deadline()
+                executor.spin_once(timeout_sec=0.0)    # behind schedule: callbacks still run
     except ExternalShutdownException:
         pass
-    except (ValueError, FileExistsError) as exc:      # refused start-up parameters
-        print(f'[{getattr(node, "name", "node")}] cannot start: {exc}', file=sys.stderr)
-        code = 2
     finally:
         # the teardown is short and bounded: a second Ctrl-C must not cut it (nor kill the
         # interpreter while it finalises, when Python's handler is gone)
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, signal.SIG_IGN)
-        if node is not None:
-            node.destroy_node()
         if executor is not None:
             executor.shutdown()
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown(context=context)
     return code
 
@@ -274,7 +274,7 @@ class ReasonThrottle:
 
 def problem_kind(exc: Exception) -> str:
     """Return a short key for a message problem: its text without the numbers."""
-    return ''.join(ch for ch in str(exc) if not (ch.isdigit() or ch in '.-+e'))[:40]
+    return re.sub(r'[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?|nan|inf', '#', str(exc))[:40]
 
 
 def command_label(stamp_ns: int | None, controller_id: str) -> str:

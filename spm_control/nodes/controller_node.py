@@ -2,10 +2,11 @@
 
 The node follows one plant run at a time (``header.frame_id`` of joint_states, ``run:<id>``):
 a reset, a restart or a new plant is recognised at its first message, whatever its stamp,
-and the controller starts afresh there (no integral, no derivative kick).  A switch of
-controller, a new run and the end of a watchdog hold start the new controller fresh and blend
-its output in from the last thrust over ``transfer_time``: no thrust jump, and afterwards the
-new controller behaves as if it had run from the start.
+and the controller starts afresh there (no integral, no derivative kick; the plant is braked
+at rest, so there is no thrust to blend from).  A switch of controller starts the new one
+fresh and blends its output in from the last thrust over ``transfer_time``: no thrust jump,
+and afterwards the new controller behaves as if it had run from the start.  The end of a
+watchdog hold blends the same controller (integrators frozen during the hold) back in.
 """
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import secrets
 import time
 
 import numpy as np
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -69,7 +71,8 @@ class ControllerNode(Node):
         self.last_stamp = None          # sim time of the last joint_states [s]
         self.last_wall = None           # wall time of the last joint_states [s]
         self.last_state: RobotState | None = None
-        self.last_thrust = np.zeros(3)
+        self.last_thrust = np.zeros(3)  # what was sent last (a hold included) [N]
+        self.last_answer = np.zeros(3)  # the answer to the last state [N]
         self.loop_period = math.nan
         self.compute_time = math.nan
         self.in_watchdog = False
@@ -78,6 +81,7 @@ class ControllerNode(Node):
         self.reference_seq = 0
         self._have_reference = False
         self._pending_segment = None
+        self._segment = None            # the last accepted segment (re-anchored on a new run)
         self._ramp = None
         self._phi_monitor = None
         self._last_state_pub = -math.inf
@@ -95,7 +99,9 @@ class ControllerNode(Node):
         self.create_subscription(Float64MultiArray, 'reference', self.on_reference,
                                  REFERENCE_QOS)
         # the watchdog looks 5 times per timeout; while holding it re-sends the hold thrust
-        self.create_timer(p['watchdog_timeout'] / 5.0, self.on_watchdog_tick)
+        # on the wall clock (steady), never on /clock: a stalled plant stops /clock too
+        self.create_timer(p['watchdog_timeout'] / 5.0, self.on_watchdog_tick,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"controller {self.controller.name} ({self.id}), force_limit {p['force_limit']} N, "
             f"N = {p['derivative_filter_n']}, antiwindup {p['antiwindup']}, derivative on "
@@ -138,7 +144,7 @@ class ControllerNode(Node):
         self.controller = controller or self.controller
         if self.last_state is None:
             return
-        self.controller.reset(self.last_state, self.sampler.sample(self.last_state.t))
+        self.controller.reset(self.last_state, self._reference(self.last_state.t))
         self._ramp = (self.last_state.t, self.last_thrust.copy()) if blend else None
 
     # ------------------------------------------------------------------ callbacks
@@ -151,12 +157,15 @@ class ControllerNode(Node):
                 bad = kin.stroke_violations(seg.goal)
             if bad:
                 raise ValueError('goal outside the workspace: ' + '; '.join(bad))
+            if seg.space == 'joint':
+                kin.dpk(seg.goal)       # strokes in their travel may still have no pose
         except ValueError as exc:
             self._problems.warn('reference', f'reference refused: {exc}')
             self._event = f'reference refused: {exc}'
             self.publish_status()
             return
         self._have_reference = True
+        self._segment = seg
         if self.last_stamp is None:            # no state yet: start it from the first one
             self._pending_segment = seg
         else:
@@ -191,16 +200,16 @@ class ControllerNode(Node):
             self._ignore('stamp', f'joint_states ignored: stamp {t:.4f} s is older than the '
                          f'last one, {self.last_stamp:.4f} s, of the same run')
             return
-        elif t == self.last_stamp:
-            self._publish_force(self.last_thrust, msg.header.stamp)    # a re-sent state
+        elif t == self.last_stamp and not self.in_watchdog:
+            self._publish_force(self.last_answer, msg.header.stamp)    # a re-sent state
             return
         elif self.in_watchdog:
-            # resume from the hold without a jump: a fresh controller (no kick), its output
-            # blended in from the hold thrust
-            self.last_state = RobotState(a, v, t)
-            self._start_fresh(blend=True)
+            # resume from the hold without a jump: the same controller (its integrators were
+            # frozen, so C1 keeps the integral that holds it up), blended in from the hold
+            self._ramp = (t, self.last_thrust.copy())
             self._event = 'joint_states back: control resumed (blended in from the hold)'
             self.get_logger().info(self._event)
+            dt = max(t - self.last_stamp, self.nominal_dt)
         else:
             dt = t - self.last_stamp
         if self.in_watchdog:
@@ -212,7 +221,7 @@ class ControllerNode(Node):
         self.last_stamp = t
         state = RobotState(a, v, t)
         self.last_state = state
-        ref = self.sampler.sample(t)
+        ref = self._reference(t)
         out = self.controller.update(state, ref, dt)
         if not out.ok:
             self._problems.warn('update', f'controller held its output: {out.reason}')
@@ -224,7 +233,7 @@ class ControllerNode(Node):
             else:
                 thrust = (1.0 - w) * self._ramp[1] + w * thrust
         thrust = self._safe(thrust)
-        self.last_thrust = thrust
+        self.last_thrust = self.last_answer = thrust
         self._publish_force(thrust, msg.header.stamp)
         self.compute_time = time.monotonic() - wall
         self._maybe_publish_state(t, a, ref, out, thrust)
@@ -261,9 +270,8 @@ class ControllerNode(Node):
                 f'plant run {run!r} (sim time {state.t:.4f} s) replaces {self.run!r} '
                 f'(last at {self.last_stamp:.4f} s): controller restarted, no kick')
         self.run = run
-        seg = self._pending_segment or self.sampler.segment
-        if seg is not None or not self._have_reference:
-            self.sampler.hold(self._pose(state.a))     # from where the robot is: no jump
+        self.sampler.hold(self._pose(state.a))         # from where the robot is: no jump
+        seg = self._pending_segment or self._segment
         if seg is not None:                            # then on to the goal, from now on
             self.sampler.set_segment(seg if first else dataclasses.replace(seg, t0=-1.0),
                                      state.t)
@@ -273,6 +281,15 @@ class ControllerNode(Node):
         self._start_fresh(blend=False)
         self._event = f'following plant run {run!r}'
         self.publish_status()
+
+    def _reference(self, t: float):
+        """Return the reference at sim time t; hold the measured pose if it cannot be had."""
+        try:
+            return self.sampler.sample(t)
+        except ValueError as exc:
+            self._problems.warn('reference', f'reference unusable, holding: {exc}')
+            return self.sampler.hold(self._pose(self.last_state.a) if self.last_state
+                                     else np.zeros(3))
 
     def _ignore(self, kind: str, text: str) -> None:
         self.invalid += 1
@@ -306,11 +323,13 @@ class ControllerNode(Node):
 
     def _publish_force(self, thrust, stamp) -> None:
         ns = None if stamp is None else stamp.sec * 1_000_000_000 + stamp.nanosec
-        self._pub_force.publish(array_msg(thrust, [(command_label(ns, self.id), 3)]))
+        limit = self.params.values['force_limit']             # a limit lowered meanwhile
+        self._pub_force.publish(array_msg(np.clip(thrust, -limit, limit),
+                                          [(command_label(ns, self.id), 3)]))
 
     def publish_status(self) -> None:
         """controller_status: a snapshot (JSON) of what the controller is doing."""
-        seg = self.sampler.segment
+        seg = self._segment
         self._pub_status.publish(status_msg(
             controller=self.controller.name, id=self.id, reference_seq=self.reference_seq,
             goal=None if seg is None else [float(v) for v in seg.goal],

@@ -9,7 +9,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
 from spm_control import kinematics as kin
-from spm_control.nodes.common import (LOCKSTEP_QOS, RELIABLE_QOS, SENSOR_QOS, STATUS_QOS,
+from spm_control.nodes.common import (RELIABLE_QOS, SENSOR_QOS, STATUS_QOS, STREAM_QOS,
                                       MessageError, NodeParameters, array_msg, float_array,
                                       joint_state_arrays, raw_stamp_ns, run_node, status_msg,
                                       vector3_array)
@@ -38,7 +38,7 @@ class KinematicsNode(Node):
         # chosen are deserialised (a few microseconds per message otherwise)
         self.create_subscription(
             JointState, 'joint_states', self.on_joint_states,
-            LOCKSTEP_QOS if self.params.values['feedback_reliable'] else SENSOR_QOS, raw=True)
+            STREAM_QOS if self.params.values['feedback_reliable'] else SENSOR_QOS, raw=True)
         self.create_subscription(Vector3, 'ipk_request', self.on_ipk_request, RELIABLE_QOS)
         self.create_subscription(Float64MultiArray, 'dpk_request', self.on_dpk_request,
                                  RELIABLE_QOS)

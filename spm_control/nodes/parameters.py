@@ -109,9 +109,9 @@ TABLES: dict[str, list[Param]] = {
               'sqrt(T_I T_D) per axis', 0.0, 1e6),
         Param('derivative_on', 'string', 'error (eq. 12 as written) or measurement (no '
               'set-point kick)', choices=('error', 'measurement')),
-        Param('transfer_time', 'double', 'after a switch, a plant reset or a watchdog hold '
-              'the new output is blended in from the last thrust over this long [s of sim '
-              'time]: no thrust jump, and the new controller starts fresh', 1e-3, 10.0),
+        Param('transfer_time', 'double', 'after a switch (the new controller starts fresh) '
+              'or a watchdog hold, the output is blended in from the last thrust over this '
+              'long [s of sim time]: no thrust jump', 1e-3, 10.0),
         Param('rate_hz', 'double', 'nominal update rate [Hz]: dt of the first update of a '
               'plant run', 1.0, 1e4, read_only=True),
         Param('watchdog_timeout', 'double', 'no joint_states for this long [s of wall '

@@ -44,8 +44,8 @@ COMMAND_QOS = {
 }
 #: lockstep: what the plant publishes is also transient local with a deep history, so that a
 #: reader whose side of the discovery completes a little after the writer's loses nothing
-LOCKSTEP_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LOCKSTEP_STATE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: wall time [s] between the start gate opening and the first lockstep state
 GATE_GRACE = 0.2
 #: a realtime plant this far behind the wall clock [steps] drops the backlog (a stall)
@@ -85,10 +85,10 @@ class PlantNode(Node):
         self.owner = None                            # id of the controller in charge
         self.owner_wall = -math.inf                  # its last valid command [s, monotonic]
         self._foreign: dict[str, float] = {}         # refused controllers: id -> last seen
-        state_qos = LOCKSTEP_QOS if self.mode == 'lockstep' else STREAM_QOS
+        state_qos = LOCKSTEP_STATE_QOS if self.mode == 'lockstep' else STREAM_QOS
         self._pub_state = self.create_publisher(JointState, 'joint_states', state_qos)
         self._pub_clock = self.create_publisher(
-            ClockMsg, '/clock', LOCKSTEP_QOS if self.mode == 'lockstep' else 10) \
+            ClockMsg, '/clock', LOCKSTEP_STATE_QOS if self.mode == 'lockstep' else 10) \
             if p['publish_clock'] else None
         self._pub_status = self.create_publisher(String, 'plant_status', STATUS_QOS)
         self.create_subscription(Float64MultiArray, 'force_command', self.on_force_command,
@@ -129,6 +129,7 @@ class PlantNode(Node):
         self.plant.reset(strokes)
         self.run_id = f'{self._boot}.{self.stats["resets"]}'
         self.brake = True
+        self._timed_out = False
         self.command = np.zeros(3)
         self._fresh = False
         self._stopped = False
@@ -140,8 +141,9 @@ class PlantNode(Node):
         return time.monotonic() - self.owner_wall > self.params.values['command_timeout']
 
     def _check_timeout(self) -> None:
-        if self.owner is None or self.brake or not self._lost():
+        if self.owner is None or self.brake or self._timed_out or not self._lost():
             return
+        self._timed_out = True
         self.stats['timeouts'] += 1
         self.command = np.zeros(3)
         silent = self.params.values['command_timeout']
@@ -192,9 +194,13 @@ class PlantNode(Node):
                                         if stamp is not None else sender != ''):
             self.stats['stale'] += 1     # answers an older state, or a hold: no step
             return
+        if stamp is None and sender and (self.brake or sender != self.owner):
+            self.stats['stale'] += 1     # a controller's hold answers no state of this run:
+            return                       # it neither releases the brakes nor takes over
         if not self._accept_sender(sender):
             return
         self.owner_wall = time.monotonic()
+        self._timed_out = False
         self.command = self.plant.saturate(cmd)
         self.stats['commands'] += 1
         self._fresh = True
