@@ -57,9 +57,30 @@ def _non_negative(name: str, value: float) -> float:
     return value
 
 
-@dataclasses.dataclass(frozen=True)
+def nominal_u_joints(d: float) -> np.ndarray:
+    """U-joint centres at home, columns p_i0 = -d e_y, -d e_z, -d e_x [m] (eq. 3 as reconciled)."""
+    return -float(d) * np.eye(3)[:, [1, 2, 0]]
+
+
+def _unit_columns(name: str, value) -> np.ndarray:
+    m = np.array(value, dtype=float)
+    if m.shape != (3, 3) or not np.all(np.isfinite(m)):
+        raise ConfigError(f'{name} must be a finite 3 x 3 matrix (columns per leg), got {value!r}')
+    norms = np.linalg.norm(m, axis=0)
+    if np.abs(norms - 1.0).max() > 1e-6:
+        raise ConfigError(f'{name} columns must be unit vectors, got norms {norms.tolist()}')
+    return m / norms
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
 class Geometry:
-    """Kinematic geometry of the 3-CPU SPM [m, rad] (Table 3 as reconciled in FACTS.md)."""
+    """Kinematic geometry of the 3-CPU SPM [m, rad] (Table 3, lengths c and d swapped).
+
+    ``axes`` (3, 3): column i is the unit direction e_i of cylindrical axis i in the base
+    frame O (the axes pass through O); default the identity.  ``u_joints`` (3, 3): column i is
+    the U-joint centre p_i0 of leg i in the platform at home [m]; default
+    ``nominal_u_joints(d)``.  Hashable and compared by value (a cache key).
+    """
 
     c: float
     d: float
@@ -71,36 +92,82 @@ class Geometry:
     psi_max: float
     user_frame: np.ndarray          # (3, 3) O_O*R: columns x*, y*, z* in the base frame
     singular_cond: float
+    axes: np.ndarray | None = None
+    u_joints: np.ndarray | None = None
 
     def __post_init__(self):
         for name in ('c', 'd', 'a_min', 'a_max', 'b_min', 'b_max', 'theta_max', 'psi_max',
                      'singular_cond'):
-            _positive(name, getattr(self, name))
+            object.__setattr__(self, name, _positive(name, getattr(self, name)))
         if not self.a_min < self.c < self.a_max:
             raise ConfigError(f'home stroke c={self.c} must lie inside '
                               f'[{self.a_min}, {self.a_max}]')
         if not self.b_min < self.b_max:
             raise ConfigError(f'b_min={self.b_min} must be below b_max={self.b_max}')
-        q = np.asarray(self.user_frame, dtype=float)
+        q = np.array(self.user_frame, dtype=float)
         if q.shape != (3, 3) or not np.allclose(q.T @ q, np.eye(3), atol=1e-9) \
                 or np.linalg.det(q) < 0:
             raise ConfigError('user_frame must be a proper rotation matrix')
-        q.setflags(write=False)
-        object.__setattr__(self, 'user_frame', q)
+        axes = _unit_columns('axes', np.eye(3) if self.axes is None else self.axes)
+        p0 = nominal_u_joints(self.d) if self.u_joints is None else np.array(self.u_joints,
+                                                                             dtype=float)
+        if p0.shape != (3, 3) or not np.all(np.isfinite(p0)):
+            raise ConfigError(f'u_joints must be a finite 3 x 3 matrix, got {self.u_joints!r}')
+        radius = np.linalg.norm(p0 - axes * np.sum(axes * p0, axis=0), axis=0)
+        if radius.min() < self.b_min:
+            raise ConfigError(f'u_joints: the home prismatic strokes {radius.tolist()} m must '
+                              f'be at least b_min = {self.b_min} m')
+        for name, arr in (('user_frame', q), ('axes', axes), ('u_joints', p0)):
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    def _key(self) -> tuple:
+        return tuple(getattr(self, f.name) if not isinstance(getattr(self, f.name), np.ndarray)
+                     else getattr(self, f.name).tobytes() for f in dataclasses.fields(self))
+
+    def __eq__(self, other):
+        """Equal when every field is equal (bitwise for the matrices)."""
+        return isinstance(other, Geometry) and self._key() == other._key()
+
+    def __hash__(self):
+        """Hash of the field values (a Geometry is a valid cache key)."""
+        return hash(self._key())
+
+    @property
+    def is_nominal(self) -> bool:
+        """True for the paper's structure: axes = identity, u_joints = nominal_u_joints(d)."""
+        return bool(np.array_equal(self.axes, np.eye(3))
+                    and np.array_equal(self.u_joints, nominal_u_joints(self.d)))
+
+    @property
+    def stroke_bounds(self):
+        """Per-leg stroke range (lo, hi) [m] allowed by the stroke and prismatic limits."""
+        reach = np.sqrt(np.maximum(np.sum(self.u_joints**2, axis=0) - self.b_min**2, 0.0))
+        return np.maximum(self.a_min, self.c - reach), np.minimum(self.a_max, self.c + reach)
 
     @property
     def a_lo(self) -> float:
-        """Lowest stroke allowed by both the stroke and the prismatic limits [m]."""
-        return max(self.a_min, self.c - math.sqrt(max(self.d**2 - self.b_min**2, 0.0)))
+        """Lowest stroke allowed on every leg by the stroke and prismatic limits [m]."""
+        return float(self.stroke_bounds[0].max())
 
     @property
     def a_hi(self) -> float:
-        """Highest stroke allowed by both the stroke and the prismatic limits [m]."""
-        return min(self.a_max, self.c + math.sqrt(max(self.d**2 - self.b_min**2, 0.0)))
+        """Highest stroke allowed on every leg by the stroke and prismatic limits [m]."""
+        return float(self.stroke_bounds[1].min())
 
     def replace(self, **changes) -> 'Geometry':
-        """Return a copy with some fields changed (validated again)."""
+        """Return a copy with some fields changed (validated again).
+
+        Changing ``d`` of a geometry whose U joints are the nominal ones moves them with it
+        (``nominal_u_joints(d)``) unless ``u_joints`` is given too.
+        """
+        if 'd' in changes and 'u_joints' not in changes and self.is_nominal_u_joints():
+            changes['u_joints'] = None
         return dataclasses.replace(self, **changes)
+
+    def is_nominal_u_joints(self) -> bool:
+        """True when u_joints = nominal_u_joints(d)."""
+        return bool(np.array_equal(self.u_joints, nominal_u_joints(self.d)))
 
 
 @dataclasses.dataclass(frozen=True)
