@@ -135,7 +135,7 @@ class Geometry:
 
     @property
     def is_nominal(self) -> bool:
-        """True for the paper's structure: axes = identity, u_joints = nominal_u_joints(d)."""
+        """Tell whether this is the paper's structure: axes = I, u_joints = nominal_u_joints(d)."""
         return bool(np.array_equal(self.axes, np.eye(3))
                     and np.array_equal(self.u_joints, nominal_u_joints(self.d)))
 
@@ -166,7 +166,7 @@ class Geometry:
         return dataclasses.replace(self, **changes)
 
     def is_nominal_u_joints(self) -> bool:
-        """True when u_joints = nominal_u_joints(d)."""
+        """Tell whether u_joints = nominal_u_joints(d)."""
         return bool(np.array_equal(self.u_joints, nominal_u_joints(self.d)))
 
 

@@ -18,10 +18,11 @@ direction n_i = (p_i - (e_i . p_i) e_i) / b_i:
 * link 2: slides along n_i, turns with link 1, CoG at p_i - l_2 n_i;
 * platform: spherical motion about O, CoG at R r_p0, inertia about O.
 
-The velocity terms are derived from the same kinetic energy: ``velocity_terms`` by the
-Christoffel symbols of M (exact complex-step derivatives of M), ``evaluate`` by projecting the
-bodies' velocity-product accelerations J_dot phi_dot (one complex-step evaluation along
-phi_dot); the two agree to rounding (test_dynamics.py).
+Every term is a kernel (``_jit.kernel``) reading the geometry vector of ``kinematics`` and the
+mass vector of :func:`mass_vector`.  The velocity terms ``c`` of :func:`dynamics_terms`
+project the bodies' velocity-product accelerations J_dot phi_dot (one complex-step evaluation
+along phi_dot); :meth:`RigidBodyModel.velocity_terms` derives them independently from the
+Christoffel symbols of M, and the tests compare the two.
 """
 from __future__ import annotations
 
@@ -29,14 +30,188 @@ import functools
 
 import numpy as np
 
+from ._jit import kernel
 from .config import RobotModel, default_robot
-from .kinematics import SingularityError, cardan_rotation, rate_matrix
+from .kinematics import (SingularityError, _block, _E, _P0, _Q, cardan_matrix, cross,
+                         geometry_vector, mat_mul, mat_vec, rates_matrix)
 
-_E = np.eye(3)
-_F = np.array([1, 2, 0])
-_OFF = 1.0 - np.eye(3)          # zeroes the axial component of leg i's vector i
-_ROWS = np.arange(3)
 _H = 1e-30                      # complex-step size [rad]
+# layout of the mass vector (mass_vector)
+_R1, _L2, _MS, _M1, _M2, _MP, _IL = range(7)
+_GRAV, _RP0, _IO = 7, 10, 13
+_SIZE = 22
+
+
+@functools.lru_cache(maxsize=64)
+def mass_vector(robot: RobotModel) -> np.ndarray:
+    """Pack masses, centres of gravity, inertias and gravity into the kernels' vector (cached).
+
+    Gravity is g along +z*; the platform CoG lies at ``-platform_cg_distance z*`` at home and
+    its inertia about O is the CoG inertia (principal axes x*, y*, z*) moved by Steiner.
+    """
+    q, ms = robot.geometry.user_frame, robot.masses
+    r0 = -ms.platform_cg_distance * q[:, 2]
+    i_cg = q @ np.diag(ms.platform_inertia) @ q.T
+    i_o = i_cg + ms.platform_mass * (r0 @ r0 * np.eye(3) - np.outer(r0, r0))
+    mv = np.concatenate([[ms.link1_cg_radius, ms.link2_cg_offset, ms.slider_mass,
+                          ms.link1_mass, ms.link2_mass, ms.platform_mass,
+                          ms.link1_inertia + ms.link2_inertia],
+                         ms.gravity * q[:, 2], r0, i_o.reshape(-1)]).astype(float)
+    mv.setflags(write=False)
+    return mv
+
+
+@kernel
+def _rates_of_point(jw, r):
+    """Columns jw_k x r: d r / d phi for a point r fixed in the platform (omega = jw phi_dot)."""
+    out = np.empty((3, 3), r.dtype)
+    for k in range(3):
+        out[:, k] = cross(jw[:, k], r)
+    return out
+
+
+@kernel
+def body_jacobians(phi, gv, mv):
+    """Positions and velocity Jacobians d/d phi_dot of every body at phi (real or complex).
+
+    Returns (rot, jw, ja, j_s, j_1, j_2, j_th, j_p, r_s, r_1, r_2, r_p): O_P R; omega = jw
+    phi_dot (base frame); J_A; per leg (first index) the CoG Jacobians (3, 3) of slider,
+    link 1, link 2; link-1 rotation rates (3, 3); platform CoG Jacobian; CoG positions.
+    """
+    q, e = _block(gv, _Q), _block(gv, _E)
+    rot = mat_mul(mat_mul(q, cardan_matrix(phi)), q.T)
+    jw = mat_mul(q, rates_matrix(phi))
+    p = mat_mul(rot, _block(gv, _P0))
+    dt = rot.dtype
+    ja, j_th = np.zeros((3, 3), dt), np.zeros((3, 3), dt)
+    j_s, j_1, j_2 = np.zeros((3, 3, 3), dt), np.zeros((3, 3, 3), dt), np.zeros((3, 3, 3), dt)
+    r_s, r_1, r_2 = np.zeros((3, 3), dt), np.zeros((3, 3), dt), np.zeros((3, 3), dt)
+    for i in range(3):
+        ei, pi = e[:, i], p[:, i]
+        pj = _rates_of_point(jw, pi)                   # d p_i / d phi
+        x = ei[0] * pi[0] + ei[1] * pi[1] + ei[2] * pi[2]
+        rho = pi - x * ei
+        b = np.sqrt(rho[0] * rho[0] + rho[1] * rho[1] + rho[2] * rho[2])
+        n = rho / b
+        en = cross(ei, n)
+        for k in range(3):
+            xj = ei[0] * pj[0, k] + ei[1] * pj[1, k] + ei[2] * pj[2, k]    # d a_i / d phi_k
+            ja[i, k] = xj
+            rj0, rj1, rj2 = pj[0, k] - ei[0] * xj, pj[1, k] - ei[1] * xj, pj[2, k] - ei[2] * xj
+            bj = n[0] * rj0 + n[1] * rj1 + n[2] * rj2
+            nj0, nj1, nj2 = (rj0 - n[0] * bj) / b, (rj1 - n[1] * bj) / b, (rj2 - n[2] * bj) / b
+            j_th[i, k] = en[0] * nj0 + en[1] * nj1 + en[2] * nj2
+            for r, njr in ((0, nj0), (1, nj1), (2, nj2)):
+                j_s[i, r, k] = ei[r] * xj
+                j_1[i, r, k] = ei[r] * xj + mv[_R1] * njr
+                j_2[i, r, k] = pj[r, k] - mv[_L2] * njr
+        r_s[i] = x * ei
+        r_1[i] = r_s[i] + mv[_R1] * n
+        r_2[i] = pi - mv[_L2] * n
+    r_p = mat_vec(rot, mv[_RP0:_RP0 + 3])
+    return rot, jw, ja, j_s, j_1, j_2, j_th, _rates_of_point(jw, r_p), r_s, r_1, r_2, r_p
+
+
+@kernel
+def _platform_inertia(rot, mv):
+    """Platform inertia about O in the base frame, R I_O R^T [kg m^2]."""
+    return mat_mul(mat_mul(rot, _block(mv, _IO)), rot.T)
+
+
+@kernel
+def mass_matrix_of(phi, gv, mv):
+    """Mass matrix M(phi) [kg m^2], T = 1/2 phi_dot^T M phi_dot; phi real or complex."""
+    rot, jw, _, j_s, j_1, j_2, j_th, _, _, _, _, _ = body_jacobians(phi, gv, mv)
+    m = mv[_IL] * mat_mul(j_th.T, j_th) + mat_mul(jw.T, mat_mul(_platform_inertia(rot, mv), jw))
+    for i in range(3):
+        m = m + mv[_MS] * mat_mul(j_s[i].T, j_s[i]) + mv[_M1] * mat_mul(j_1[i].T, j_1[i]) \
+            + mv[_M2] * mat_mul(j_2[i].T, j_2[i])
+    return m
+
+
+@kernel
+def potential_of(phi, gv, mv):
+    """Gravitational potential V(phi) = -sum m g . r_cg [J] (zero level through O)."""
+    _, _, _, _, _, _, _, _, r_s, r_1, r_2, r_p = body_jacobians(phi, gv, mv)
+    g = mv[_GRAV:_GRAV + 3]
+    v = -mv[_MP] * (g[0] * r_p[0] + g[1] * r_p[1] + g[2] * r_p[2])
+    for i in range(3):
+        v -= (mv[_MS] * (g[0] * r_s[i, 0] + g[1] * r_s[i, 1] + g[2] * r_s[i, 2])
+              + mv[_M1] * (g[0] * r_1[i, 0] + g[1] * r_1[i, 1] + g[2] * r_1[i, 2])
+              + mv[_M2] * (g[0] * r_2[i, 0] + g[1] * r_2[i, 1] + g[2] * r_2[i, 2]))
+    return v
+
+
+@kernel
+def dynamics_terms(phi, v, gv, mv):
+    """(M, c, G, J_A) at one state, eq. (13) terms, in a single complex-step pass.
+
+    c = sum m J^T (J_dot phi_dot) + I_l J_th^T (J_th_dot phi_dot)
+        + J_w^T (I_w J_w_dot phi_dot + omega x I_w omega), J_dot phi_dot from
+    Im(J(phi + i h phi_dot)) / h;  G = -sum m J^T g.
+    """
+    bc = body_jacobians(phi + 1j * _H * v, gv, mv)
+    rot, jw, ja, j_th, j_p = bc[0].real, bc[1].real, bc[2].real, bc[6].real, bc[7].real
+    g = mv[_GRAV:_GRAV + 3]
+    i_w = _platform_inertia(rot, mv)
+    mass = mv[_IL] * mat_mul(j_th.T, j_th) + mat_mul(jw.T, mat_mul(i_w, jw))
+    grav = -mv[_MP] * mat_vec(j_p.T, g)
+    c = mv[_IL] * mat_vec(j_th.T, mat_vec(bc[6].imag / _H, v))
+    for i in range(3):
+        for jc, m in ((bc[3][i], mv[_MS]), (bc[4][i], mv[_M1]), (bc[5][i], mv[_M2])):
+            jac = jc.real
+            mass = mass + m * mat_mul(jac.T, jac)
+            grav = grav - m * mat_vec(jac.T, g)
+            c = c + m * mat_vec(jac.T, mat_vec(jc.imag / _H, v))
+    omega = mat_vec(jw, v)
+    c = c + mat_vec(jw.T, mat_vec(i_w, mat_vec(bc[1].imag / _H, v))
+                    + cross(omega, mat_vec(i_w, omega)))
+    return mass, c, grav, ja
+
+
+@kernel(python=np.linalg.solve)
+def solve_spd(m, r):
+    """Solve the symmetric positive definite 3 x 3 system m x = r by Cholesky."""
+    l00 = np.sqrt(m[0, 0])
+    l10 = m[1, 0] / l00
+    l20 = m[2, 0] / l00
+    l11 = np.sqrt(m[1, 1] - l10 * l10)
+    l21 = (m[2, 1] - l20 * l10) / l11
+    l22 = np.sqrt(m[2, 2] - l20 * l20 - l21 * l21)
+    y0 = r[0] / l00
+    y1 = (r[1] - l10 * y0) / l11
+    y2 = (r[2] - l20 * y0 - l21 * y1) / l22
+    x = np.empty(3)
+    x[2] = y2 / l22
+    x[1] = (y1 - l21 * x[2]) / l11
+    x[0] = (y0 - l10 * x[1] - l20 * x[2]) / l00
+    return x
+
+
+@kernel
+def acceleration(phi, v, thrust, gv, mv, fric):
+    """phi_ddot [rad/s^2] of eq. (13) under thrust [N] and friction (viscous, coulomb, v_eps).
+
+    M phi_ddot = J_A^T (f - b a_dot - F_c tanh(a_dot / v_eps)) - c - G.
+    """
+    mass, c, grav, ja = dynamics_terms(phi, v, gv, mv)
+    adot = mat_vec(ja, v)
+    net = thrust - fric[0] * adot - fric[1] * np.tanh(adot / fric[2])
+    return solve_spd(mass, mat_vec(ja.T, net) - c - grav)
+
+
+@kernel
+def rk4_step(phi, v, thrust, h, gv, mv, fric):
+    """One classical Runge-Kutta step of length h [s] with a zero-order-hold thrust."""
+    k1v = acceleration(phi, v, thrust, gv, mv, fric)
+    k2p = v + 0.5 * h * k1v
+    k2v = acceleration(phi + 0.5 * h * v, k2p, thrust, gv, mv, fric)
+    k3p = v + 0.5 * h * k2v
+    k3v = acceleration(phi + 0.5 * h * k2p, k3p, thrust, gv, mv, fric)
+    k4p = v + h * k3v
+    k4v = acceleration(phi + h * k3p, k4p, thrust, gv, mv, fric)
+    return (phi + h / 6.0 * (v + 2.0 * k2p + 2.0 * k3p + k4p),
+            v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v))
 
 
 class RigidBodyModel:
@@ -44,107 +219,69 @@ class RigidBodyModel:
 
     def __init__(self, robot: RobotModel | None = None):
         self.robot = robot = default_robot() if robot is None else robot
-        g, ms = robot.geometry, robot.masses
-        self.q = g.user_frame
-        self.d = g.d
+        ms = robot.masses
+        self.gv = geometry_vector(robot.geometry)
+        self.mv = mv = mass_vector(robot)
+        self.q = robot.geometry.user_frame
+        self.d = robot.geometry.d
         self.m_slider, self.m_link1, self.m_link2 = ms.slider_mass, ms.link1_mass, ms.link2_mass
         self.m_platform = ms.platform_mass
         self.r1, self.l2 = ms.link1_cg_radius, ms.link2_cg_offset
-        self.i_links = ms.link1_inertia + ms.link2_inertia
-        self.gravity = ms.gravity * self.q[:, 2]                 # g along +z* [m/s^2]
-        self.r_p0 = -ms.platform_cg_distance * self.q[:, 2]      # platform CoG at home [m]
-        i_cg = self.q @ np.diag(ms.platform_inertia) @ self.q.T  # about CoG, base axes
-        r0 = self.r_p0
-        self.i_o = i_cg + ms.platform_mass * (r0 @ r0 * np.eye(3) - np.outer(r0, r0))
-        self._packed = None
+        self.i_links = mv[_IL]
+        self.gravity = mv[_GRAV:_GRAV + 3]                       # g along +z* [m/s^2]
+        self.r_p0 = mv[_RP0:_RP0 + 3]                            # platform CoG at home [m]
+        self.i_o = _block(mv, _IO)                               # platform inertia about O
 
-    # ---------------------------------------------------------------- body kinematics
-    def bodies(self, phi):
-        """Positions and velocity Jacobians (d/d phi_dot) of every body; complex phi allowed.
-
-        Returns a dict: ``rot`` O_P R; ``jw`` (3, 3) platform omega = jw phi_dot (base frame);
-        ``ja`` (3, 3) J_A; per leg (first index) ``r_s, r_1, r_2`` CoG positions (3, 3) and
-        ``j_s, j_1, j_2`` (3, 3, 3) their Jacobians; ``j_th`` (3, 3) link rotation rates;
-        ``r_p`` (3,) and ``j_p`` (3, 3) for the platform CoG.
-        """
-        q = self.q
-        rot = q @ cardan_rotation(phi) @ q.T
-        jw = q @ rate_matrix(phi)
-        p = -self.d * rot[:, _F].T                             # rows p_i
-        # P[i, :, k] = d p_i / d phi_k = jw[:, k] x p_i
-        pj = np.cross(jw.T[None, :, :], p[:, None, :]).transpose(0, 2, 1)
-        ja = pj[_ROWS, _ROWS, :]                               # d a_i / d phi = e_i^T P_i
-        x = p[_ROWS, _ROWS]
-        rho = p * _OFF
-        rho_j = pj * _OFF[:, :, None]
-        b = np.sqrt(np.sum(rho * rho, axis=1))
-        n = rho / b[:, None]
-        b_j = np.einsum('ij,ijk->ik', n, rho_j)
-        n_j = (rho_j - n[:, :, None] * b_j[:, None, :]) / b[:, None, None]
-        j_th = np.einsum('ij,ijk->ik', np.cross(_E, n), n_j)
-        j_s = _E[:, :, None] * ja[:, None, :]
-        r_s = _E * x[:, None]
-        r_p = rot @ self.r_p0
-        return {
-            'rot': rot, 'jw': jw, 'ja': ja, 'j_th': j_th,
-            'r_s': r_s, 'j_s': j_s,
-            'r_1': r_s + self.r1 * n, 'j_1': j_s + self.r1 * n_j,
-            'r_2': p - self.l2 * n, 'j_2': pj - self.l2 * n_j,
-            'r_p': r_p, 'j_p': np.cross(jw.T, r_p).T,
-        }
-
-    # ---------------------------------------------------------------- energies
-    def _mass_matrix(self, bd):
-        rot, jw = bd['rot'], bd['jw']
-        m = (self.m_slider * np.einsum('lik,lij->kj', bd['j_s'], bd['j_s'])
-             + self.m_link1 * np.einsum('lik,lij->kj', bd['j_1'], bd['j_1'])
-             + self.m_link2 * np.einsum('lik,lij->kj', bd['j_2'], bd['j_2'])
-             + self.i_links * bd['j_th'].T @ bd['j_th'])
-        return m + jw.T @ (rot @ self.i_o @ rot.T) @ jw
-
-    def _gravity_torques(self, bd):
-        g = self.gravity
-        return -(self.m_slider * np.einsum('lik,i->k', bd['j_s'], g)
-                 + self.m_link1 * np.einsum('lik,i->k', bd['j_1'], g)
-                 + self.m_link2 * np.einsum('lik,i->k', bd['j_2'], g)
-                 + self.m_platform * bd['j_p'].T @ g)
+    def bodies(self, phi) -> dict:
+        """Positions and velocity Jacobians (d/d phi_dot) of every body (see body_jacobians)."""
+        keys = ('rot', 'jw', 'ja', 'j_s', 'j_1', 'j_2', 'j_th', 'j_p', 'r_s', 'r_1', 'r_2',
+                'r_p')
+        return dict(zip(keys, body_jacobians(_phi(phi), self.gv, self.mv)))
 
     def mass_matrix(self, phi) -> np.ndarray:
         """Mass matrix M(phi) [kg m^2]: kinetic energy T = 1/2 phi_dot^T M phi_dot."""
-        return self._mass_matrix(self.bodies(phi))
+        return mass_matrix_of(_phi(phi), self.gv, self.mv)
 
     def potential_energy(self, phi) -> float:
         """Gravitational potential V(phi) = -sum m g . r_cg [J] (zero level through O)."""
-        bd = self.bodies(phi)
-        g = self.gravity
-        return float(-(self.m_slider * np.sum(bd['r_s'] @ g) + self.m_link1 * np.sum(bd['r_1'] @ g)
-                       + self.m_link2 * np.sum(bd['r_2'] @ g) + self.m_platform * bd['r_p'] @ g))
+        return float(potential_of(_phi(phi), self.gv, self.mv))
 
     def kinetic_energy(self, phi, phi_dot) -> float:
         """Kinetic energy 1/2 phi_dot^T M phi_dot [J]."""
         phi_dot = np.asarray(phi_dot, dtype=float)
         return float(0.5 * phi_dot @ self.mass_matrix(phi) @ phi_dot)
 
+    def statics(self, phi):
+        """Return (G, J_A) at phi: gravity torques G = -sum m J_i^T g [N m] and J_A [m/rad]."""
+        _, _, grav, ja = dynamics_terms(_phi(phi), np.zeros(3), self.gv, self.mv)
+        return grav, ja
+
     def gravity_torques(self, phi) -> np.ndarray:
         """Generalised gravity force G = dV/dphi = -sum m J_i^T g [N m].
 
         J_i = d r_cg / d phi_dot is the Jacobian of the centre of gravity of member i.
         """
-        return self._gravity_torques(self.bodies(phi))
+        return self.statics(phi)[0]
 
     def gravity_forces(self, phi) -> np.ndarray:
         """Return the thrusts [N] that hold the robot still at phi, eq. (13).
 
         f_g = -J_A^-T sum m_i J_i^T g; SingularityError where J_A is singular.
         """
-        bd = self.bodies(np.asarray(phi, dtype=float))
-        return _solve_transpose(bd['ja'], self._gravity_torques(bd))
+        grav, ja = self.statics(phi)
+        try:
+            out = np.linalg.solve(ja.T, grav)
+        except np.linalg.LinAlgError as exc:
+            raise SingularityError('J_A is singular: gravity thrusts are undefined here') from exc
+        if not np.all(np.isfinite(out)):
+            raise SingularityError('J_A is singular: gravity thrusts are undefined here')
+        return out
 
-    # ---------------------------------------------------------------- velocity terms
     def mass_matrix_derivatives(self, phi) -> np.ndarray:
         """dM/dphi_k stacked as (3, 3, 3), index k first, by exact complex-step derivatives."""
-        phi = np.asarray(phi, dtype=float)
-        return np.array([self.mass_matrix(phi + 1j * _H * e).imag / _H for e in _E])
+        phi = _phi(phi)
+        return np.array([mass_matrix_of(phi + 1j * _H * e, self.gv, self.mv).imag / _H
+                         for e in np.eye(3)])
 
     def velocity_terms(self, phi, phi_dot) -> np.ndarray:
         """Coriolis and centrifugal forces [N m] from the Christoffel symbols of M.
@@ -158,54 +295,19 @@ class RigidBodyModel:
         return np.einsum('kij,i,j->k', gamma, v, v)
 
     def evaluate(self, phi, phi_dot):
-        """(M, c, G, J_A) at one state in a single complex-step pass (the integrator's call).
-
-        c = sum m J^T (J_dot phi_dot) + I_l J_th^T (J_th_dot phi_dot)
-            + J_w^T (I_w J_w_dot phi_dot + omega x I_w omega), J_dot phi_dot from
-        Im(J(phi + i h phi_dot)) / h.
-        """
-        phi = np.asarray(phi, dtype=float)
-        v = np.asarray(phi_dot, dtype=float)
-        bc = self.bodies(phi + 1j * _H * v)
-        bd = {k: val.real for k, val in bc.items()}
-        acc = {k: val.imag / _H for k, val in bc.items() if k.startswith('j')}   # J_dot
-        mass = self._mass_matrix(bd)
-        c = np.zeros(3)
-        for key, m in (('j_s', self.m_slider), ('j_1', self.m_link1), ('j_2', self.m_link2)):
-            c += m * np.einsum('lik,li->k', bd[key], acc[key] @ v)
-        c += self.i_links * bd['j_th'].T @ (acc['j_th'] @ v)
-        rot, jw = bd['rot'], bd['jw']
-        i_w = rot @ self.i_o @ rot.T
-        omega = jw @ v
-        c += jw.T @ (i_w @ (acc['jw'] @ v) + np.cross(omega, i_w @ omega))
-        return mass, c, self._gravity_torques(bd), bd['ja']
-
-    def statics(self, phi):
-        """Return (G, J_A) at phi: gravity torques [N m] and J_A [m/rad], compiled if possible."""
-        from . import _fastdyn
-        phi = np.asarray(phi, dtype=float)
-        if _fastdyn.AVAILABLE:
-            if self._packed is None:
-                self._packed = _fastdyn.pack_params(self)
-            _, _, grav, ja = _fastdyn.evaluate(phi, np.zeros(3), self._packed)
-            return grav, ja
-        bd = self.bodies(phi)
-        return self._gravity_torques(bd), bd['ja']
+        """(M, c, G, J_A) at one state in a single complex-step pass (see dynamics_terms)."""
+        return dynamics_terms(_phi(phi), np.asarray(phi_dot, dtype=float), self.gv, self.mv)
 
     def forward_dynamics(self, phi, phi_dot, thrust) -> np.ndarray:
         """Angular acceleration phi_ddot [rad/s^2] under net actuator thrusts ``thrust`` [N]."""
-        mass, c, grav, ja = self.evaluate(phi, phi_dot)
-        return np.linalg.solve(mass, ja.T @ np.asarray(thrust, dtype=float) - c - grav)
+        no_friction = np.array([0.0, 0.0, 1.0])
+        return acceleration(_phi(phi), np.asarray(phi_dot, dtype=float),
+                            np.asarray(thrust, dtype=float), self.gv, self.mv, no_friction)
 
 
-def _solve_transpose(ja: np.ndarray, torque: np.ndarray) -> np.ndarray:
-    try:
-        out = np.linalg.solve(ja.T, torque)
-    except np.linalg.LinAlgError as exc:
-        raise SingularityError('J_A is singular: gravity thrusts are undefined here') from exc
-    if not np.all(np.isfinite(out)):
-        raise SingularityError('J_A is singular: gravity thrusts are undefined here')
-    return out
+def _phi(phi) -> np.ndarray:
+    phi = np.asarray(phi)
+    return phi if np.iscomplexobj(phi) else phi.astype(float)
 
 
 @functools.lru_cache(maxsize=None)

@@ -1,45 +1,52 @@
 """Position and differential kinematics of the 3-CPU SPM (Callegari et al. 2013, Sect. 2).
 
-Frames and conventions (FACTS.md, Sect. 1):
+Frames and conventions:
 
-* base frame O: the three cylindrical-joint axes are ``e_1 = x``, ``e_2 = y``, ``e_3 = z``
-  through the centre of the spherical motion O;
-* the universal-joint centre of leg i is fixed in the platform at ``p_i = R p_i0`` with
-  ``p_10 = -d y``, ``p_20 = -d z``, ``p_30 = -d x``; the stroke is ``a_i = c + e_i . p_i``
-  (eq. 3 with the lengths of Table 3 swapped), the prismatic stroke is the distance of
-  ``p_i`` from axis i;
+* base frame O: cylindrical axis i has the unit direction ``e_i`` (column i of
+  ``Geometry.axes``; nominally ``e_1 = x``, ``e_2 = y``, ``e_3 = z``) through the centre of the
+  spherical motion O;
+* the universal-joint centre of leg i is fixed in the platform at ``p_i = R p_i0`` (column i
+  of ``Geometry.u_joints``; nominally ``p_10 = -d y``, ``p_20 = -d z``, ``p_30 = -d x``); the
+  stroke is ``a_i = c + e_i . p_i`` (eq. 3, read with the lengths of Table 3 swapped: c the
+  home stroke, d the U-joint radius), the prismatic stroke ``b_i`` is the distance of ``p_i``
+  from axis i;
 * user frame O* (Sect. 2.3): ``O_P R = Q R*(phi) Q^T`` with ``Q = O_O*R`` (columns x*, y*, z*
   in O) and ``R*(phi) = Rx(phi_x) Ry(phi_y) Rz(phi_z)`` (eq. 9).
 
 All lengths in metres, angles in radians.  ``phi`` is always the user-frame Cardan vector.
 
-Direct kinematics is solved in closed form: with ``u, v, w`` the columns of ``O_P R``, eq. (3)
-fixes ``v_x = k1``, ``w_y = k2``, ``u_z = k3`` (``k = (c - a) / d``), and orthonormality
-leaves ``v_y^2`` and ``w_x^2`` as the two roots of one quadratic,
+Every equation is a scalar kernel (``_jit.kernel``: compiled by numba when it is there); the
+public functions check their input and call the kernels.  A geometry is handed to the kernels
+as one float vector (:func:`geometry_vector`, cached per Geometry).
+
+Direct kinematics of the nominal structure is solved in closed form: with ``u, v, w`` the
+columns of ``O_P R``, eq. (3) fixes ``v_x = k1``, ``w_y = k2``, ``u_z = k3`` (``k = (c - a)/d``)
+and orthonormality leaves ``v_y^2`` and ``w_x^2`` as the two roots of one quadratic,
 ``X^2 - B X + K^2 = 0`` with ``K = k1 k2 - k3``, ``B = (1-k1^2)(1-k2^2) + K^2 - 2 k1 k2 K``.
-The choice of which root goes where and two signs give the 2 x 2 x 2 = 8 branches of
-Innocenti & Parenti-Castelli; each is polished by Newton's method on the rotation group.
+Which root goes where and two signs give the 2 x 2 x 2 = 8 branches of Innocenti &
+Parenti-Castelli; each is polished by Newton's method on the rotation group, on the actual
+geometry (for a non-nominal one the nominal closed form is only the set of starting points).
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
+from ._jit import kernel
 from .config import Geometry, default_geometry
-
-# Leg i: cylindrical axis e_i; its U joint carries the platform axis f_i (p_i0 = -d f_i);
-# g_i is the platform axis that is perpendicular to the leg plane at home (for psi_i).
-_F_IDX = (1, 2, 0)      # f_1 = y, f_2 = z, f_3 = x
-_G_IDX = (2, 0, 1)      # g_1 = z, g_2 = x, g_3 = y
-_EYE = np.eye(3)
-_EYE.setflags(write=False)
-_ROWS = np.arange(3)
-_F = np.asarray(_F_IDX)
-_G = np.asarray(_G_IDX)
 
 #: Newton tolerance on the stroke residual [m].
 STROKE_TOL = 1e-12
+#: Newton iterations polishing a closed-form DPK branch (nominal, non-nominal geometry).
+POLISH_ITERATIONS = (3, 12)
+
+# layout of the geometry vector (geometry_vector): scalars, then 3 x 3 blocks (row-major)
+_C, _D, _TH, _PS, _SIGN, _NOMINAL, _BMIN, _BMAX = range(8)
+_LO, _HI, _R2 = 8, 11, 14                    # per-leg stroke bounds [m], |p_i0|^2 [m^2]
+_Q, _E, _P0, _F0, _G0 = 17, 26, 35, 44, 53   # user frame, axes, U joints, their unit dirs, normals
+_SIZE = 62
 
 
 class WorkspaceError(ValueError):
@@ -51,7 +58,59 @@ class SingularityError(ValueError):
 
 
 # ---------------------------------------------------------------------------------------
-# input checks
+# linear-algebra primitives (loops for numba, numpy without it)
+# ---------------------------------------------------------------------------------------
+
+@kernel(python=np.matmul)
+def mat_mul(a, b):
+    """Return a @ b for small dense matrices (numba's @ calls BLAS: slow for 3 x 3)."""
+    n, k = a.shape
+    m = b.shape[1]
+    out = np.zeros((n, m)) + 0.0 * (a[0, 0] * b[0, 0])      # the promoted dtype
+    for i in range(n):
+        for j in range(m):
+            acc = out[i, j]
+            for r in range(k):
+                acc += a[i, r] * b[r, j]
+            out[i, j] = acc
+    return out
+
+
+@kernel(python=np.matmul)
+def mat_vec(a, x):
+    """Return a @ x for a small matrix and vector."""
+    n, k = a.shape
+    out = np.zeros(n) + 0.0 * (a[0, 0] * x[0])
+    for i in range(n):
+        acc = out[i]
+        for r in range(k):
+            acc += a[i, r] * x[r]
+        out[i] = acc
+    return out
+
+
+@kernel
+def cross(a, b):
+    """Return the cross product a x b of two 3-vectors."""
+    return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]))
+
+
+@kernel
+def det3(m):
+    """Return the determinant of a 3 x 3 matrix."""
+    return (m[0, 0] * (m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1])
+            - m[0, 1] * (m[1, 0] * m[2, 2] - m[1, 2] * m[2, 0])
+            + m[0, 2] * (m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]))
+
+
+@kernel
+def _block(gv, offset):
+    return gv[offset:offset + 9].reshape((3, 3))
+
+
+# ---------------------------------------------------------------------------------------
+# input checks and the geometry vector
 # ---------------------------------------------------------------------------------------
 
 def as_vector3(value, name: str) -> np.ndarray:
@@ -71,18 +130,342 @@ def _geom(geom: Geometry | None) -> Geometry:
     return default_geometry() if geom is None else geom
 
 
+@functools.lru_cache(maxsize=64)
+def geometry_vector(geom: Geometry) -> np.ndarray:
+    """Pack a Geometry into the read-only float vector the kernels take (cached)."""
+    gv = np.zeros(_SIZE)
+    gv[[_C, _D, _TH, _PS, _BMIN, _BMAX]] = (geom.c, geom.d, geom.theta_max, geom.psi_max,
+                                            geom.b_min, geom.b_max)
+    gv[_NOMINAL] = float(geom.is_nominal)
+    lo, hi = geom.stroke_bounds
+    gv[_LO:_LO + 3], gv[_HI:_HI + 3] = lo, hi
+    p0, axes = geom.u_joints, geom.axes
+    gv[_R2:_R2 + 3] = np.sum(p0**2, axis=0)
+    f0 = -p0 / np.sqrt(gv[_R2:_R2 + 3])                 # platform axis held by U joint i
+    g0 = np.cross(axes.T, f0.T).T                        # normal of leg plane i at home
+    g0 = g0 / np.linalg.norm(g0, axis=0)
+    for offset, block in ((_Q, geom.user_frame), (_E, axes), (_P0, p0), (_F0, f0), (_G0, g0)):
+        gv[offset:offset + 9] = block.reshape(-1)
+    gv[_SIGN] = 1.0
+    gv[_SIGN] = math.copysign(1.0, det3(base_jacobian(np.eye(3), gv)))
+    gv.setflags(write=False)
+    return gv
+
+
+def _gv(geom: Geometry | None) -> np.ndarray:
+    return geometry_vector(_geom(geom))
+
+
 # ---------------------------------------------------------------------------------------
-# rotations
+# kernels: rotations, eq. (3), Jacobians, joint angles, limits
+# ---------------------------------------------------------------------------------------
+
+@kernel
+def cardan_matrix(phi):
+    """Rx(phi_x) Ry(phi_y) Rz(phi_z), eqs. (2) and (9); phi [rad], real or complex (3,)."""
+    sa, ca = np.sin(phi[0]), np.cos(phi[0])
+    sb, cb = np.sin(phi[1]), np.cos(phi[1])
+    sg, cg = np.sin(phi[2]), np.cos(phi[2])
+    r = np.empty((3, 3), phi.dtype)
+    r[0, 0], r[0, 1], r[0, 2] = cb * cg, -cb * sg, sb
+    r[1, 0], r[1, 1], r[1, 2] = sa * sb * cg + ca * sg, -sa * sb * sg + ca * cg, -sa * cb
+    r[2, 0], r[2, 1], r[2, 2] = -ca * sb * cg + sa * sg, ca * sb * sg + sa * cg, ca * cb
+    return r
+
+
+@kernel
+def rates_matrix(phi):
+    """T(phi) of eq. (5): omega* = T phi_dot in the fixed user frame O*; phi real or complex."""
+    sa, ca = np.sin(phi[0]), np.cos(phi[0])
+    sb, cb = np.sin(phi[1]), np.cos(phi[1])
+    t = np.zeros((3, 3), phi.dtype)
+    t[0, 0], t[0, 2] = 1.0, sb
+    t[1, 1], t[1, 2] = ca, -sa * cb
+    t[2, 1], t[2, 2] = sa, ca * cb
+    return t
+
+
+@kernel
+def platform_rotation(phi, gv):
+    """O_P R = Q R*(phi) Q^T, eq. (8): platform rotation in the base frame."""
+    q = _block(gv, _Q)
+    return mat_mul(mat_mul(q, cardan_matrix(phi)), q.T)
+
+
+@kernel
+def cardan_of(rot):
+    """Cardan angles [rad] of R = Rx Ry Rz, inverse of eq. (9), |phi_y| <= pi/2."""
+    return np.array((np.arctan2(-rot[1, 2], rot[2, 2]),
+                     np.arcsin(min(max(rot[0, 2], -1.0), 1.0)),
+                     np.arctan2(-rot[0, 1], rot[0, 0])))
+
+
+@kernel
+def angle_of(rot):
+    """Angle [rad] of a rotation matrix (geodesic distance from the identity)."""
+    return np.arccos(min(max((rot[0, 0] + rot[1, 1] + rot[2, 2] - 1.0) / 2.0, -1.0), 1.0))
+
+
+@kernel
+def rotation_vector_exp(w):
+    """exp([w]x) by Rodrigues' formula for a rotation vector w [rad]."""
+    th = np.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    k = np.zeros((3, 3))
+    k[0, 1], k[0, 2], k[1, 2] = -w[2], w[1], -w[0]
+    k[1, 0], k[2, 0], k[2, 1] = w[2], -w[1], w[0]
+    if th < 1e-8:
+        s, c = 1.0 - th * th / 6.0, 0.5 - th * th / 24.0
+    else:
+        s, c = np.sin(th) / th, (1.0 - np.cos(th)) / (th * th)
+    return np.eye(3) + s * k + c * mat_mul(k, k)
+
+
+@kernel
+def joint_centres(rot, gv):
+    """U-joint centres p_i = R p_i0 [m] in the base frame, as columns (eq. 3)."""
+    return mat_mul(rot, _block(gv, _P0))
+
+
+@kernel
+def strokes_of(rot, gv):
+    """Actuator strokes a_i = c + e_i . R p_i0 [m], eq. (3); rot real or complex."""
+    p = joint_centres(rot, gv)
+    e = _block(gv, _E)
+    a = np.empty(3, rot.dtype)
+    for i in range(3):
+        a[i] = gv[_C] + e[0, i] * p[0, i] + e[1, i] * p[1, i] + e[2, i] * p[2, i]
+    return a
+
+
+@kernel
+def base_jacobian(rot, gv):
+    """Jacobian d a / d omega, omega in the base frame [m/rad]: rows (p_i x e_i)^T, eq. (7)."""
+    p = joint_centres(rot, gv)
+    e = _block(gv, _E)
+    j = np.empty((3, 3), rot.dtype)
+    for i in range(3):
+        j[i, 0] = p[1, i] * e[2, i] - p[2, i] * e[1, i]
+        j[i, 1] = p[2, i] * e[0, i] - p[0, i] * e[2, i]
+        j[i, 2] = p[0, i] * e[1, i] - p[1, i] * e[0, i]
+    return j
+
+
+@kernel
+def strokes_and_jacobian(phi, gv):
+    """Strokes a [m] (eq. 3) and J_A = J_G T = (d a / d omega) Q T [m/rad] (eqs. 4-7) at phi."""
+    rot = platform_rotation(phi, gv)
+    jac = mat_mul(mat_mul(base_jacobian(rot, gv), _block(gv, _Q)), rates_matrix(phi))
+    return strokes_of(rot, gv), jac
+
+
+@kernel
+def prismatic_of(a, gv):
+    """Prismatic strokes b_i = sqrt(|p_i0|^2 - (a_i - c)^2) [m] (distance of p_i from axis i)."""
+    b = np.empty(3)
+    for i in range(3):
+        x = a[i] - gv[_C]
+        b[i] = np.sqrt(max(gv[_R2 + i] - x * x, 0.0))
+    return b
+
+
+@kernel
+def passive_angles(rot, gv):
+    """Passive joint angles (theta, psi) [rad] of the three legs, 0 at home.
+
+    theta_i: rotation of link 1 about the cylindrical axis e_i (leg plane against home);
+    psi_i: spin of the platform in the U joint of leg i about its axis m_i = R f_i.
+    """
+    e, f = _block(gv, _E), _block(gv, _F0)
+    m = mat_mul(rot, f)
+    gr = mat_mul(rot, _block(gv, _G0))
+    theta, psi = np.empty(3), np.empty(3)
+    for i in range(3):
+        ei, fi, mi, gi = e[:, i], f[:, i], m[:, i], gr[:, i]
+        fm = cross(fi, mi)
+        ef = ei[0] * fi[0] + ei[1] * fi[1] + ei[2] * fi[2]
+        em = ei[0] * mi[0] + ei[1] * mi[1] + ei[2] * mi[2]
+        theta[i] = np.arctan2(ei[0] * fm[0] + ei[1] * fm[1] + ei[2] * fm[2],
+                              fi[0] * mi[0] + fi[1] * mi[1] + fi[2] * mi[2] - ef * em)
+        h = cross(ei, mi)
+        hn = h / np.sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2])
+        x = cross(hn, gi)
+        psi[i] = np.arctan2(mi[0] * x[0] + mi[1] * x[1] + mi[2] * x[2],
+                            hn[0] * gi[0] + hn[1] * gi[1] + hn[2] * gi[2])
+    return theta, psi
+
+
+@kernel
+def stop_margins(phi, gv):
+    """Hard-stop margins (12,) [m, rad], positive when violated.
+
+    Order: a_i - a_hi_i, a_lo_i - a_i, |theta_i| - theta_max, |psi_i| - psi_max (i = 1..3).
+    """
+    rot = platform_rotation(phi, gv)
+    a = strokes_of(rot, gv)
+    theta, psi = passive_angles(rot, gv)
+    out = np.empty(12)
+    for i in range(3):
+        out[i] = a[i] - gv[_HI + i]
+        out[3 + i] = gv[_LO + i] - a[i]
+        out[6 + i] = abs(theta[i]) - gv[_TH]
+        out[9 + i] = abs(psi[i]) - gv[_PS]
+    return out
+
+
+@kernel
+def branch_feasible(rot, gv):
+    """Inside the passive-joint stops and in the assembly mode of home (sign of det J)."""
+    theta, psi = passive_angles(rot, gv)
+    for i in range(3):
+        if abs(theta[i]) > gv[_TH] or abs(psi[i]) > gv[_PS]:
+            return False
+    return det3(base_jacobian(rot, gv)) * gv[_SIGN] > 0.0
+
+
+# ---------------------------------------------------------------------------------------
+# kernels: direct position kinematics
+# ---------------------------------------------------------------------------------------
+
+@kernel
+def dpk_candidates(a, gv):
+    """Return the 8 closed-form branches (nominal structure) for strokes a [m]: (rot, real)."""
+    k1, k2, k3 = (gv[_C] - a[0]) / gv[_D], (gv[_C] - a[1]) / gv[_D], (gv[_C] - a[2]) / gv[_D]
+    kk = k1 * k2 - k3
+    bb = (1.0 - k1 * k1) * (1.0 - k2 * k2) + kk * kk - 2.0 * k1 * k2 * kk
+    disc = bb * bb - 4.0 * kk * kk
+    rots = np.zeros((8, 3, 3))
+    real = np.zeros(8, np.bool_)
+    if disc < -1e-12:
+        return rots, real
+    root = np.sqrt(max((bb + np.sqrt(max(disc, 0.0))) / 2.0, 0.0))
+    other = kk / root if root > 0.0 else 0.0        # the second root's square root, signed
+    n = 0
+    for big_is_vy in (True, False):
+        for s1 in (1.0, -1.0):
+            vy, wx = (s1 * root, s1 * other) if big_is_vy else (s1 * other, s1 * root)
+            vz2, wz2 = 1.0 - k1 * k1 - vy * vy, 1.0 - k2 * k2 - wx * wx
+            pc = -(k1 * wx + k2 * vy)
+            for s2 in (1.0, -1.0):
+                if vz2 >= -1e-9 and wz2 >= -1e-9:
+                    if vz2 >= wz2:
+                        vz = s2 * np.sqrt(max(vz2, 0.0))
+                        wz = pc / vz if vz != 0.0 else 0.0
+                    else:
+                        wz = s2 * np.sqrt(max(wz2, 0.0))
+                        vz = pc / wz if wz != 0.0 else 0.0
+                    r = rots[n]
+                    r[0, 1], r[1, 1], r[2, 1] = k1, vy, vz
+                    r[0, 2], r[1, 2], r[2, 2] = wx, k2, wz
+                    r[0, 0], r[1, 0], r[2, 0] = vy * wz - vz * k2, vz * wx - k1 * wz, \
+                        k1 * k2 - vy * wx
+                    real[n] = True
+                n += 1
+    return rots, real
+
+
+@kernel
+def polish(rot, a, gv, iterations):
+    """Newton's method on SO(3) for eq. (3): the rotation near ``rot`` giving strokes a [m]."""
+    r = rot.copy()
+    for _ in range(iterations):
+        jac = base_jacobian(r, gv)
+        res = strokes_of(r, gv) - a
+        lhs = mat_mul(jac.T, jac) + 1e-18 * np.eye(3)
+        r = mat_mul(rotation_vector_exp(-np.linalg.solve(lhs, mat_vec(jac.T, res))), r)
+        u = r[:, 0] / np.sqrt(r[0, 0] ** 2 + r[1, 0] ** 2 + r[2, 0] ** 2)   # Gram-Schmidt
+        v = r[:, 1] - (u[0] * r[0, 1] + u[1] * r[1, 1] + u[2] * r[2, 1]) * u
+        v = v / np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+        r[:, 0], r[:, 1], r[:, 2] = u, v, cross(u, v)
+    return r
+
+
+@kernel
+def dpk_branches(a, gv):
+    """All real DPK solutions for strokes a [m], polished on the actual geometry.
+
+    Returns (phi (8, 3), real (8,), feasible (8,), angle (8,)): user-frame Cardan angles,
+    which rows are distinct real solutions, which are feasible (:func:`branch_feasible`),
+    and each rotation's angle from home.
+    """
+    cand, ok = dpk_candidates(a, gv)
+    iterations = 3 if gv[_NOMINAL] > 0.0 else 12
+    q = _block(gv, _Q)
+    phis = np.zeros((8, 3))
+    real = np.zeros(8, np.bool_)
+    feas = np.zeros(8, np.bool_)
+    ang = np.full(8, np.inf)
+    for n in range(8):
+        if not ok[n]:
+            continue
+        r = polish(cand[n], a, gv, iterations)
+        if np.abs(strokes_of(r, gv) - a).max() >= 1e-9:
+            continue
+        dup = False
+        for j in range(n):
+            if real[j] and np.abs(cand[j] - r).max() < 1e-7:
+                dup = True
+        if dup:
+            continue
+        cand[n] = r
+        real[n] = True
+        phis[n] = cardan_of(mat_mul(mat_mul(q.T, r), q))
+        ang[n] = angle_of(r)
+        feas[n] = branch_feasible(r, gv)
+    return phis, real, feas, ang
+
+
+@kernel
+def dpk_track(a, phi0, gv, max_iter, tol):
+    """Warm-started Newton on eq. (3) in phi: (phi, converged, feasible) for strokes a [m]."""
+    phi = phi0.copy()
+    for _ in range(max_iter):
+        res, ja = strokes_and_jacobian(phi, gv)
+        res = res - a
+        if np.abs(res).max() < tol:
+            feasible = abs(phi[1]) < np.pi / 2 and branch_feasible(platform_rotation(phi, gv), gv)
+            return phi, True, feasible
+        det = det3(ja)
+        if not np.isfinite(det) or abs(det) < 1e-12:
+            return phi, False, False
+        phi = phi - np.linalg.solve(ja, res)
+        if not np.all(np.isfinite(phi)):
+            return phi, False, False
+    return phi, False, False
+
+
+@kernel
+def _map_strokes(rots, gv):
+    out = np.empty((rots.shape[0], 3))
+    for n in range(rots.shape[0]):
+        out[n] = strokes_of(rots[n], gv)
+    return out
+
+
+@kernel
+def _map_candidates(a, gv):
+    rots = np.empty((a.shape[0], 8, 3, 3))
+    real = np.empty((a.shape[0], 8), np.bool_)
+    for n in range(a.shape[0]):
+        rots[n], real[n] = dpk_candidates(a[n], gv)
+    return rots, real
+
+
+@kernel
+def _map_polish(rots, a, gv, iterations):
+    out = np.empty_like(rots)
+    for n in range(rots.shape[0]):
+        out[n] = polish(rots[n], a[n], gv, iterations)
+    return out
+
+
+# ---------------------------------------------------------------------------------------
+# public functions: rotations
 # ---------------------------------------------------------------------------------------
 
 def cardan_rotation(phi) -> np.ndarray:
     """Rotation matrix Rx(phi_x) Ry(phi_y) Rz(phi_z), eqs. (2) and (9) (phi [rad])."""
-    sa, sb, sg = np.sin(phi[0]), np.sin(phi[1]), np.sin(phi[2])
-    ca, cb, cg = np.cos(phi[0]), np.cos(phi[1]), np.cos(phi[2])
-    return np.array([
-        [cb * cg, -cb * sg, sb],
-        [sa * sb * cg + ca * sg, -sa * sb * sg + ca * cg, -sa * cb],
-        [-ca * sb * cg + sa * sg, ca * sb * sg + sa * cg, ca * cb]])
+    phi = np.asarray(phi)
+    return cardan_matrix(phi if np.iscomplexobj(phi) else phi.astype(float))
 
 
 def cardan_angles(rot) -> np.ndarray:
@@ -90,17 +473,14 @@ def cardan_angles(rot) -> np.ndarray:
 
     Accepts one matrix (3, 3) or a stack (..., 3, 3).
     """
-    r = np.asarray(rot)
-    phi_y = np.arcsin(np.clip(r[..., 0, 2], -1.0, 1.0))
-    phi_x = np.arctan2(-r[..., 1, 2], r[..., 2, 2])
-    phi_z = np.arctan2(-r[..., 0, 1], r[..., 0, 0])
-    return np.stack([phi_x, phi_y, phi_z], axis=-1)
+    r = np.asarray(rot, dtype=float)
+    flat = r.reshape(-1, 3, 3)
+    return np.array([cardan_of(m) for m in flat]).reshape(r.shape[:-2] + (3,))
 
 
 def base_rotation(phi, geom: Geometry | None = None) -> np.ndarray:
     """Platform rotation O_P R in the base frame from the user-frame angles, eq. (8)."""
-    q = _geom(geom).user_frame
-    return q @ cardan_rotation(phi) @ q.T
+    return platform_rotation(np.asarray(phi, dtype=float), _gv(geom))
 
 
 def user_rotation(rot, geom: Geometry | None = None) -> np.ndarray:
@@ -110,45 +490,26 @@ def user_rotation(rot, geom: Geometry | None = None) -> np.ndarray:
 
 
 def rotation_angle(rot) -> np.ndarray:
-    """Angle [rad] of a rotation matrix (geodesic distance from the identity)."""
+    """Angle [rad] of a rotation matrix (geodesic distance from the identity); (..., 3, 3)."""
     r = np.asarray(rot)
     cos = (np.trace(r, axis1=-2, axis2=-1) - 1.0) / 2.0
     return np.arccos(np.clip(cos, -1.0, 1.0))
 
 
-def rotation_exp(delta) -> np.ndarray:
-    """exp([delta]x) by Rodrigues' formula for a stack of rotation vectors (..., 3) [rad]."""
-    delta = np.asarray(delta, dtype=float)
-    theta = np.linalg.norm(delta, axis=-1)[..., None, None]
-    k = np.zeros(delta.shape[:-1] + (3, 3))
-    k[..., 0, 1], k[..., 0, 2], k[..., 1, 2] = -delta[..., 2], delta[..., 1], -delta[..., 0]
-    k[..., 1, 0], k[..., 2, 0], k[..., 2, 1] = delta[..., 2], -delta[..., 1], delta[..., 0]
-    small = theta < 1e-8
-    safe = np.where(small, 1.0, theta)
-    s = np.where(small, 1.0 - theta**2 / 6.0, np.sin(safe) / safe)
-    c = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
-    return _EYE + s * k + c * (k @ k)
-
-
 # ---------------------------------------------------------------------------------------
-# position kinematics
+# public functions: position and differential kinematics
 # ---------------------------------------------------------------------------------------
-
-def platform_axes(rot) -> np.ndarray:
-    """Rows m_i = O_P R f_i: the platform axis held by the U joint of leg i (unit vectors)."""
-    return np.swapaxes(np.asarray(rot)[..., :, _F], -1, -2)
-
 
 def universal_joint_centres(rot, geom: Geometry | None = None) -> np.ndarray:
-    """Rows p_i = O_P R p_i0 [m]: the U-joint centres in the base frame (FACTS.md)."""
-    return -_geom(geom).d * platform_axes(rot)
+    """Rows p_i = O_P R p_i0 [m]: the U-joint centres in the base frame."""
+    return joint_centres(np.asarray(rot, dtype=float), _gv(geom)).T
 
 
 def strokes_from_rotation(rot, geom: Geometry | None = None) -> np.ndarray:
-    """Actuator strokes a_i = c - d r_ij [m], eq. (3) as reconciled; accepts (..., 3, 3)."""
-    g = _geom(geom)
-    r = np.asarray(rot)
-    return g.c - g.d * r[..., _ROWS, _F]
+    """Actuator strokes a_i = c + e_i . R p_i0 [m], eq. (3); accepts (..., 3, 3)."""
+    r = np.asarray(rot, dtype=float)
+    return _map_strokes(np.ascontiguousarray(r.reshape(-1, 3, 3)),
+                        _gv(geom)).reshape(r.shape[:-2] + (3,))
 
 
 def ipk(phi, geom: Geometry | None = None) -> np.ndarray:
@@ -156,64 +517,41 @@ def ipk(phi, geom: Geometry | None = None) -> np.ndarray:
 
     The one solution of eq. (3) for the rotation of eq. (8).
     """
-    return strokes_from_rotation(base_rotation(phi, geom), geom)
+    gv = _gv(geom)
+    return strokes_of(platform_rotation(np.asarray(phi, dtype=float), gv), gv)
 
 
 def prismatic_strokes(a, geom: Geometry | None = None) -> np.ndarray:
-    """Prismatic strokes b_i = sqrt(d^2 - (a_i - c)^2) [m] (distance of p_i from axis i)."""
-    g = _geom(geom)
-    x = np.asarray(a, dtype=float) - g.c
-    with np.errstate(over='ignore', invalid='ignore'):
-        return np.sqrt(np.maximum(g.d**2 - x**2, 0.0))
+    """Prismatic strokes b_i = sqrt(|p_i0|^2 - (a_i - c)^2) [m] (distance of p_i from axis i)."""
+    return prismatic_of(np.asarray(a, dtype=float), _gv(geom))
 
 
-def joint_angles(rot):
-    """Passive joint angles [rad] of the three legs: (theta, psi), each (3,), 0 at home.
+def joint_angles(rot, geom: Geometry | None = None):
+    """Passive joint angles [rad] of the three legs: (theta, psi), each (3,), 0 at home."""
+    return passive_angles(np.asarray(rot, dtype=float), _gv(geom))
 
-    ``theta_i``: rotation of link 1 about the cylindrical axis e_i (leg plane vs. home).
-    ``psi_i``: spin of the platform in the U joint of leg i, about its axis m_i.
-    """
-    r = np.asarray(rot)
-    m = platform_axes(r)                                   # (3, 3) rows m_i
-    f = _EYE[_F]                                           # home values of m_i
-    gref = np.swapaxes(r[..., :, _G], -1, -2)              # rows R g_i
-    e = _EYE
-    theta = np.arctan2(np.einsum('ij,ij->i', e, np.cross(f, m)), np.einsum('ij,ij->i', f, m))
-    h = np.cross(e, m)                                     # -h_i, unnormalised
-    hn = h / np.linalg.norm(h, axis=-1, keepdims=True)
-    psi = np.arctan2(np.einsum('ij,ij->i', m, np.cross(hn, gref)),
-                     np.einsum('ij,ij->i', hn, gref))
-    return theta, psi
-
-
-# ---------------------------------------------------------------------------------------
-# differential kinematics
-# ---------------------------------------------------------------------------------------
 
 def rate_matrix(phi) -> np.ndarray:
     """T(phi) of eq. (5): omega* = T phi_dot, angular velocity in the fixed user frame O*."""
-    sa, ca = np.sin(phi[0]), np.cos(phi[0])
-    sb, cb = np.sin(phi[1]), np.cos(phi[1])
-    zero, one = 0.0 * sa, 1.0 + 0.0 * sa
-    return np.array([[one, zero, sb],
-                     [zero, ca, -sa * cb],
-                     [zero, sa, ca * cb]])
+    phi = np.asarray(phi)
+    return rates_matrix(phi if np.iscomplexobj(phi) else phi.astype(float))
 
 
 def base_geometric_jacobian(rot, geom: Geometry | None = None) -> np.ndarray:
     """Jacobian d a / d omega, omega in the base frame [m/rad]: rows (p_i x e_i)^T, eq. (7)."""
-    return np.cross(universal_joint_centres(rot, geom), _EYE)
+    return base_jacobian(np.asarray(rot, dtype=float), _gv(geom))
 
 
 def geometric_jacobian(phi, geom: Geometry | None = None) -> np.ndarray:
     """Geometric Jacobian J_G = d a / d omega*, omega* in the user frame [m/rad], eqs. (6)-(7)."""
-    g = _geom(geom)
-    return base_geometric_jacobian(base_rotation(phi, g), g) @ g.user_frame
+    gv = _gv(geom)
+    rot = platform_rotation(np.asarray(phi, dtype=float), gv)
+    return mat_mul(base_jacobian(rot, gv), _geom(geom).user_frame)
 
 
 def analytic_jacobian(phi, geom: Geometry | None = None) -> np.ndarray:
     """Analytic Jacobian J_A = d a / d phi [m/rad], eq. (4) in the user frame: J_A = J_G T."""
-    return geometric_jacobian(phi, geom) @ rate_matrix(phi)
+    return strokes_and_jacobian(np.asarray(phi, dtype=float), _gv(geom))[1]
 
 
 def singularity_measure(phi, geom: Geometry | None = None) -> float:
@@ -226,7 +564,7 @@ def singularity_measure(phi, geom: Geometry | None = None) -> float:
 
 def home_assembly_sign(geom: Geometry | None = None) -> float:
     """Sign of det(d a / d omega) at home: the assembly mode of the real robot."""
-    return float(np.sign(np.linalg.det(base_geometric_jacobian(_EYE, geom))))
+    return float(_gv(geom)[_SIGN])
 
 
 # ---------------------------------------------------------------------------------------
@@ -262,8 +600,9 @@ def check_strokes(a, geom: Geometry | None = None) -> np.ndarray:
 def rotation_violations(rot, geom: Geometry | None = None) -> list[str]:
     """Joint-mobility and assembly-mode limits (robot.yaml) that a rotation O_P R violates."""
     g = _geom(geom)
+    rot = np.asarray(rot, dtype=float)
     out = []
-    theta, psi = joint_angles(rot)
+    theta, psi = joint_angles(rot, g)
     for i in range(3):
         if abs(theta[i]) > g.theta_max:
             out.append(f'link-1 rotation theta{i + 1} = {math.degrees(theta[i]):.1f} deg '
@@ -271,7 +610,7 @@ def rotation_violations(rot, geom: Geometry | None = None) -> list[str]:
         if abs(psi[i]) > g.psi_max:
             out.append(f'U-joint spin psi{i + 1} = {math.degrees(psi[i]):.1f} deg '
                        f'beyond +-{math.degrees(g.psi_max):.1f} deg')
-    det = np.linalg.det(base_geometric_jacobian(rot, g))
+    det = det3(base_geometric_jacobian(rot, g))
     if det * home_assembly_sign(g) <= 0.0:
         out.append(f'other assembly mode (det J = {det:.3e} m^3, sign differs from home)')
     return out
@@ -303,82 +642,28 @@ def dpk_branch_rotations(a, geom: Geometry | None = None):
 
     Returns ``(rot, real)``: ``rot`` (..., 8, 3, 3) and a mask (..., 8) of real candidates.
     """
-    g = _geom(geom)
-    k = (g.c - np.asarray(a, dtype=float)) / g.d
-    k1, k2, k3 = k[..., 0], k[..., 1], k[..., 2]
-    kk = k1 * k2 - k3
-    bb = (1.0 - k1**2) * (1.0 - k2**2) + kk**2 - 2.0 * k1 * k2 * kk
-    disc = bb**2 - 4.0 * kk**2
-    sd = np.sqrt(np.maximum(disc, 0.0))
-    x_big = (bb + sd) / 2.0
-    root = np.sqrt(np.maximum(x_big, 0.0))
-    root_safe = np.where(root > 0.0, root, 1.0)
-    other = np.where(root > 0.0, kk / root_safe, 0.0)    # the second root's square root, signed
-    rots, real = [], []
-    rho_v2, rho_w2 = 1.0 - k1**2, 1.0 - k2**2
-    for big_is_vy in (True, False):
-        for s1 in (1.0, -1.0):
-            if big_is_vy:
-                vy, wx = s1 * root, s1 * other
-            else:
-                wx, vy = s1 * root, s1 * other
-            vz2, wz2 = rho_v2 - vy**2, rho_w2 - wx**2
-            p_const = -(k1 * wx + k2 * vy)
-            use_v = vz2 >= wz2
-            big2 = np.where(use_v, vz2, wz2)
-            for s2 in (1.0, -1.0):
-                big = s2 * np.sqrt(np.maximum(big2, 0.0))
-                small = np.where(big != 0.0, p_const / np.where(big != 0.0, big, 1.0), 0.0)
-                vz = np.where(use_v, big, small)
-                wz = np.where(use_v, small, big)
-                v = np.stack([k1, vy, vz], axis=-1)
-                w = np.stack([wx, k2, wz], axis=-1)
-                u = np.cross(v, w)
-                rots.append(np.stack([u, v, w], axis=-1))
-                real.append((disc >= -1e-12) & (vz2 >= -1e-9) & (wz2 >= -1e-9))
-    return np.stack(rots, axis=-3), np.stack(real, axis=-1)
+    a = np.asarray(a, dtype=float)
+    rots, real = _map_candidates(np.ascontiguousarray(a.reshape(-1, 3)), _gv(geom))
+    return rots.reshape(a.shape[:-1] + (8, 3, 3)), real.reshape(a.shape[:-1] + (8,))
 
 
-def polish_rotations(rot, a, geom: Geometry | None = None, iterations: int = 4) -> np.ndarray:
+def polish_rotations(rot, a, geom: Geometry | None = None, iterations: int = 3) -> np.ndarray:
     """Newton's method on SO(3) for eq. (3): rotations (..., 3, 3) that give strokes a [m].
 
     ``a`` must broadcast against ``rot.shape[:-1]`` (e.g. (N, 1, 3) for rotations (N, 8, 3, 3)).
     """
-    g = _geom(geom)
-    a = np.asarray(a, dtype=float)
-    rot = np.array(rot, dtype=float)
-    for _ in range(iterations):
-        # re-orthonormalise (SVD) so that rounding of the closed form does not accumulate
-        uu, _, vt = np.linalg.svd(rot)
-        rot = uu @ vt
-        res = strokes_from_rotation(rot, g) - a
-        jac = base_geometric_jacobian(rot, g)              # d a / d omega (base)
-        jt = np.swapaxes(jac, -1, -2)
-        lhs = jt @ jac + 1e-18 * _EYE
-        delta = -np.linalg.solve(lhs, (jt @ res[..., None]))[..., 0]
-        rot = rotation_exp(delta) @ rot
-    return rot
+    rot = np.asarray(rot, dtype=float)
+    a = np.broadcast_to(np.asarray(a, dtype=float), rot.shape[:-1])
+    out = _map_polish(np.ascontiguousarray(rot.reshape(-1, 3, 3)),
+                      np.ascontiguousarray(a.reshape(-1, 3)), _gv(geom), int(iterations))
+    return out.reshape(rot.shape)
 
 
-def _unique_rotations(rots: np.ndarray, tol: float = 1e-7) -> list[np.ndarray]:
-    out: list[np.ndarray] = []
-    for r in rots:
-        if all(np.abs(r - o).max() > tol for o in out):
-            out.append(r)
-    return out
-
-
-def dpk_rotations(a, geom: Geometry | None = None) -> list[np.ndarray]:
-    """Every real solution O_P R of the direct kinematics for strokes a [m] (at most 8)."""
-    g = _geom(geom)
-    a = as_vector3(a, 'strokes a')
-    cand, real = dpk_branch_rotations(a, g)
-    cand = cand[real]
-    if cand.shape[0] == 0:
-        return []
-    pol = polish_rotations(cand, a, g)
-    res = np.abs(strokes_from_rotation(pol, g) - a).max(axis=-1)
-    return _unique_rotations(pol[res < 1e-9])
+def _branches(a, geom):
+    """Real DPK solutions (phi (k, 3), feasible (k,)): feasible first, then nearest home."""
+    phis, real, feasible, angle = dpk_branches(as_vector3(a, 'strokes a'), _gv(geom))
+    order = np.lexsort((angle[real], ~feasible[real]))
+    return phis[real][order], feasible[real][order]
 
 
 def dpk_all(a, geom: Geometry | None = None) -> np.ndarray:
@@ -387,19 +672,12 @@ def dpk_all(a, geom: Geometry | None = None) -> np.ndarray:
     Raises ValueError when ``a`` is not 3 finite numbers.  Strokes outside the limits still
     get their (infeasible) solutions; :func:`dpk` is the checked entry point.
     """
-    g = _geom(geom)
-    fast = _compiled_limits(g)
-    if fast is not None:
-        from . import _fastdyn
-        phis, real, feasible, angle = _fastdyn.dpk_all(as_vector3(a, 'strokes a'), fast, 3)
-        order = np.lexsort((angle[real], ~feasible[real]))
-        return phis[real][order]
-    rots = dpk_rotations(a, g)
-    if not rots:
-        return np.zeros((0, 3))
-    key = [(bool(rotation_violations(r, g)), float(rotation_angle(r))) for r in rots]
-    order = sorted(range(len(rots)), key=lambda i: key[i])
-    return np.array([cardan_angles(user_rotation(rots[i], g)) for i in order])
+    return _branches(a, geom)[0]
+
+
+def dpk_rotations(a, geom: Geometry | None = None) -> list[np.ndarray]:
+    """Every real solution O_P R of the direct kinematics for strokes a [m] (at most 8)."""
+    return [base_rotation(phi, geom) for phi in dpk_all(a, geom)]
 
 
 def dpk_solutions(a, geom: Geometry | None = None) -> list[tuple[np.ndarray, list[str]]]:
@@ -409,41 +687,6 @@ def dpk_solutions(a, geom: Geometry | None = None) -> list[tuple[np.ndarray, lis
     strokes_bad = stroke_violations(a, g)
     return [(phi, strokes_bad + rotation_violations(base_rotation(phi, g), g))
             for phi in dpk_all(a, g)]
-
-
-def dpk_newton(a, phi0, geom: Geometry | None = None, max_iter: int = 8):
-    """Warm-started Newton on eq. (3) in phi: returns (phi, converged). a [m], phi0 [rad]."""
-    g = _geom(geom)
-    phi = np.array(phi0, dtype=float)
-    for _ in range(max_iter):
-        res = ipk(phi, g) - a
-        if np.abs(res).max() < STROKE_TOL:
-            return phi, True
-        jac = analytic_jacobian(phi, g)
-        try:
-            phi = phi - np.linalg.solve(jac, res)
-        except np.linalg.LinAlgError:
-            return phi, False
-        if not np.all(np.isfinite(phi)):
-            return phi, False
-    return phi, bool(np.abs(ipk(phi, g) - a).max() < STROKE_TOL)
-
-
-_LIMITS_CACHE: dict = {}
-
-
-def _compiled_limits(geom: Geometry):
-    """Packed limits for the compiled tracking path, or None without numba."""
-    key = id(geom)
-    if key not in _LIMITS_CACHE:
-        try:
-            from . import _fastdyn
-        except ImportError:                                    # pragma: no cover
-            _LIMITS_CACHE[key] = (geom, None)
-        else:
-            _LIMITS_CACHE[key] = (geom, _fastdyn.pack_limits(geom) if _fastdyn.AVAILABLE
-                                  else None)
-    return _LIMITS_CACHE[key][1]
 
 
 def dpk(a, hint=None, geom: Geometry | None = None, max_step: float = 0.2) -> np.ndarray:
@@ -456,9 +699,10 @@ def dpk(a, hint=None, geom: Geometry | None = None, max_step: float = 0.2) -> np
     when the strokes are out of range or no feasible branch exists.
     """
     g = _geom(geom)
+    gv = geometry_vector(g)
     arr = np.asarray(a, dtype=float) if not isinstance(a, str) else None
-    if arr is not None and arr.shape == (3,) and g.a_lo <= arr[0] <= g.a_hi \
-            and g.a_lo <= arr[1] <= g.a_hi and g.a_lo <= arr[2] <= g.a_hi:
+    if arr is not None and arr.shape == (3,) and np.all(arr >= gv[_LO:_LO + 3]) \
+            and np.all(arr <= gv[_HI:_HI + 3]):
         a = arr               # within both stroke and prismatic limits (NaN fails the test)
     else:
         a = check_strokes(a, g)                   # raises with the limit named
@@ -466,30 +710,20 @@ def dpk(a, hint=None, geom: Geometry | None = None, max_step: float = 0.2) -> np
         hint = np.asarray(hint, dtype=float)
         if hint.shape != (3,) or not np.all(np.isfinite(hint)):
             hint = as_vector3(hint, 'hint')
-        fast = _compiled_limits(g)
-        if fast is not None:
-            from . import _fastdyn
-            phi, ok, feasible = _fastdyn.dpk_track(a, hint, fast, 8, STROKE_TOL)
-            ok = ok and feasible
-        else:
-            phi, ok = dpk_newton(a, hint, g)
-            ok = ok and not rotation_violations(base_rotation(phi, g), g)
-        if ok and np.abs(phi - hint).max() <= max_step:
+        phi, ok, feasible = dpk_track(a, hint, gv, 8, STROKE_TOL)
+        if ok and feasible and np.abs(phi - hint).max() <= max_step:
             return phi
-    fast = _compiled_limits(g)
-    if fast is not None:
-        from . import _fastdyn
-        phis, real, ok, _ = _fastdyn.dpk_all(a, fast, 3)
-        feasible = list(phis[real & ok])
-    else:
-        feasible = [phi for phi, bad in dpk_solutions(a, g) if not bad]
-    if not feasible:
+    phis, feasible = _branches(a, g)
+    if not feasible.any():
         sols = dpk_solutions(a, g)
         if not sols:
             raise WorkspaceError(f'strokes {np.round(a * 1e3, 3).tolist()} mm have no real '
                                  'direct-kinematics solution')
         raise WorkspaceError(f'no feasible branch for strokes {np.round(a * 1e3, 3).tolist()} '
                              'mm: ' + ' | '.join('; '.join(bad) for _, bad in sols[:2]))
-    r_hint = _EYE if hint is None else base_rotation(hint, g)
-    dist = [float(rotation_angle(base_rotation(p, g) @ r_hint.T)) for p in feasible]
-    return feasible[int(np.argmin(dist))]
+    phis = phis[feasible]
+    if len(phis) == 1:
+        return phis[0]
+    r_hint = np.eye(3) if hint is None else base_rotation(hint, g)
+    dist = [float(angle_of(base_rotation(p, g) @ r_hint.T)) for p in phis]
+    return phis[int(np.argmin(dist))]

@@ -1,33 +1,43 @@
-"""Compile (and cache) the numba kernels once, so that no node pays for it in its loop.
+"""Compile (and cache) the core's numba kernels once, so that no node pays for it in its loop.
 
 ``make setup`` runs ``python -m spm_control.warmup``; the nodes also call :func:`warm_up` at
-start-up (a cache hit then costs milliseconds).
+start-up (a cache hit then costs milliseconds).  The simulator warms its own kernels
+(``python -m spm_sim.plant``).
 """
 from __future__ import annotations
 
 import numpy as np
 
+from ._jit import ENABLED
+
 
 def warm_up() -> bool:
-    """Run every compiled kernel once; returns False when numba is not installed."""
-    from . import _fastdyn
+    """Run every core kernel once; returns False when numba is off (plain Python)."""
     from . import kinematics as kin
+    from .config import node_parameters
+    from .controllers import RobotState, controller_from_params
     from .dynamics import default_model
-    if not _fastdyn.AVAILABLE:
+    from .trajectory import ReferenceSampler
+    if not ENABLED:
         return False
     model = default_model()
-    a = kin.ipk(np.radians([-5.0, 3.0, 2.0]))
+    phi = np.radians([-5.0, 3.0, 2.0])
+    a = kin.ipk(phi)
     kin.dpk(a, hint=np.zeros(3))
     kin.dpk_all(a)
-    model.statics(np.zeros(3))
-    from spm_sim.plant import SpmPlant
-    plant = SpmPlant()
-    plant.reset(a)
-    plant.step(np.zeros(3), 1e-3)
-    plant.measured()
-    plant.limit_values()
+    kin.joint_angles(kin.base_rotation(phi))
+    model.evaluate(phi, np.zeros(3))
+    model.mass_matrix(phi)
+    model.gravity_forces(phi)
+    params = node_parameters('spm_controller')
+    state = RobotState(a, np.zeros(3), 0.0)
+    ref = ReferenceSampler().hold(np.zeros(3))
+    for name in ('C1', 'C2', 'C3'):
+        ctrl = controller_from_params(params, name)
+        ctrl.reset(state, ref)
+        ctrl.update(state, ref, 1e-3)
     return True
 
 
 if __name__ == '__main__':
-    print('numba kernels compiled' if warm_up() else 'numba not installed: numpy paths')
+    print('numba kernels compiled' if warm_up() else 'numba off: plain Python kernels')

@@ -19,10 +19,25 @@ import math
 
 import numpy as np
 
-from spm_control import _fastdyn
 from spm_control import kinematics as kin
+from spm_control._jit import kernel
 from spm_control.config import RobotModel, default_robot
-from spm_control.dynamics import RigidBodyModel
+from spm_control.dynamics import RigidBodyModel, mass_matrix_of, rk4_step
+from spm_control.kinematics import stop_margins, strokes_and_jacobian
+
+
+@kernel
+def substeps(phi, v, applied, h, n, gv, mv, fric):
+    """Up to n RK4 sub-steps of h [s]; stops after the first that passes a hard stop.
+
+    Returns (phi, v, done, violated): ``done`` sub-steps were taken; when ``violated`` the
+    caller projects the state onto the stops and continues.
+    """
+    for k in range(n):
+        phi, v = rk4_step(phi, v, applied, h, gv, mv, fric)
+        if stop_margins(phi, gv).max() > 0.0:
+            return phi, v, k + 1, True
+    return phi, v, n, False
 
 
 class SpmPlant:
@@ -40,14 +55,13 @@ class SpmPlant:
     encoder_noise: standard deviation of white noise on the measured strokes [m].
     seed: seed of the encoder-noise generator (deterministic runs).
     max_substep: longest RK4 step [s].
-    compiled: use the numba-compiled dynamics when available (same equations).
     """
 
     def __init__(self, robot: RobotModel | None = None, *, damping: float | None = None,
                  friction: float | None = None, force_limit: float | None = None,
                  mass_scale: float = 1.0, stroke_offsets=(0.0, 0.0, 0.0),
                  encoder_resolution: float = 0.0, encoder_noise: float = 0.0, seed: int = 0,
-                 max_substep: float = 1e-3, compiled: bool = True):
+                 max_substep: float = 1e-3):
         robot = default_robot() if robot is None else robot
         if mass_scale != 1.0:
             robot = RobotModel(robot.geometry, robot.masses.scaled(mass_scale), robot.motors,
@@ -66,9 +80,7 @@ class SpmPlant:
         self.encoder_noise = _check_nonneg('encoder_noise', encoder_noise)
         self.max_substep = _check_pos('max_substep', max_substep)
         self._fric = np.array([self.damping, self.friction, fr.coulomb_velocity])
-        self._compiled = bool(compiled and _fastdyn.AVAILABLE)
-        self._prm = _fastdyn.pack_params(self.model)
-        self._lim = _fastdyn.pack_limits(self.geometry)
+        self._gv, self._mv = self.model.gv, self.model.mv
         self._rng = np.random.default_rng(seed)
         self._seed = seed
         self.phi = np.zeros(3)
@@ -83,18 +95,17 @@ class SpmPlant:
     @property
     def a(self) -> np.ndarray:
         """True actuator strokes [m]."""
-        return kin.ipk(self.phi, self.geometry)
+        return self.strokes_and_rates()[0]
 
     @property
     def a_dot(self) -> np.ndarray:
         """True actuator velocities [m/s]."""
-        return kin.analytic_jacobian(self.phi, self.geometry) @ self.phi_dot
+        return self.strokes_and_rates()[1]
 
     def strokes_and_rates(self):
-        """Return the true (a, a_dot) [m, m/s] in one evaluation."""
-        if self._compiled:
-            return _fastdyn.strokes_and_rates(self.phi, self.phi_dot, self._lim)
-        return self.a, self.a_dot
+        """Return the true (a, a_dot = J_A phi_dot) [m, m/s] in one evaluation."""
+        a, ja = strokes_and_jacobian(self.phi, self._gv)
+        return a, ja @ self.phi_dot
 
     def measured(self):
         """Return (a, a_dot) as the encoders report them: offsets, quantisation, noise.
@@ -167,16 +178,12 @@ class SpmPlant:
         h = dt / n
         phi, v = self.phi, self.phi_dot
         left = n
-        while left:
-            if self._compiled:       # fast path: all sub-steps compiled, Python only at a stop
-                phi, v, done, hit = _fastdyn.substeps(phi, v, applied, h, left, self._prm,
-                                                      self._fric, self._lim)
-                left -= done
-                if hit or self._resting:
-                    phi, v = self._end_stops(phi, v)
-            else:
-                phi, v = self._end_stops(*self._rk4_numpy(phi, v, applied, h))
-                left -= 1
+        while left:              # all sub-steps compiled, Python only at a stop
+            phi, v, done, hit = substeps(phi, v, applied, h, left, self._gv, self._mv,
+                                         self._fric)
+            left -= done
+            if hit or self._resting:
+                phi, v = self._end_stops(phi, v)
         if not math.isfinite(phi[0] + phi[1] + phi[2] + v[0] + v[1] + v[2]):
             raise FloatingPointError(f'integration diverged at t = {self.time:.4f} s')
         self.phi, self.phi_dot = phi, v
@@ -184,37 +191,13 @@ class SpmPlant:
         self.time += dt
         self._draw_noise()
 
-    def _acceleration(self, phi, v, thrust):
-        ja = kin.analytic_jacobian(phi, self.geometry)
-        adot = ja @ v
-        net = thrust - self._fric[0] * adot - self._fric[1] * np.tanh(adot / self._fric[2])
-        return self.model.forward_dynamics(phi, v, net)
-
-    def _rk4_numpy(self, phi, v, thrust, h):
-        k1v = self._acceleration(phi, v, thrust)
-        k2v = self._acceleration(phi + 0.5 * h * v, v + 0.5 * h * k1v, thrust)
-        k3v = self._acceleration(phi + 0.5 * h * (v + 0.5 * h * k1v), v + 0.5 * h * k2v, thrust)
-        k4v = self._acceleration(phi + h * (v + 0.5 * h * k2v), v + h * k3v, thrust)
-        k2p, k3p, k4p = v + 0.5 * h * k1v, v + 0.5 * h * k2v, v + h * k3v
-        return (phi + h / 6.0 * (v + 2 * k2p + 2 * k3p + k4p),
-                v + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v))
-
     def limit_values(self, phi=None) -> np.ndarray:
-        """Hard-stop margins (12,) [m, rad], positive when violated (see _fastdyn.limit_values)."""
+        """Hard-stop margins (12,) [m, rad], positive when violated (kinematics.stop_margins)."""
         phi = self.phi if phi is None else np.asarray(phi, dtype=float)
-        if self._compiled:
-            return _fastdyn.limit_values(phi, self._lim)
-        g = self.geometry
-        rot = kin.base_rotation(phi, g)
-        a = kin.strokes_from_rotation(rot, g)
-        theta, psi = kin.joint_angles(rot)
-        return np.concatenate([a - g.a_hi, g.a_lo - a, np.abs(theta) - g.theta_max,
-                               np.abs(psi) - g.psi_max])
+        return stop_margins(phi, self._gv)
 
     def _mass_matrix(self, phi):
-        if self._compiled:
-            return _fastdyn.evaluate(phi, np.zeros(3), self._prm)[0]
-        return self.model.mass_matrix(phi)
+        return mass_matrix_of(phi, self._gv, self._mv)
 
     def _limit_jacobian(self, phi, rows, h=1e-7):
         cols = [(self.limit_values(phi + h * e)[rows] - self.limit_values(phi - h * e)[rows])
@@ -272,3 +255,18 @@ def _check_pos(name, value):
     if not (math.isfinite(value) and value > 0.0):
         raise ValueError(f'{name} must be a positive finite number, got {value!r}')
     return value
+
+
+def warm_up() -> bool:
+    """Compile (and cache) the simulator's kernels: one step of the default plant."""
+    plant = SpmPlant()
+    plant.reset()
+    plant.step(np.zeros(3), 1e-3)
+    plant.measured()
+    plant.limit_values()
+    return True
+
+
+if __name__ == '__main__':
+    warm_up()
+    print('plant kernels compiled')

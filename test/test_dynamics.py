@@ -1,10 +1,9 @@
-"""Dynamics core: eq. (13), consistency of M, c, G and V, the compiled mirror."""
+"""Dynamics core: eq. (13), consistency of M, c, G and V against independent oracles."""
 import dataclasses
 
 import numpy as np
 import pytest
 
-from spm_control import _fastdyn
 from spm_control import dynamics as dyn
 from spm_control import kinematics as kin
 from spm_control.config import default_robot
@@ -83,13 +82,3 @@ def test_mass_scale_changes_gravity_proportionally():
     phi = np.radians([-15, -15, -15])
     np.testing.assert_allclose(heavy.gravity_forces(phi), 1.2 * dyn.gravity_forces(phi),
                                rtol=1e-12)
-
-
-@pytest.mark.skipif(not _fastdyn.AVAILABLE, reason='numba not installed')
-def test_compiled_dynamics_equal_reference():
-    prm = _fastdyn.pack_params(MODEL)
-    rng = np.random.default_rng(18)
-    for phi in workspace_sample(20, seed=19, box=0.7):
-        v = rng.normal(size=3)
-        for fast, ref in zip(_fastdyn.evaluate(phi, v, prm), MODEL.evaluate(phi, v)):
-            np.testing.assert_allclose(fast, ref, atol=1e-11)

@@ -187,17 +187,3 @@ def test_workspace_check_names_violated_limit():
     assert any(b.startswith('prismatic stroke b2') for b in bad), bad
     bad = kin.workspace_violations(np.radians([-50, -50, -50]))
     assert any('assembly mode' in b for b in bad), bad
-
-
-def test_compiled_and_numpy_dpk_all_agree():
-    """dpk_all runs compiled when numba is there; the numpy closed form must give the same."""
-    from spm_control import _fastdyn
-    if not _fastdyn.AVAILABLE:
-        pytest.skip('numba not installed')
-    for phi in workspace_sample(60, seed=21, box=35 * DEG):
-        a = kin.ipk(phi)
-        rots = kin.dpk_rotations(a)
-        key = [(bool(kin.rotation_violations(r)), float(kin.rotation_angle(r))) for r in rots]
-        ref = np.array([kin.cardan_angles(kin.user_rotation(rots[i]))
-                        for i in sorted(range(len(rots)), key=lambda i: key[i])])
-        np.testing.assert_allclose(kin.dpk_all(a), ref, atol=1e-9, err_msg=f'phi={phi}')

@@ -129,12 +129,3 @@ def test_reset_refuses_out_of_workspace_strokes():
     plant = SpmPlant()
     with pytest.raises(kin.WorkspaceError, match='stroke a1'):
         plant.reset([0.2, 0.49, 0.49])
-
-
-def test_numpy_fallback_matches_compiled_path():
-    a, b = SpmPlant(compiled=False), SpmPlant()
-    for p in (a, b):
-        p.reset(kin.ipk(np.radians([4, -2, 6])), [0.05, 0.0, -0.05])
-        for _ in range(50):
-            p.step([20.0, -40.0, 10.0], 1e-3)
-    np.testing.assert_allclose(a.a, b.a, atol=1e-12)
