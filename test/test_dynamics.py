@@ -8,7 +8,7 @@ from spm_control import dynamics as dyn
 from spm_control import kinematics as kin
 from spm_control.config import default_robot
 
-from test_kinematics import workspace_sample
+from test_kinematics import perturbed_geometry, workspace_sample
 
 MODEL = dyn.default_model()
 
@@ -82,3 +82,20 @@ def test_mass_scale_changes_gravity_proportionally():
     phi = np.radians([-15, -15, -15])
     np.testing.assert_allclose(heavy.gravity_forces(phi), 1.2 * dyn.gravity_forces(phi),
                                rtol=1e-12)
+
+
+def test_perturbed_geometry_gravity_virtual_work_and_christoffel():
+    """A robot with tilted axes and moved U joints: G = dV/dphi, J_A^T f_g = G, c = Gamma v v."""
+    robot = default_robot()
+    model = dyn.RigidBodyModel(dataclasses.replace(robot, geometry=perturbed_geometry(seed=3)))
+    rng = np.random.default_rng(26)
+    h = 1e-6
+    for phi in workspace_sample(5, seed=27):
+        grad = np.array([(model.potential_energy(phi + h * e)
+                          - model.potential_energy(phi - h * e)) / (2 * h) for e in np.eye(3)])
+        np.testing.assert_allclose(model.gravity_torques(phi), grad, atol=1e-7)
+        ja = kin.analytic_jacobian(phi, model.robot.geometry)
+        np.testing.assert_allclose(ja.T @ model.gravity_forces(phi), grad, atol=1e-7)
+        v = rng.normal(size=3)
+        np.testing.assert_allclose(model.evaluate(phi, v)[1], model.velocity_terms(phi, v),
+                                   atol=1e-10)

@@ -81,28 +81,32 @@ def test_exactly_one_feasible_branch_and_it_is_the_true_one():
         np.testing.assert_allclose(ok[0], phi, atol=1e-9)
 
 
-def _multistart_rotations(a, starts, rng):
+def _quaternion_rotation(q):
+    q0, q1, q2, q3 = q / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (q2**2 + q3**2), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
+        [2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1**2 + q3**2), 2 * (q2 * q3 - q0 * q1)],
+        [2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1**2 + q2**2)]])
+
+
+def _oracle_strokes(rot, g):
+    """Eq. (3) from its definition, a_i = c + e_i . R p_i0, independent of the kernels."""
+    return g.c + np.einsum('ji,ji->i', g.axes, rot @ g.u_joints)
+
+
+def _multistart_rotations(a, starts, rng, g=None):
     """Independent brute force: least squares on eq. (3) in quaternions from random starts."""
-    g = default_geometry()
-    k = (g.c - a) / g.d
+    g = default_geometry() if g is None else g
 
     def residual(q):
-        q0, q1, q2, q3 = q / np.linalg.norm(q)
-        r12 = 2 * (q1 * q2 - q0 * q3)
-        r23 = 2 * (q2 * q3 - q0 * q1)
-        r31 = 2 * (q1 * q3 - q0 * q2)
-        return np.array([r12 - k[0], r23 - k[1], r31 - k[2], np.dot(q, q) - 1.0])
+        return np.append(_oracle_strokes(_quaternion_rotation(q), g) - a, np.dot(q, q) - 1.0)
 
     found = []
     for _ in range(starts):
         sol = least_squares(residual, rng.normal(size=4), xtol=1e-15, ftol=1e-15, gtol=1e-15)
         if np.abs(sol.fun[:3]).max() > 1e-10:
             continue
-        q0, q1, q2, q3 = sol.x / np.linalg.norm(sol.x)
-        rot = np.array([
-            [1 - 2 * (q2**2 + q3**2), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)],
-            [2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1**2 + q3**2), 2 * (q2 * q3 - q0 * q1)],
-            [2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1**2 + q2**2)]])
+        rot = _quaternion_rotation(sol.x)
         if all(np.abs(rot - f).max() > 1e-6 for f in found):
             found.append(rot)
     return found
@@ -187,3 +191,75 @@ def test_workspace_check_names_violated_limit():
     assert any(b.startswith('prismatic stroke b2') for b in bad), bad
     bad = kin.workspace_violations(np.radians([-50, -50, -50]))
     assert any('assembly mode' in b for b in bad), bad
+
+
+def perturbed_geometry(seed=0, angle=0.5 * DEG, offset=2e-3):
+    """The nominal geometry with tilted axes (by ``angle``) and moved U joints (by ``offset``)."""
+    rng = np.random.default_rng(seed)
+    g = default_geometry()
+    axes = np.column_stack([kin.cardan_rotation(rng.normal(0.0, angle, 3)) @ e
+                            for e in np.eye(3)])
+    return g.replace(c=g.c + 1e-3, axes=axes,
+                     u_joints=g.u_joints + rng.uniform(-offset, offset, (3, 3)))
+
+
+def test_nominal_geometry_fields_and_hash():
+    g = default_geometry()
+    np.testing.assert_array_equal(g.axes, np.eye(3))
+    np.testing.assert_array_equal(g.u_joints, -g.d * np.eye(3)[:, [1, 2, 0]])
+    assert g.is_nominal and hash(g) == hash(g.replace()) and g == g.replace()
+    moved = g.replace(d=0.2)
+    np.testing.assert_allclose(moved.u_joints, -0.2 * np.eye(3)[:, [1, 2, 0]])
+    assert moved != g and not perturbed_geometry().is_nominal
+    assert len({g, g.replace(), moved}) == 2
+
+
+@pytest.mark.parametrize('changes, match', [
+    ({'axes': np.ones((3, 3))}, 'axes columns must be unit vectors'),
+    ({'axes': np.eye(2)}, 'axes must be a finite 3 x 3'),
+    ({'u_joints': np.full((3, 3), np.nan)}, 'u_joints must be a finite 3 x 3'),
+    ({'u_joints': np.zeros((3, 3))}, 'home prismatic strokes'),
+])
+def test_bad_geometry_refused(changes, match):
+    with pytest.raises(ValueError, match=match):
+        default_geometry().replace(**changes)
+
+
+def test_perturbed_geometry_ipk_jacobian_and_joint_angles():
+    g = perturbed_geometry()
+    np.testing.assert_allclose(kin.ipk(np.zeros(3), g), _oracle_strokes(np.eye(3), g),
+                               atol=1e-15)
+    theta, psi = kin.joint_angles(np.eye(3), g)
+    np.testing.assert_allclose(np.concatenate([theta, psi]), 0.0, atol=1e-15)
+    for phi in workspace_sample(10, seed=22):
+        np.testing.assert_allclose(kin.ipk(phi, g), _oracle_strokes(kin.base_rotation(phi, g), g),
+                                   atol=1e-15)
+        np.testing.assert_allclose(kin.analytic_jacobian(phi, g),
+                                   _fd_jacobian(lambda p: kin.ipk(p, g), phi), atol=1e-6,
+                                   err_msg=f'phi={phi.tolist()}')
+
+
+def test_perturbed_geometry_dpk_inverts_ipk_and_tracks():
+    g = perturbed_geometry(seed=1)
+    hint = None
+    for phi in workspace_sample(100, seed=23, box=30 * DEG):
+        a = kin.ipk(phi, g)
+        assert np.abs(kin.dpk(a, geom=g) - phi).max() < 1e-9, f'phi={phi.tolist()}'
+        assert np.abs(kin.dpk(a, hint=phi + 1e-3, geom=g) - phi).max() < 1e-9
+    for phi in np.linspace([0, 0, 0], [-15 * DEG, -15 * DEG, -15 * DEG], 50):
+        hint = kin.dpk(kin.ipk(phi, g), hint=hint, geom=g)
+        assert np.abs(hint - phi).max() < 1e-9, f'lost track at {np.degrees(phi)} deg'
+
+
+def test_perturbed_geometry_dpk_all_matches_multistart_search():
+    rng = np.random.default_rng(24)
+    g = perturbed_geometry(seed=2)
+    for phi in [np.radians([-15, -15, -15]), np.radians([15, 0, 0])] + \
+            list(workspace_sample(2, seed=25, box=30 * DEG)):
+        a = kin.ipk(phi, g)
+        brute = _multistart_rotations(a, 150, rng, g)
+        ours = kin.dpk_rotations(a, g)
+        assert len(ours) == len(brute), f'phi={np.degrees(phi)}: {len(ours)} vs {len(brute)}'
+        for r in brute:
+            assert min(np.abs(r - o).max() for o in ours) < 1e-7
+        assert np.abs(kin.dpk_all(a, g)[0] - phi).max() < 1e-9

@@ -46,6 +46,23 @@ def test_free_motion_conserves_energy():
     assert drift < 1e-3, f'energy drift {drift * 1e3:.3g} mJ'
 
 
+def test_free_motion_of_a_perturbed_robot_conserves_energy():
+    import dataclasses
+    from spm_control.config import default_robot
+    from test_kinematics import perturbed_geometry
+    robot = default_robot()
+    geom = perturbed_geometry(seed=4)
+    plant = SpmPlant(dataclasses.replace(robot, geometry=geom), damping=0.0, friction=0.0)
+    plant.reset(kin.ipk(np.radians([5, 5, 5]), geom), [0.1, -0.2, 0.05])
+    e0 = plant.energy()
+    drift = 0.0
+    for _ in range(150):
+        plant.step(np.zeros(3), 1e-3)
+        drift = max(drift, abs(plant.energy() - e0))
+    assert np.abs(plant.a - kin.ipk(np.radians([5, 5, 5]), geom)).max() > 5e-3, 'no motion'
+    assert drift < 1e-3, f'energy drift {drift * 1e3:.3g} mJ'
+
+
 def test_damping_dissipates_energy():
     plant = SpmPlant(friction=0.0)
     plant.reset(kin.ipk(np.radians([5, 5, 5])), [0.1, -0.2, 0.05])
