@@ -120,18 +120,17 @@ class Geometry:
         for name, arr in (('user_frame', q), ('axes', axes), ('u_joints', p0)):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
-
-    def _key(self) -> tuple:
-        return tuple(getattr(self, f.name) if not isinstance(getattr(self, f.name), np.ndarray)
-                     else getattr(self, f.name).tobytes() for f in dataclasses.fields(self))
+        values = (getattr(self, f.name) for f in dataclasses.fields(self))
+        object.__setattr__(self, '_key', tuple(v.tobytes() if isinstance(v, np.ndarray) else v
+                                               for v in values))
 
     def __eq__(self, other):
         """Equal when every field is equal (bitwise for the matrices)."""
-        return isinstance(other, Geometry) and self._key() == other._key()
+        return isinstance(other, Geometry) and self._key == other._key
 
     def __hash__(self):
         """Hash of the field values (a Geometry is a valid cache key)."""
-        return hash(self._key())
+        return hash(self._key)
 
     @property
     def is_nominal(self) -> bool:

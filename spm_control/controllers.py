@@ -26,12 +26,13 @@ import math
 import numpy as np
 
 from . import kinematics as kin
-from .config import Geometry
+from .config import Geometry, node_parameters
 from .dynamics import RigidBodyModel, default_model
 from .pid import Pid, PidConfig, PidGains
 from .trajectory import Reference
 
 CONTROLLER_NAMES = ('C1', 'C2', 'C3')
+_EYE = np.eye(3)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -127,11 +128,7 @@ class JointPid(Controller):
         """Thrust for one sample: PID on a_D - a (+ f_g(phi_D) for C2), saturated."""
         e = ref.a - state.a
         fg = self.gravity_term(state, ref)
-
-        def sat(v):
-            return self.saturate(v + fg) - fg
-
-        u = self.pid.update(e, dt, measurement=state.a, saturate=sat)
+        u = self.pid.update_affine(e, dt, _EYE, fg, _EYE, self.force_limit, measurement=state.a)
         nan = np.full(3, np.nan)
         out = ControlOutput(
             thrust=self.saturate(u + fg), thrust_unsat=self.pid.output_unsat + fg, gravity=fg,
@@ -143,7 +140,9 @@ class JointPid(Controller):
 
     def reset(self, state, ref):
         """Start from the measured state with no integral and no derivative kick."""
-        self.pid.reset(error=ref.a - state.a, measurement=state.a)
+        fg = self.gravity_term(state, ref)
+        self.pid.reset(error=ref.a - state.a, measurement=state.a,
+                       saturate=lambda v: self.saturate(v + fg) - fg)
         self.last = None
 
     def initialise_from(self, state, ref, thrust):
@@ -195,12 +194,8 @@ class TaskPidGravity(Controller):
             self.phi = None
             return self._hold(f'DPK failed: {exc}')
         e = ref.phi - phi
-
-        def sat(tau):
-            f = jinv_t @ (tau + grav)
-            return tau + ja.T @ (self.saturate(f) - f)
-
-        self.pid.update(e, dt, saturate=sat)
+        self.pid.update_affine(e, dt, jinv_t, grav, np.ascontiguousarray(ja.T),
+                               self.force_limit)
         f_unsat = jinv_t @ (self.pid.output_unsat + grav)
         out = ControlOutput(
             thrust=self.saturate(f_unsat), thrust_unsat=f_unsat, gravity=jinv_t @ grav,
@@ -214,10 +209,14 @@ class TaskPidGravity(Controller):
         """Start from the measured pose with no integral and no derivative kick."""
         self.phi = None
         try:
-            phi = self._pose(state)[0]
+            phi, ja, jinv_t, grav, _ = self._pose(state)
         except ValueError:
-            phi = ref.phi
-        self.pid.reset(error=ref.phi - phi)
+            self.pid.reset(error=np.zeros(3))
+        else:
+            def sat(tau):
+                f = jinv_t @ (tau + grav)
+                return tau + ja.T @ (self.saturate(f) - f)
+            self.pid.reset(error=ref.phi - phi, saturate=sat)
         self.last = None
 
     def initialise_from(self, state, ref, thrust):
@@ -254,19 +253,24 @@ def pid_config_from_params(params: dict, name: str) -> PidConfig:
             return params[f'{name}.{key}']
         return params[name][key]
 
-    gains = PidGains(kp=get('kp'), ti=get('ti'), td=get('td'),
-                     n=params.get('derivative_filter_n', 10.0))
-    tt = float(params.get('tracking_time', 0.0))
+    params = _with_defaults(params)
+    gains = PidGains(kp=get('kp'), ti=get('ti'), td=get('td'), n=params['derivative_filter_n'])
+    tt = float(params['tracking_time'])
     if not math.isfinite(tt) or tt < 0.0:
         raise ValueError(f'tracking_time must be >= 0 s (0: automatic), got {tt}')
-    return PidConfig(gains=gains, antiwindup=params.get('antiwindup', 'conditional'),
-                     tracking_time=tt if tt > 0.0 else None,
-                     derivative=params.get('derivative_on', 'error'))
+    return PidConfig(gains=gains, antiwindup=params['antiwindup'],
+                     tracking_time=tt if tt > 0.0 else None, derivative=params['derivative_on'])
+
+
+def _with_defaults(params: dict) -> dict:
+    """``params`` completed by the spm_controller defaults of spm.yaml (the one source)."""
+    return {**node_parameters('spm_controller'), **params}
 
 
 def controller_from_params(params: dict, name: str | None = None,
                            model: RigidBodyModel | None = None) -> Controller:
     """Build the controller ``name`` (default ``params['controller']``) from parameters."""
-    name = params.get('controller', 'C1') if name is None else name
+    params = _with_defaults(params)
+    name = params['controller'] if name is None else name
     return make_controller(name, pid_config_from_params(params, name),
-                           float(params.get('force_limit', 184.0)), model)
+                           float(params['force_limit']), model)

@@ -26,12 +26,15 @@ Anti-windup (Fig. 6), with the actuator model ``u = saturate(v)`` that the calle
 thrust far beyond the limit, and back-calculation then winds the integrator *backwards*
 until v = u, an offset that a long T_I (100-200 s in Table 1) takes minutes to undo.
 
-Edge cases (decided as control_toolbox's users asked): ``dt <= 0`` or non-finite ``dt``,
-error or measurement leaves the state untouched and returns the last output; a gain change
-never makes the integral term jump; ``reset`` seeds the derivative so that the next update
-has no derivative kick.  The derivative acts on the error by default, as eq. (12) is
-written (it is what produces the saturating thrust peaks the paper reports at the step);
-``derivative='measurement'`` removes the set-point kick.  All quantities are arrays of 3.
+Edge cases (decided as control_toolbox's users asked): ``dt <= 0`` or non-finite ``dt`` (any
+real scalar: float, numpy scalar, 0-d array), error or measurement leaves the state untouched
+and returns the last output; a gain change never makes the integral term jump; ``reset``
+clears the output and seeds the derivative so that the next update has no derivative kick;
+an axis with T_I = inf has no integral, whatever the anti-windup.  The derivative acts on the
+error by default, as eq. (12) is written (it is what produces the saturating thrust peaks the
+paper reports at the step); ``derivative='measurement'`` removes the set-point kick.  All
+quantities are arrays of 3; the law is two kernels (:func:`pid_terms`, :func:`antiwindup`),
+and :func:`pid_step_affine` runs both around the controllers' actuator model in one call.
 """
 from __future__ import annotations
 
@@ -39,6 +42,9 @@ import dataclasses
 import math
 
 import numpy as np
+
+from ._jit import kernel
+from .config import node_parameters
 
 ANTIWINDUP_MODES = ('back_calculation', 'conditional', 'off')
 DERIVATIVE_MODES = ('error', 'measurement')
@@ -58,12 +64,15 @@ def _triple(name: str, value) -> tuple:
 
 @dataclasses.dataclass(frozen=True)
 class PidGains:
-    """Gains of eq. (12) per axis: K_P [N/m or N m/rad], T_I [s] (inf: no integral), T_D [s]."""
+    """Gains of eq. (12) per axis: K_P [N/m or N m/rad], T_I [s] (inf: no integral), T_D [s].
+
+    n: derivative filter N of eq. (15); None takes ``derivative_filter_n`` of spm.yaml.
+    """
 
     kp: tuple
     ti: tuple
     td: tuple
-    n: float = 10.0
+    n: float | None = None
 
     def __post_init__(self):
         kp, ti, td = _triple('kp', self.kp), _triple('ti', self.ti), _triple('td', self.td)
@@ -74,7 +83,8 @@ class PidGains:
                 raise ValueError(f'ti[{i}] must be > 0 s (inf for none), got {ti[i]}')
             if not (math.isfinite(td[i]) and td[i] >= 0.0):
                 raise ValueError(f'td[{i}] must be finite and >= 0 s, got {td[i]}')
-        n = float(self.n)
+        n = float(node_parameters('spm_controller')['derivative_filter_n'] if self.n is None
+                  else self.n)
         if not (math.isfinite(n) and n > 0.0):
             raise ValueError(f'derivative filter N must be finite and > 0, got {n}')
         object.__setattr__(self, 'kp', kp)
@@ -93,6 +103,8 @@ class PidConfig:
     derivative: str = 'error'
 
     def __post_init__(self):
+        if not isinstance(self.gains, PidGains):
+            raise ValueError(f'gains must be PidGains, got {self.gains!r}')
         if self.antiwindup not in ANTIWINDUP_MODES:
             raise ValueError(f'antiwindup must be one of {ANTIWINDUP_MODES}, '
                              f'got {self.antiwindup!r}')
@@ -112,92 +124,176 @@ class PidConfig:
         return np.where(np.isfinite(tt), tt, 1e9)
 
 
-def _identity(v):
-    return v
+@kernel
+def pid_terms(e, x, x_prev, dt, kp, ti, td, tf, integral, derivative):
+    """One sample of eqs. (12), (15) by backward Euler: (P, I before anti-windup, D, v = P+I+D).
+
+    D_k = (T_f D_{k-1} + K_P T_D (x_k - x_{k-1})) / (T_f + dt), I_k = I_{k-1} + K_P dt / T_I e_k.
+    """
+    d = (tf * derivative + kp * td * (x - x_prev)) / (tf + dt)
+    p = kp * e
+    i = integral + np.where(np.isfinite(ti), kp * dt / ti, 0.0) * e
+    return p, i, d, p + i + d
+
+
+@kernel
+def antiwindup(mode, e, v, u, i_new, i_old, dt, ti, tt):
+    """Anti-windup of Fig. 6 given v and u = saturate(v): (integral, saturated per axis).
+
+    mode 0 back-calculation I += dt / T_t (u - v); 1 conditional (no integration while
+    saturated and e pushes further in); 2 off.  No integral where T_I = inf.
+    """
+    excess = u - v
+    saturated = np.abs(excess) > 1e-9 * (1.0 + np.abs(v))
+    if mode == 0:
+        i = i_new + np.where(np.isfinite(ti), dt / tt, 0.0) * excess
+    elif mode == 1:
+        i = np.where(saturated & (np.sign(e) == -np.sign(excess)), i_old, i_new)
+    else:
+        i = i_new
+    return i, saturated
+
+
+@kernel
+def affine_saturation(v, a_mat, b_vec, back, limit):
+    """Thrust limit seen by a PID: u = v + B (clip(A (v + b)) - A (v + b)) [PID units].
+
+    Joint PID (C1, C2): A = B = I, b = f_g; task PID (C3): A = J_A^-T, B = J_A^T, b = G.
+    """
+    f = a_mat @ (v + b_vec)
+    return v + back @ (np.minimum(np.maximum(f, -limit), limit) - f)
+
+
+@kernel
+def pid_step_affine(e, x, x_prev, dt, kp, ti, td, tf, tt, mode, integral, derivative,
+                    a_mat, b_vec, back, limit):
+    """pid_terms, affine_saturation and antiwindup in one call: (P, I, D, v, u, saturated)."""
+    p, i_new, d, v = pid_terms(e, x, x_prev, dt, kp, ti, td, tf, integral, derivative)
+    u = affine_saturation(v, a_mat, b_vec, back, limit)
+    i, saturated = antiwindup(mode, e, v, u, i_new, integral, dt, ti, tt)
+    return p, i, d, v, u, saturated
+
+
+def _time_step(dt):
+    """Return dt [s] as a float when it is a positive finite real scalar, else None."""
+    if np.ndim(dt) != 0 or isinstance(dt, (bool, np.bool_)):
+        return None
+    try:
+        dt = float(dt)
+    except (TypeError, ValueError):
+        return None
+    return dt if math.isfinite(dt) and dt > 0.0 else None
 
 
 class Pid:
     """Three independent PID axes (eq. 12 / 14) with the filtered derivative of eq. (15)."""
 
     def __init__(self, config: PidConfig):
-        self.config = config
         self._set_constants(config)
-        self.integral = np.zeros(3)          # I, in output units
-        self.derivative = np.zeros(3)        # D, in output units
+        self._saturate = None                # the last actuator model update() was given
+        self.reset()
+
+    def _set_constants(self, config: PidConfig) -> None:
+        if not isinstance(config, PidConfig):
+            raise ValueError(f'config must be a PidConfig, got {config!r}')
+        g = config.gains
+        kp, ti, td = np.array(g.kp), np.array(g.ti), np.array(g.td)
+        tt = config.tracking_times()
+        self.config = config                 # only once everything is computed
+        self.kp, self.ti, self.td, self.tf, self.tt = kp, ti, td, td / g.n, tt
+        self._mode = ANTIWINDUP_MODES.index(config.antiwindup)
+
+    def set_config(self, config: PidConfig) -> None:
+        """Change gains or options; the integral and derivative terms carry over (no jump).
+
+        ValueError for anything but a PidConfig; the old configuration is then kept.
+        """
+        self._set_constants(config)
+
+    def reset(self, error=None, measurement=None, integral=None, saturate=None) -> None:
+        """Clear the state and the output; seed the derivative so the next step has no kick.
+
+        With ``error`` the output becomes saturate(K_P e + I) (saturate: the actuator model,
+        default the last one given to :meth:`update`); without it the output is zero.
+        """
+        self.integral = np.zeros(3) if integral is None else np.array(integral, dtype=float)
+        self.derivative = np.zeros(3)
         self.proportional = np.zeros(3)
         self.output = np.zeros(3)            # u, after the actuator model
         self.output_unsat = np.zeros(3)      # v, before it
         self.saturated = np.zeros(3, dtype=bool)
         self._x_prev = None                  # signal the derivative acts on, last sample
-
-    def _set_constants(self, config: PidConfig) -> None:
-        g = config.gains
-        self.kp, self.ti, self.td = np.array(g.kp), np.array(g.ti), np.array(g.td)
-        self.tf = self.td / g.n
-        self.tt = config.tracking_times()
-
-    def set_config(self, config: PidConfig) -> None:
-        """Change gains or options; the integral and derivative terms carry over (no jump)."""
-        self.config = config
-        self._set_constants(config)
-
-    def reset(self, error=None, measurement=None, integral=None) -> None:
-        """Clear the state; seed the derivative with this sample so the next step has no kick."""
-        self.integral = np.zeros(3) if integral is None else np.array(integral, dtype=float)
-        self.derivative = np.zeros(3)
-        self.saturated = np.zeros(3, dtype=bool)
-        self._x_prev = None
-        if error is not None:
-            x = self._deriv_input(np.asarray(error, dtype=float), measurement)
-            if np.all(np.isfinite(x)):
-                self._x_prev = x
-                self.proportional = self.kp * np.asarray(error, dtype=float)
-                self.output_unsat = self.proportional + self.integral
-                self.output = self.output_unsat.copy()
+        if error is None:
+            return
+        e = np.asarray(error, dtype=float)
+        x = self._deriv_input(e, measurement)
+        if e.shape == (3,) and np.all(np.isfinite(x)) and np.all(np.isfinite(e)):
+            self._x_prev = x
+            self.proportional = self.kp * e
+            self.output_unsat = self.proportional + self.integral
+            sat = saturate or self._saturate
+            self.output = self.output_unsat.copy() if sat is None \
+                else np.asarray(sat(self.output_unsat), dtype=float)
 
     def _deriv_input(self, error, measurement):
         if self.config.derivative == 'measurement' and measurement is not None:
             return -np.asarray(measurement, dtype=float)
         return error
 
+    def _inputs(self, error, dt, measurement):
+        """Return the checked (e, x, dt), or None when the sample must be skipped."""
+        e = np.asarray(error, dtype=float)
+        dt = _time_step(dt)
+        if dt is None or e.shape != (3,) or not np.all(np.isfinite(e)):
+            return None
+        x = self._deriv_input(e, measurement)
+        if x.shape != (3,) or not np.all(np.isfinite(x)):
+            return None
+        if self._x_prev is None:
+            self._x_prev = x
+        return e, x, dt
+
+    def _store(self, p, i, d, v, u, saturated, x):
+        self.proportional, self.integral, self.derivative = p, i, d
+        self.output_unsat, self.output, self.saturated = v, u, saturated
+        self._x_prev = x
+        return u.copy()
+
     def update(self, error, dt: float, measurement=None, saturate=None) -> np.ndarray:
-        """Advance one sample: returns u = saturate(v) [output units].
+        """Advance one sample: returns (a copy of) u = saturate(v) [output units].
 
         error: (3,) set point minus measurement; dt [s]; measurement: (3,) for
         ``derivative='measurement'``; saturate: the actuator model in output units
         (identity when None).  Invalid dt or non-finite input: state untouched, last u.
         """
-        e = np.asarray(error, dtype=float)
-        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0.0) \
-                or e.shape != (3,) or not np.all(np.isfinite(e)):
-            return self.output
-        x = self._deriv_input(e, measurement)
-        if not np.all(np.isfinite(x)):
-            return self.output
-        if self._x_prev is None:
-            self._x_prev = x
-        self.derivative = (self.tf * self.derivative
-                           + self.kp * self.td * (x - self._x_prev)) / (self.tf + dt)
-        self._x_prev = x
-        self.proportional = self.kp * e
-        step = np.where(np.isfinite(self.ti), self.kp * dt / self.ti, 0.0) * e
-        integral = self.integral + step
-        v = self.proportional + integral + self.derivative
-        sat = _identity if saturate is None else saturate
-        u = np.asarray(sat(v), dtype=float)
-        excess = u - v
-        self.saturated = np.abs(excess) > 1e-9 * (1.0 + np.abs(v))
-        mode = self.config.antiwindup
-        if mode == 'back_calculation':
-            integral = integral + dt / self.tt * excess
-        elif mode == 'conditional':
-            # saturated and the error pushes further into the limit: do not integrate
-            hold = self.saturated & (np.sign(e) == -np.sign(excess))
-            integral = np.where(hold, self.integral, integral)
-        self.integral = integral
-        self.output_unsat = v
-        self.output = u
-        return u
+        checked = self._inputs(error, dt, measurement)
+        if checked is None:
+            return self.output.copy()
+        e, x, dt = checked
+        self._saturate = saturate
+        p, i_new, d, v = pid_terms(e, x, self._x_prev, dt, self.kp, self.ti, self.td, self.tf,
+                                   self.integral, self.derivative)
+        u = v.copy() if saturate is None else np.asarray(saturate(v), dtype=float)
+        i, saturated = antiwindup(self._mode, e, v, u, i_new, self.integral, dt, self.ti,
+                                  self.tt)
+        return self._store(p, i, d, v, u, saturated, x)
+
+    def update_affine(self, error, dt: float, a_mat, b_vec, back, limit: float,
+                      measurement=None) -> np.ndarray:
+        """:meth:`update` with the actuator model of :func:`affine_saturation`, in one kernel."""
+        checked = self._inputs(error, dt, measurement)
+        if checked is None:
+            return self.output.copy()
+        e, x, dt = checked
+
+        def saturate(v):
+            return affine_saturation(v, a_mat, b_vec, back, limit)
+
+        self._saturate = saturate
+        out = pid_step_affine(e, x, self._x_prev, dt, self.kp, self.ti, self.td, self.tf,
+                              self.tt, self._mode, self.integral, self.derivative, a_mat,
+                              b_vec, back, limit)
+        return self._store(*out, x)
 
     def bumpless(self, target_output, error, measurement=None) -> None:
         """Re-initialise so that the output now equals ``target_output`` (controller switch)."""

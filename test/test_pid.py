@@ -172,3 +172,78 @@ def test_invalid_gains_refused(kwargs, match):
 def test_invalid_options_refused(kwargs, match):
     with pytest.raises(ValueError, match=match):
         PidConfig(PidGains(1.0, 1.0, 0.1), **kwargs)
+
+
+@pytest.mark.parametrize('dt', [np.float32(DT), np.float64(DT), np.int64(1), np.array(DT)])
+def test_numpy_scalar_dt_is_a_valid_sample_time(dt):
+    pid = make(kp=1.0, ti=0.5)
+    pid.update([0.2] * 3, dt)
+    np.testing.assert_allclose(pid.integral, 1.0 * float(dt) / 0.5 * 0.2, rtol=1e-6)
+
+
+@pytest.mark.parametrize('dt', [np.array([DT, DT]), True, 'x', None])
+def test_non_scalar_dt_is_refused(dt):
+    pid = make(kp=1.0, ti=0.5)
+    pid.update([0.2] * 3, DT)
+    before = pid.integral.copy()
+    pid.update([0.2] * 3, dt)
+    np.testing.assert_array_equal(pid.integral, before)
+
+
+def test_reset_clears_the_output():
+    pid = make(kp=10.0, ti=0.5)
+    pid.update([0.2] * 3, DT)
+    pid.reset()
+    np.testing.assert_array_equal(pid.update([0.2] * 3, 0.0), 0.0)
+
+
+def test_reset_with_error_respects_the_actuator_model():
+    def limit(w):
+        return np.clip(w, -5.0, 5.0)
+    pid = make(kp=1.0)
+    pid.update([0.0] * 3, DT, saturate=limit)
+    pid.reset(error=[100.0, -100.0, 1.0])
+    np.testing.assert_array_equal(pid.update([100.0] * 3, 0.0), [5.0, -5.0, 1.0])
+    other = make(kp=1.0)
+    other.reset(error=[100.0] * 3, saturate=limit)
+    np.testing.assert_array_equal(other.output, 5.0)
+
+
+def test_back_calculation_builds_no_integral_without_integral_action():
+    pid = make(kp=1.0, ti=[math.inf, 1.0, math.inf], antiwindup='back_calculation',
+               tracking_time=1.0)
+    for _ in range(1000):
+        pid.update([10.0] * 3, DT, saturate=lambda w: np.clip(w, -1, 1))
+    assert pid.integral[0] == 0.0 and pid.integral[2] == 0.0, pid.integral
+    assert pid.integral[1] != 0.0
+
+
+def test_update_returns_a_copy():
+    pid = make(kp=1.0, ti=0.5)
+    u = pid.update([0.2] * 3, DT)
+    u[:] = 1e6
+    assert np.abs(pid.output).max() < 1.0
+    held = pid.update([0.2] * 3, -1.0)
+    held[:] = 1e6
+    assert np.abs(pid.output).max() < 1.0
+
+
+@pytest.mark.parametrize('bad', ['C1', None, PidGains(1.0, 1.0, 0.1)])
+def test_set_config_refuses_and_keeps_the_old_config(bad):
+    pid = make(kp=2.0, ti=0.5)
+    old = pid.config
+    with pytest.raises(ValueError, match='PidConfig'):
+        pid.set_config(bad)
+    assert pid.config is old
+    np.testing.assert_array_equal(pid.kp, 2.0)
+
+
+def test_gains_refused_in_a_config():
+    with pytest.raises(ValueError, match='gains must be PidGains'):
+        PidConfig(gains={'kp': 1.0})
+
+
+def test_filter_n_default_is_the_configured_one():
+    from spm_control.config import node_parameters
+    n = node_parameters('spm_controller')['derivative_filter_n']
+    assert PidGains(1.0, 1.0, 0.1).n == n
