@@ -287,3 +287,35 @@ def node_parameters(node: str) -> dict:
         return dict(data[node]['ros__parameters'])
     except KeyError as exc:
         raise ConfigError(f'spm.yaml has no ros__parameters for {node!r}') from exc
+
+
+@functools.lru_cache(maxsize=None)
+def case_studies() -> tuple[dict, float]:
+    """Return (cases {name: phi_D [deg] (3,)}, step time [s]) of ``config/cases.yaml``."""
+    try:
+        data = load_yaml('cases.yaml')['case_studies']
+        cases = {str(k): tuple(float(x) for x in v) for k, v in data['cases'].items()}
+        step_time = _non_negative('step_time', data['step_time'])
+    except (KeyError, TypeError, ValueError, OSError) as exc:
+        raise ConfigError(f'cases.yaml is incomplete or malformed: {exc}') from exc
+    for name, phi in cases.items():
+        if len(phi) != 3 or not all(math.isfinite(x) for x in phi):
+            raise ConfigError(f'case {name!r} needs 3 finite angles [deg], got {phi}')
+    return cases, step_time
+
+
+def case_set_point(name: str) -> np.ndarray:
+    """Set point phi_D [rad] of the paper's case ``name`` ('A': eq. 16, 'B': eq. 19)."""
+    cases = case_studies()[0]
+    if name not in cases:
+        raise ValueError(f'case must be one of {sorted(cases)}, got {name!r}')
+    return np.radians(cases[name])
+
+
+def __getattr__(name: str):
+    """``CASES`` ({name: phi_D [deg]}) and ``STEP_TIME`` [s], read from cases.yaml on use."""
+    if name == 'CASES':
+        return dict(case_studies()[0])
+    if name == 'STEP_TIME':
+        return case_studies()[1]
+    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')

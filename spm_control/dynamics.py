@@ -61,12 +61,47 @@ def mass_vector(robot: RobotModel) -> np.ndarray:
     return mv
 
 
+def _gram_numpy(w, a):
+    return np.einsum('b,bik,bil->kl', w, a, a)
+
+
+def _gram_apply_numpy(w, a, x):
+    return np.einsum('b,bik,bi->k', w, a, x)
+
+
+@kernel(python=_gram_numpy)
+def gram(w, a):
+    """Return sum_b w_b a_b^T a_b for a stack of matrices a (nb, 3, 3), weights w (nb,)."""
+    out = np.full((3, 3), 0.0 * (w[0] * a[0, 0, 0]))
+    for b in range(a.shape[0]):
+        for r in range(3):
+            for k in range(3):
+                x = w[b] * a[b, r, k]
+                for m in range(3):
+                    out[k, m] += x * a[b, r, m]
+    return out
+
+
+@kernel(python=_gram_apply_numpy)
+def gram_apply(w, a, x):
+    """Return sum_b w_b a_b^T x_b for matrices a (nb, 3, 3), vectors x (nb, 3), weights w."""
+    out = np.full(3, 0.0 * (w[0] * a[0, 0, 0] * x[0, 0]))
+    for b in range(a.shape[0]):
+        for r in range(3):
+            y = w[b] * x[b, r]
+            for k in range(3):
+                out[k] += a[b, r, k] * y
+    return out
+
+
 @kernel
 def _rates_of_point(jw, r):
     """Columns jw_k x r: d r / d phi for a point r fixed in the platform (omega = jw phi_dot)."""
     out = np.empty((3, 3), r.dtype)
     for k in range(3):
-        out[:, k] = cross(jw[:, k], r)
+        out[0, k] = jw[1, k] * r[2] - jw[2, k] * r[1]
+        out[1, k] = jw[2, k] * r[0] - jw[0, k] * r[2]
+        out[2, k] = jw[0, k] * r[1] - jw[1, k] * r[0]
     return out
 
 
@@ -74,9 +109,10 @@ def _rates_of_point(jw, r):
 def body_jacobians(phi, gv, mv):
     """Positions and velocity Jacobians d/d phi_dot of every body at phi (real or complex).
 
-    Returns (rot, jw, ja, j_s, j_1, j_2, j_th, j_p, r_s, r_1, r_2, r_p): O_P R; omega = jw
-    phi_dot (base frame); J_A; per leg (first index) the CoG Jacobians (3, 3) of slider,
-    link 1, link 2; link-1 rotation rates (3, 3); platform CoG Jacobian; CoG positions.
+    Returns (rot, jw, ja, j, j_th, j_p, r, r_p): O_P R; omega = jw phi_dot (base frame);
+    J_A; j (3, 3, 3, 3) the CoG Jacobians of [slider, link 1, link 2][leg]; link-1 rotation
+    rates (3, 3); the platform CoG Jacobian; r (3, 3, 3) the CoG positions of
+    [slider, link 1, link 2][leg]; the platform CoG r_p.
     """
     q, e = _block(gv, _Q), _block(gv, _E)
     rot = mat_mul(mat_mul(q, cardan_matrix(phi)), q.T)
@@ -84,8 +120,8 @@ def body_jacobians(phi, gv, mv):
     p = mat_mul(rot, _block(gv, _P0))
     dt = rot.dtype
     ja, j_th = np.zeros((3, 3), dt), np.zeros((3, 3), dt)
-    j_s, j_1, j_2 = np.zeros((3, 3, 3), dt), np.zeros((3, 3, 3), dt), np.zeros((3, 3, 3), dt)
-    r_s, r_1, r_2 = np.zeros((3, 3), dt), np.zeros((3, 3), dt), np.zeros((3, 3), dt)
+    j, pos = np.zeros((3, 3, 3, 3), dt), np.zeros((3, 3, 3), dt)
+    r1, l2 = mv[_R1], mv[_L2]
     for i in range(3):
         ei, pi = e[:, i], p[:, i]
         pj = _rates_of_point(jw, pi)                   # d p_i / d phi
@@ -102,14 +138,23 @@ def body_jacobians(phi, gv, mv):
             nj0, nj1, nj2 = (rj0 - n[0] * bj) / b, (rj1 - n[1] * bj) / b, (rj2 - n[2] * bj) / b
             j_th[i, k] = en[0] * nj0 + en[1] * nj1 + en[2] * nj2
             for r, njr in ((0, nj0), (1, nj1), (2, nj2)):
-                j_s[i, r, k] = ei[r] * xj
-                j_1[i, r, k] = ei[r] * xj + mv[_R1] * njr
-                j_2[i, r, k] = pj[r, k] - mv[_L2] * njr
-        r_s[i] = x * ei
-        r_1[i] = r_s[i] + mv[_R1] * n
-        r_2[i] = pi - mv[_L2] * n
+                j[0, i, r, k] = ei[r] * xj
+                j[1, i, r, k] = ei[r] * xj + r1 * njr
+                j[2, i, r, k] = pj[r, k] - l2 * njr
+        for r in range(3):
+            pos[0, i, r] = x * ei[r]
+            pos[1, i, r] = x * ei[r] + r1 * n[r]
+            pos[2, i, r] = pi[r] - l2 * n[r]
     r_p = mat_vec(rot, mv[_RP0:_RP0 + 3])
-    return rot, jw, ja, j_s, j_1, j_2, j_th, _rates_of_point(jw, r_p), r_s, r_1, r_2, r_p
+    return rot, jw, ja, j, j_th, _rates_of_point(jw, r_p), pos, r_p
+
+
+@kernel
+def _leg_weights(mv):
+    """Masses of the nine leg bodies in the order of body_jacobians' stack (reshaped to 9)."""
+    w = np.empty(9)
+    w[0:3], w[3:6], w[6:9] = mv[_MS], mv[_M1], mv[_M2]
+    return w
 
 
 @kernel
@@ -119,27 +164,39 @@ def _platform_inertia(rot, mv):
 
 
 @kernel
+def _kinetic_matrix(w, j, j_th, jw, i_w, il):
+    """M = sum m J^T J + I_l J_th^T J_th + J_w^T I_w J_w: the kinetic energy's matrix."""
+    return gram(w, j) + il * mat_mul(j_th.T, j_th) + mat_mul(jw.T, mat_mul(i_w, jw))
+
+
+@kernel
 def mass_matrix_of(phi, gv, mv):
     """Mass matrix M(phi) [kg m^2], T = 1/2 phi_dot^T M phi_dot; phi real or complex."""
-    rot, jw, _, j_s, j_1, j_2, j_th, _, _, _, _, _ = body_jacobians(phi, gv, mv)
-    m = mv[_IL] * mat_mul(j_th.T, j_th) + mat_mul(jw.T, mat_mul(_platform_inertia(rot, mv), jw))
-    for i in range(3):
-        m = m + mv[_MS] * mat_mul(j_s[i].T, j_s[i]) + mv[_M1] * mat_mul(j_1[i].T, j_1[i]) \
-            + mv[_M2] * mat_mul(j_2[i].T, j_2[i])
-    return m
+    rot, jw, _, j, j_th, _, _, _ = body_jacobians(phi, gv, mv)
+    w = _leg_weights(mv) + 0.0 * rot[0, 0]
+    return _kinetic_matrix(w, j.reshape((9, 3, 3)), j_th, jw, _platform_inertia(rot, mv),
+                           mv[_IL])
 
 
 @kernel
 def potential_of(phi, gv, mv):
     """Gravitational potential V(phi) = -sum m g . r_cg [J] (zero level through O)."""
-    _, _, _, _, _, _, _, _, r_s, r_1, r_2, r_p = body_jacobians(phi, gv, mv)
-    g = mv[_GRAV:_GRAV + 3]
+    _, _, _, _, _, _, pos, r_p = body_jacobians(phi, gv, mv)
+    g, w = mv[_GRAV:_GRAV + 3], _leg_weights(mv)
+    r = pos.reshape((9, 3))
     v = -mv[_MP] * (g[0] * r_p[0] + g[1] * r_p[1] + g[2] * r_p[2])
-    for i in range(3):
-        v -= (mv[_MS] * (g[0] * r_s[i, 0] + g[1] * r_s[i, 1] + g[2] * r_s[i, 2])
-              + mv[_M1] * (g[0] * r_1[i, 0] + g[1] * r_1[i, 1] + g[2] * r_1[i, 2])
-              + mv[_M2] * (g[0] * r_2[i, 0] + g[1] * r_2[i, 1] + g[2] * r_2[i, 2]))
+    for b in range(9):
+        v -= w[b] * (g[0] * r[b, 0] + g[1] * r[b, 1] + g[2] * r[b, 2])
     return v
+
+
+@kernel
+def _stack_rows(v, n):
+    """Return n copies of the vector v as rows (n, 3)."""
+    out = np.empty((n, 3))
+    for b in range(n):
+        out[b] = v
+    return out
 
 
 @kernel
@@ -150,22 +207,22 @@ def dynamics_terms(phi, v, gv, mv):
         + J_w^T (I_w J_w_dot phi_dot + omega x I_w omega), J_dot phi_dot from
     Im(J(phi + i h phi_dot)) / h;  G = -sum m J^T g.
     """
-    bc = body_jacobians(phi + 1j * _H * v, gv, mv)
-    rot, jw, ja, j_th, j_p = bc[0].real, bc[1].real, bc[2].real, bc[6].real, bc[7].real
+    rot_c, jw_c, ja_c, j_c, j_th_c, j_p_c, _, _ = body_jacobians(phi + 1j * _H * v, gv, mv)
+    rot, jw, ja, j_th = rot_c.real, jw_c.real, ja_c.real, j_th_c.real
+    j = np.ascontiguousarray(j_c.real).reshape((9, 3, 3))
+    jd = np.ascontiguousarray(j_c.imag).reshape((9, 3, 3))
+    jdv = np.empty((9, 3))                                 # J_dot phi_dot per leg body
+    for b in range(9):
+        jdv[b] = mat_vec(jd[b], v) / _H
+    w = _leg_weights(mv)
     g = mv[_GRAV:_GRAV + 3]
     i_w = _platform_inertia(rot, mv)
-    mass = mv[_IL] * mat_mul(j_th.T, j_th) + mat_mul(jw.T, mat_mul(i_w, jw))
-    grav = -mv[_MP] * mat_vec(j_p.T, g)
-    c = mv[_IL] * mat_vec(j_th.T, mat_vec(bc[6].imag / _H, v))
-    for i in range(3):
-        for jc, m in ((bc[3][i], mv[_MS]), (bc[4][i], mv[_M1]), (bc[5][i], mv[_M2])):
-            jac = jc.real
-            mass = mass + m * mat_mul(jac.T, jac)
-            grav = grav - m * mat_vec(jac.T, g)
-            c = c + m * mat_vec(jac.T, mat_vec(jc.imag / _H, v))
+    mass = _kinetic_matrix(w, j, j_th, jw, i_w, mv[_IL])
+    grav = -(gram_apply(w, j, _stack_rows(g, 9)) + mv[_MP] * mat_vec(j_p_c.real.T, g))
     omega = mat_vec(jw, v)
-    c = c + mat_vec(jw.T, mat_vec(i_w, mat_vec(bc[1].imag / _H, v))
-                    + cross(omega, mat_vec(i_w, omega)))
+    c = gram_apply(w, j, jdv) + mv[_IL] * mat_vec(j_th.T, mat_vec(j_th_c.imag, v) / _H) \
+        + mat_vec(jw.T, mat_vec(i_w, mat_vec(jw_c.imag, v) / _H)
+                  + cross(omega, mat_vec(i_w, omega)))
     return mass, c, grav, ja
 
 
@@ -234,9 +291,10 @@ class RigidBodyModel:
 
     def bodies(self, phi) -> dict:
         """Positions and velocity Jacobians (d/d phi_dot) of every body (see body_jacobians)."""
-        keys = ('rot', 'jw', 'ja', 'j_s', 'j_1', 'j_2', 'j_th', 'j_p', 'r_s', 'r_1', 'r_2',
-                'r_p')
-        return dict(zip(keys, body_jacobians(_phi(phi), self.gv, self.mv)))
+        rot, jw, ja, j, j_th, j_p, pos, r_p = body_jacobians(_phi(phi), self.gv, self.mv)
+        return {'rot': rot, 'jw': jw, 'ja': ja, 'j_th': j_th, 'j_p': j_p, 'r_p': r_p,
+                'j_s': j[0], 'j_1': j[1], 'j_2': j[2], 'r_s': pos[0], 'r_1': pos[1],
+                'r_2': pos[2]}
 
     def mass_matrix(self, phi) -> np.ndarray:
         """Mass matrix M(phi) [kg m^2]: kinetic energy T = 1/2 phi_dot^T M phi_dot."""

@@ -66,7 +66,7 @@ def mat_mul(a, b):
     """Return a @ b for small dense matrices (numba's @ calls BLAS: slow for 3 x 3)."""
     n, k = a.shape
     m = b.shape[1]
-    out = np.zeros((n, m)) + 0.0 * (a[0, 0] * b[0, 0])      # the promoted dtype
+    out = np.full((n, m), 0.0 * (a[0, 0] * b[0, 0]))        # the promoted dtype
     for i in range(n):
         for j in range(m):
             acc = out[i, j]
@@ -80,7 +80,7 @@ def mat_mul(a, b):
 def mat_vec(a, x):
     """Return a @ x for a small matrix and vector."""
     n, k = a.shape
-    out = np.zeros(n) + 0.0 * (a[0, 0] * x[0])
+    out = np.full(n, 0.0 * (a[0, 0] * x[0]))
     for i in range(n):
         acc = out[i]
         for r in range(k):

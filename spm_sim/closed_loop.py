@@ -11,15 +11,13 @@ import math
 
 import numpy as np
 
-from spm_control.config import node_parameters
+from spm_control.config import CASES, STEP_TIME, case_set_point, node_parameters
 from spm_control.controllers import RobotState, controller_from_params
 from spm_control.metrics import step_metrics
 from spm_control.trajectory import ReferenceSampler, Segment
 from spm_sim.plant import SpmPlant
 
-#: the paper's set points [deg]: case A eq. (16), case B eq. (19)
-CASES = {'A': (-15.0, -15.0, -15.0), 'B': (15.0, 0.0, 0.0)}
-STEP_TIME = 0.5
+__all__ = ['CASES', 'STEP_TIME', 'Run', 'run_case', 'set_point']   # cases: config/cases.yaml
 
 
 @dataclasses.dataclass
@@ -45,10 +43,8 @@ class Run:
 
 
 def set_point(case: str) -> np.ndarray:
-    """Set point phi_D [rad] of case 'A' or 'B'."""
-    if case not in CASES:
-        raise ValueError(f'case must be one of {sorted(CASES)}, got {case!r}')
-    return np.radians(CASES[case])
+    """Set point phi_D [rad] of case 'A' or 'B' (config/cases.yaml)."""
+    return case_set_point(case)
 
 
 def run_case(case: str = 'A', controller: str = 'C1', duration: float = 3.0, dt: float = 1e-3,
