@@ -26,6 +26,7 @@ import math
 import numpy as np
 
 from . import kinematics as kin
+from ._jit import kernel
 from .config import Geometry, node_parameters
 from .dynamics import RigidBodyModel, default_model
 from .pid import Pid, PidConfig, PidGains
@@ -61,14 +62,21 @@ class ControlOutput:
     reason: str = ''
 
 
-def damped_inverse_transpose(ja: np.ndarray, s0: float):
-    """J_A^-T, damped below the singular value s0 [m/rad]: returns (matrix, cond(J_A))."""
+@kernel
+def damped_inverse_t(ja, s0):
+    """J_A^-T, damped below the singular value s0 [m/rad]: (matrix, cond(J_A)), eq. (14)."""
     u, s, vt = np.linalg.svd(ja)
     s_min = s[-1]
-    cond = float(s[0] / s_min) if s_min > 0 else math.inf
+    cond = s[0] / s_min if s_min > 0 else np.inf
     lam2 = 0.0 if s_min >= s0 else (1.0 - (s_min / s0) ** 2) * s0**2
     # J^-T = U diag(1/s) V^T ; damped: U diag(s / (s^2 + lam^2)) V^T
     return (u * (s / (s**2 + lam2))) @ vt, cond
+
+
+def damped_inverse_transpose(ja: np.ndarray, s0: float):
+    """J_A^-T, damped below the singular value s0 [m/rad]: returns (matrix, cond(J_A))."""
+    inv, cond = damped_inverse_t(np.ascontiguousarray(ja, dtype=float), float(s0))
+    return inv, float(cond)
 
 
 class Controller:

@@ -191,12 +191,20 @@ def potential_of(phi, gv, mv):
 
 
 @kernel
-def _stack_rows(v, n):
-    """Return n copies of the vector v as rows (n, 3)."""
-    out = np.empty((n, 3))
-    for b in range(n):
-        out[b] = v
-    return out
+def _gravity_of(w, j, j_p, mv):
+    """Generalised gravity G = -sum m J^T g [N m] from the real CoG Jacobians."""
+    g = mv[_GRAV:_GRAV + 3]
+    rows = np.empty((9, 3))
+    for b in range(9):
+        rows[b] = g
+    return -(gram_apply(w, j, rows) + mv[_MP] * mat_vec(j_p.T, g))
+
+
+@kernel
+def gravity_and_jacobian(phi, gv, mv):
+    """(G [N m], J_A [m/rad]) at phi: the statics of eq. (13), real arithmetic only."""
+    _, _, ja, j, _, j_p, _, _ = body_jacobians(phi, gv, mv)
+    return _gravity_of(_leg_weights(mv), j.reshape((9, 3, 3)), j_p, mv), ja
 
 
 @kernel
@@ -215,10 +223,9 @@ def dynamics_terms(phi, v, gv, mv):
     for b in range(9):
         jdv[b] = mat_vec(jd[b], v) / _H
     w = _leg_weights(mv)
-    g = mv[_GRAV:_GRAV + 3]
     i_w = _platform_inertia(rot, mv)
     mass = _kinetic_matrix(w, j, j_th, jw, i_w, mv[_IL])
-    grav = -(gram_apply(w, j, _stack_rows(g, 9)) + mv[_MP] * mat_vec(j_p_c.real.T, g))
+    grav = _gravity_of(w, j, np.ascontiguousarray(j_p_c.real), mv)
     omega = mat_vec(jw, v)
     c = gram_apply(w, j, jdv) + mv[_IL] * mat_vec(j_th.T, mat_vec(j_th_c.imag, v) / _H) \
         + mat_vec(jw.T, mat_vec(i_w, mat_vec(jw_c.imag, v) / _H)
@@ -311,8 +318,7 @@ class RigidBodyModel:
 
     def statics(self, phi):
         """Return (G, J_A) at phi: gravity torques G = -sum m J_i^T g [N m] and J_A [m/rad]."""
-        _, _, grav, ja = dynamics_terms(_phi(phi), np.zeros(3), self.gv, self.mv)
-        return grav, ja
+        return gravity_and_jacobian(np.asarray(phi, dtype=float), self.gv, self.mv)
 
     def gravity_torques(self, phi) -> np.ndarray:
         """Generalised gravity force G = dV/dphi = -sum m J_i^T g [N m].

@@ -39,6 +39,8 @@ from .config import Geometry, default_geometry
 
 #: Newton tolerance on the stroke residual [m].
 STROKE_TOL = 1e-12
+#: largest move [rad] of a warm-started DPK before the closed form is consulted (branch jump).
+DPK_MAX_STEP = 0.2
 #: Newton iterations polishing a closed-form DPK branch (nominal, non-nominal geometry).
 POLISH_ITERATIONS = (3, 12)
 
@@ -388,7 +390,7 @@ def dpk_branches(a, gv):
     and each rotation's angle from home.
     """
     cand, ok = dpk_candidates(a, gv)
-    iterations = 3 if gv[_NOMINAL] > 0.0 else 12
+    iterations = POLISH_ITERATIONS[0] if gv[_NOMINAL] > 0.0 else POLISH_ITERATIONS[1]
     q = _block(gv, _Q)
     phis = np.zeros((8, 3))
     real = np.zeros(8, np.bool_)
@@ -431,6 +433,30 @@ def dpk_track(a, phi0, gv, max_iter, tol):
         if not np.all(np.isfinite(phi)):
             return phi, False, False
     return phi, False, False
+
+
+@kernel
+def dpk_select(a, hint, has_hint, gv, max_step):
+    """Return the feasible DPK branch nearest ``hint`` (home without one): (phi, found).
+
+    A warm-started Newton from the hint is taken when it converges to a feasible pose
+    within ``max_step`` [rad] of it; otherwise every branch is solved and compared.
+    """
+    if has_hint:
+        phi, ok, feasible = dpk_track(a, hint, gv, 8, STROKE_TOL)
+        if ok and feasible and np.abs(phi - hint).max() <= max_step:
+            return phi, True
+    phis, real, feas, _ = dpk_branches(a, gv)
+    r_hint = platform_rotation(hint, gv) if has_hint else np.eye(3)
+    best, best_angle = -1, np.inf
+    for n in range(8):
+        if real[n] and feas[n]:
+            angle = angle_of(mat_mul(platform_rotation(phis[n], gv), r_hint.T))
+            if angle < best_angle:
+                best, best_angle = n, angle
+    if best < 0:
+        return np.zeros(3), False
+    return phis[best], True
 
 
 @kernel
@@ -689,7 +715,7 @@ def dpk_solutions(a, geom: Geometry | None = None) -> list[tuple[np.ndarray, lis
             for phi in dpk_all(a, g)]
 
 
-def dpk(a, hint=None, geom: Geometry | None = None, max_step: float = 0.2) -> np.ndarray:
+def dpk(a, hint=None, geom: Geometry | None = None, max_step: float = DPK_MAX_STEP) -> np.ndarray:
     """Direct position kinematics: the feasible branch nearest ``hint`` (home when None).
 
     a: strokes [m]; hint: user-frame angles [rad] of the previous solution.  With a hint,
@@ -710,20 +736,13 @@ def dpk(a, hint=None, geom: Geometry | None = None, max_step: float = 0.2) -> np
         hint = np.asarray(hint, dtype=float)
         if hint.shape != (3,) or not np.all(np.isfinite(hint)):
             hint = as_vector3(hint, 'hint')
-        phi, ok, feasible = dpk_track(a, hint, gv, 8, STROKE_TOL)
-        if ok and feasible and np.abs(phi - hint).max() <= max_step:
-            return phi
-    phis, feasible = _branches(a, g)
-    if not feasible.any():
-        sols = dpk_solutions(a, g)
-        if not sols:
-            raise WorkspaceError(f'strokes {np.round(a * 1e3, 3).tolist()} mm have no real '
-                                 'direct-kinematics solution')
-        raise WorkspaceError(f'no feasible branch for strokes {np.round(a * 1e3, 3).tolist()} '
-                             'mm: ' + ' | '.join('; '.join(bad) for _, bad in sols[:2]))
-    phis = phis[feasible]
-    if len(phis) == 1:
-        return phis[0]
-    r_hint = np.eye(3) if hint is None else base_rotation(hint, g)
-    dist = [float(angle_of(base_rotation(p, g) @ r_hint.T)) for p in phis]
-    return phis[int(np.argmin(dist))]
+    phi, found = dpk_select(a, np.zeros(3) if hint is None else hint, hint is not None, gv,
+                            float(max_step))
+    if found:
+        return phi
+    sols = dpk_solutions(a, g)
+    if not sols:
+        raise WorkspaceError(f'strokes {np.round(a * 1e3, 3).tolist()} mm have no real '
+                             'direct-kinematics solution')
+    raise WorkspaceError(f'no feasible branch for strokes {np.round(a * 1e3, 3).tolist()} '
+                         'mm: ' + ' | '.join('; '.join(bad) for _, bad in sols[:2]))

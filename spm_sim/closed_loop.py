@@ -1,8 +1,13 @@
 """ROS-free closed loop: a controller of spm_control driving SpmPlant step by step.
 
-For fast tests and tuning; the ROS graph (issue 5) runs the same core objects in separate
-processes.  ``run_case('A', 'C1')`` reproduces case study A of the paper: the robot at rest
-at home, held by the controller, the set point of eq. (16) applied as a step at t = 0.5 s.
+For fast tests, tuning and the sensitivity study; the ROS graph runs the same core objects
+in separate processes.  ``run_case('A', 'C1')`` reproduces case study A of the paper: the
+robot at rest at home, held by the controller, the set point of eq. (16) applied as a step at
+t = 0.5 s (``config/cases.yaml``).
+
+The steps run in one compiled kernel (:func:`loop_steps`) that calls the same kernels as the
+controller classes and the plant; a step it cannot take (the plant on a stop, a failed or
+out-of-range DPK) is taken by the Python objects, and the kernel resumes after it.
 """
 from __future__ import annotations
 
@@ -11,18 +16,33 @@ import math
 
 import numpy as np
 
+from spm_control._jit import kernel
 from spm_control.config import CASES, STEP_TIME, case_set_point, node_parameters
-from spm_control.controllers import RobotState, controller_from_params
+from spm_control.controllers import (ControlOutput, RobotState, controller_from_params,
+                                     damped_inverse_t)
+from spm_control.dynamics import RigidBodyModel, gravity_and_jacobian
+from spm_control.kinematics import (DPK_MAX_STEP, _HI, _LO, dpk_select, mat_vec,
+                                    strokes_and_jacobian)
 from spm_control.metrics import step_metrics
+from spm_control.pid import pid_step_affine
 from spm_control.trajectory import ReferenceSampler, Segment
-from spm_sim.plant import SpmPlant
+from spm_sim.plant import SpmPlant, substeps
 
 __all__ = ['CASES', 'STEP_TIME', 'Run', 'run_case', 'set_point']   # cases: config/cases.yaml
+
+# columns of the rows the loop fills (one row per step, after the step)
+_T, _A, _PHI, _AD, _APPLIED, _CMD, _GRAV, _COND = 0, 1, 4, 7, 10, 13, 16, 19
+_INT, _AMEAS, _PHIMEAS, _PIDV, _PIDU, _UNSAT, _NCOL = 20, 23, 26, 29, 32, 35, 38
 
 
 @dataclasses.dataclass
 class Run:
-    """Signals of one closed-loop run, sampled every dt (SI units)."""
+    """Signals of one closed-loop run, sampled every dt (SI units).
+
+    ``phi`` and ``a`` are the plant's true orientation and strokes; ``a_measured`` is what
+    the encoders told the controller, ``phi_measured`` the orientation C3 computed from it
+    (NaN for C1, C2).  ``integral`` is the PID integral term in the PID's units.
+    """
 
     controller: str
     case: str
@@ -36,9 +56,11 @@ class Run:
     gravity: np.ndarray
     integral: np.ndarray
     singularity: np.ndarray
+    a_measured: np.ndarray
+    phi_measured: np.ndarray
 
     def metrics(self, step_time: float = STEP_TIME) -> dict:
-        """step_metrics of this run."""
+        """step_metrics of this run (true orientation)."""
         return step_metrics(self.t, self.phi, self.phi_d, self.thrust, step_time)
 
 
@@ -47,38 +69,200 @@ def set_point(case: str) -> np.ndarray:
     return case_set_point(case)
 
 
+@kernel
+def loop_steps(k0, task, st, dt, h, nsub, gv_p, mv_p, fric, plant_limit, offsets,
+               resolution, noise, ref_phi, ref_a, ff, gv_c, mv_c, s0, limit, kp, ti, td, tf,
+               tt, mode, on_measurement, rows):
+    """Take steps k0, k0 + 1, ... of a run (controller, then plant); stop before one it cannot.
+
+    ``st`` (23,) is the state, updated in place: phi, phi_dot, t, the DPK hint and whether
+    there is one, the PID integral, derivative, last derivative input and whether there is
+    one.  ``task``: C3 (else C1/C2 with the feed-forward ``ff``).  Returns the first step
+    not taken (``len(rows)`` when all were).
+    """
+    eye = np.eye(3)
+    for k in range(k0, rows.shape[0]):
+        phi, v, hint, integral, derivative = st[0:3], st[3:6], st[7:10], st[11:14], st[14:17]
+        a_true, ja_true = strokes_and_jacobian(phi, gv_p)
+        a_meas = a_true + offsets + noise[k]
+        if resolution > 0.0:
+            a_meas = np.round(a_meas / resolution) * resolution
+        if task:                                       # C3: J_A^-T (PID'(phi_D - phi) + G)
+            if np.any(a_meas < gv_c[_LO:_LO + 3]) or np.any(a_meas > gv_c[_HI:_HI + 3]):
+                return k
+            phi_m, found = dpk_select(a_meas, hint, st[10] > 0.0, gv_c, DPK_MAX_STEP)
+            if not found:
+                return k
+            grav, ja = gravity_and_jacobian(phi_m, gv_c, mv_c)
+            jinv_t, cond = damped_inverse_t(ja, s0)
+            e = ref_phi[k] - phi_m
+            x = e
+            a_mat, b_vec, back = jinv_t, grav, np.ascontiguousarray(ja.T)
+        else:                                          # C1, C2: PID(a_D - a) + f_g
+            phi_m, cond = np.full(3, np.nan), np.nan
+            e = ref_a[k] - a_meas
+            x = -a_meas if on_measurement else e
+            a_mat, b_vec, back = eye, ff[k], eye
+        x_prev = st[17:20] if st[20] > 0.0 else x
+        _, i_new, d_new, v_pid, u_pid, _ = pid_step_affine(
+            e, x, x_prev, dt, kp, ti, td, tf, tt, mode, integral, derivative, a_mat, b_vec,
+            back, limit)
+        unsat = mat_vec(a_mat, v_pid + b_vec)
+        thrust = np.minimum(np.maximum(unsat, -limit), limit)
+        applied = np.minimum(np.maximum(thrust, -plant_limit), plant_limit)
+        phi_n, v_n, _, hit = substeps(phi, v, applied, h, nsub, gv_p, mv_p, fric)
+        if hit or not (np.all(np.isfinite(phi_n)) and np.all(np.isfinite(v_n))):
+            return k
+        st[0:3], st[3:6], st[6] = phi_n, v_n, st[6] + dt
+        st[11:14], st[14:17], st[17:20], st[20] = i_new, d_new, x, 1.0
+        if task:
+            st[7:10], st[10] = phi_m, 1.0
+        r = rows[k]
+        r[_T], r[_A:_A + 3], r[_PHI:_PHI + 3] = st[6], strokes_and_jacobian(phi_n, gv_p)[0], phi_n
+        r[_AD:_AD + 3], r[_APPLIED:_APPLIED + 3], r[_CMD:_CMD + 3] = ref_a[k], applied, thrust
+        r[_GRAV:_GRAV + 3], r[_COND], r[_INT:_INT + 3] = mat_vec(a_mat, b_vec), cond, i_new
+        r[_AMEAS:_AMEAS + 3], r[_PHIMEAS:_PHIMEAS + 3] = a_meas, phi_m
+        r[_PIDV:_PIDV + 3], r[_PIDU:_PIDU + 3], r[_UNSAT:_UNSAT + 3] = v_pid, u_pid, unsat
+    return rows.shape[0]
+
+
+class _Loop:
+    """A controller and a plant stepped together, by the kernel or, where it stops, in Python."""
+
+    def __init__(self, ctrl, plant, refs, dt, rows, compiled=True):
+        self.ctrl, self.plant, self.refs, self.dt, self.rows = ctrl, plant, refs, dt, rows
+        self.compiled = compiled
+        n = len(refs)
+        self.ref_phi = np.array([r.phi for r in refs])
+        self.ref_a = np.array([r.a for r in refs])
+        gravity_term = getattr(ctrl, 'gravity_term', None)
+        self.ff = np.array([gravity_term(None, r) for r in refs]) if gravity_term \
+            else np.zeros((n, 3))
+        self.noise = np.zeros((n + 1, 3))              # encoder noise of each step's measurement
+        self._tabulate_noise(0)
+
+    def _tabulate_noise(self, base: int) -> None:
+        """Fill the noise table from step ``base`` on, drawing from a copy of the plant's RNG."""
+        plant = self.plant
+        self.noise[base] = plant._noise
+        self.rng_state, self.rng_base = plant._rng.bit_generator.state, base
+        if plant.encoder_noise > 0.0:
+            rng = np.random.Generator(type(plant._rng.bit_generator)())
+            rng.bit_generator.state = self.rng_state
+            for k in range(base + 1, len(self.noise)):
+                self.noise[k] = rng.normal(0.0, plant.encoder_noise, 3)
+
+    def run(self) -> None:
+        k, n = 0, len(self.refs)
+        while k < n:
+            k = self._kernel(k) if self.compiled and not self.plant._resting else k
+            if k < n:
+                self._python_step(k)
+                k += 1
+
+    def _kernel(self, k0: int) -> int:
+        ctrl, plant, pid = self.ctrl, self.plant, self.ctrl.pid
+        hint = getattr(ctrl, 'phi', None)
+        st = np.concatenate([plant.phi, plant.phi_dot, [plant.time],
+                             np.zeros(3) if hint is None else hint, [hint is not None],
+                             pid.integral, pid.derivative,
+                             np.zeros(3) if pid._x_prev is None else pid._x_prev,
+                             [pid._x_prev is not None]]).astype(float)
+        dt = self.dt
+        nsub = 1 if dt <= plant.max_substep else int(math.ceil(dt / plant.max_substep - 1e-9))
+        task = ctrl.name == 'C3'
+        k = loop_steps(k0, task, st, dt, dt / nsub, nsub, plant._gv, plant._mv, plant._fric,
+                       plant.force_limit, plant.stroke_offsets, plant.encoder_resolution,
+                       self.noise, self.ref_phi, self.ref_a, self.ff, ctrl.model.gv,
+                       ctrl.model.mv, getattr(ctrl, 'sigma0', 1.0), ctrl.force_limit,
+                       pid.kp, pid.ti, pid.td, pid.tf, pid.tt, pid._mode,
+                       pid.config.derivative == 'measurement', self.rows)
+        if k > k0:                                     # hand the state back to the objects
+            last = self.rows[k - 1]
+            plant.phi, plant.phi_dot, plant.time = st[0:3].copy(), st[3:6].copy(), st[6]
+            plant.applied_force = last[_APPLIED:_APPLIED + 3].copy()
+            self._sync_noise(k)
+            if task:
+                ctrl.phi = st[7:10].copy() if st[10] else None
+            pid.integral, pid.derivative = st[11:14].copy(), st[14:17].copy()
+            pid._x_prev = st[17:20].copy() if st[20] else None
+            pid.output_unsat, pid.output = last[_PIDV:_PIDV + 3], last[_PIDU:_PIDU + 3]
+            pid.saturated = np.abs(pid.output - pid.output_unsat) \
+                > 1e-9 * (1.0 + np.abs(pid.output_unsat))
+            ref = self.refs[k - 1]
+            phi_m = last[_PHIMEAS:_PHIMEAS + 3]
+            unsat = last[_UNSAT:_UNSAT + 3]
+            ctrl.last = ControlOutput(
+                thrust=last[_CMD:_CMD + 3].copy(), thrust_unsat=unsat.copy(),
+                gravity=last[_GRAV:_GRAV + 3].copy(),
+                joint_error=ref.a - last[_AMEAS:_AMEAS + 3], task_error=ref.phi - phi_m,
+                phi=phi_m.copy(), integral=pid.integral.copy(),
+                saturated=np.abs(unsat) >= ctrl.force_limit, singularity=float(last[_COND]))
+        return k
+
+    def _sync_noise(self, k: int) -> None:
+        """Leave the plant's noise and generator where k steps of SpmPlant.step leave them."""
+        plant = self.plant
+        if plant.encoder_noise > 0.0:
+            plant._rng.bit_generator.state = self.rng_state
+            for _ in range(k - self.rng_base):
+                plant._rng.normal(0.0, plant.encoder_noise, 3)
+            plant._noise = self.noise[k].copy()
+
+    def _python_step(self, k: int) -> None:
+        plant, ref = self.plant, self.refs[k]
+        t = plant.time
+        a_meas, v_meas = plant.measured()
+        out = self.ctrl.update(RobotState(a_meas, v_meas, t), ref, self.dt)
+        plant.step(out.thrust, self.dt)
+        self._tabulate_noise(k + 1)
+        r = self.rows[k]
+        r[_T], r[_A:_A + 3], r[_PHI:_PHI + 3] = plant.time, plant.a, plant.phi
+        r[_AD:_AD + 3], r[_APPLIED:_APPLIED + 3] = ref.a, plant.applied_force
+        r[_CMD:_CMD + 3], r[_GRAV:_GRAV + 3], r[_COND] = out.thrust, out.gravity, out.singularity
+        r[_INT:_INT + 3], r[_AMEAS:_AMEAS + 3], r[_PHIMEAS:_PHIMEAS + 3] = \
+            out.integral, a_meas, out.phi
+        r[_PIDV:_PIDV + 3], r[_PIDU:_PIDU + 3] = self.ctrl.pid.output_unsat, self.ctrl.pid.output
+        r[_UNSAT:_UNSAT + 3] = out.thrust_unsat
+
+
 def run_case(case: str = 'A', controller: str = 'C1', duration: float = 3.0, dt: float = 1e-3,
              step_time: float = STEP_TIME, params: dict | None = None, profile: str = 'step',
-             profile_duration: float = 0.0, plant: SpmPlant | None = None) -> Run:
-    """Run one case study without ROS and return its signals."""
+             profile_duration: float = 0.0, plant: SpmPlant | None = None, *,
+             model: RigidBodyModel | None = None, compiled: bool = True) -> Run:
+    """Run one case study without ROS and return its signals.
+
+    params: spm_controller parameters over spm.yaml's; plant: the true robot (default the
+    nominal one, with the controller's thrust limit); model: the controller's model of the
+    robot (default the nominal one of robot.yaml), which may differ from the plant's;
+    compiled=False takes every step through the Python objects (the kernel's fallback).
+    """
     p = dict(node_parameters('spm_controller'))
     p.update(params or {})
-    ctrl = controller_from_params(p, controller)
+    ctrl = controller_from_params(p, controller, model)
     plant = plant or SpmPlant(force_limit=p['force_limit'])
     plant.reset()
     phi_d = set_point(case)
-    sampler = ReferenceSampler()
+    sampler = ReferenceSampler(ctrl.geom)
     home = np.zeros(3)
     sampler.hold(home)
     sampler.set_segment(Segment(t0=step_time, duration=profile_duration, start=home,
                                 goal=phi_d, profile=profile))
     n = int(math.ceil(duration / dt - 1e-9))
-    rows = np.zeros((n, 20))
     a_meas, v_meas = plant.measured()
-    ref = sampler.sample(0.0)
-    ctrl.reset(RobotState(a_meas, v_meas, 0.0), ref)
-    for k in range(n):
-        t = plant.time
-        a_meas, v_meas = plant.measured()
-        ref = sampler.sample(t)
-        out = ctrl.update(RobotState(a_meas, v_meas, t), ref, dt)
-        plant.step(out.thrust, dt)
-        rows[k] = np.concatenate([[plant.time], plant.a, plant.phi, ref.a, plant.applied_force,
-                                  out.thrust, out.gravity, [out.singularity]])
-    return Run(controller=controller, case=case, phi_d=phi_d, t=rows[:, 0], a=rows[:, 1:4],
-               phi=rows[:, 4:7], a_d=rows[:, 7:10], thrust=rows[:, 10:13],
-               command=rows[:, 13:16], gravity=rows[:, 16:19],
-               integral=np.zeros((n, 3)), singularity=rows[:, 19])
+    ctrl.reset(RobotState(a_meas, v_meas, 0.0), sampler.sample(0.0))
+    refs, t = [], plant.time
+    for _ in range(n):                   # the reference at each step's time (as plant.time)
+        refs.append(sampler.sample(t))
+        t += dt
+    rows = np.zeros((n, _NCOL))
+    _Loop(ctrl, plant, refs, dt, rows, compiled).run()
+    return Run(controller=controller, case=case, phi_d=phi_d, t=rows[:, _T],
+               a=rows[:, _A:_A + 3], phi=rows[:, _PHI:_PHI + 3], a_d=rows[:, _AD:_AD + 3],
+               thrust=rows[:, _APPLIED:_APPLIED + 3], command=rows[:, _CMD:_CMD + 3],
+               gravity=rows[:, _GRAV:_GRAV + 3], integral=rows[:, _INT:_INT + 3],
+               singularity=rows[:, _COND], a_measured=rows[:, _AMEAS:_AMEAS + 3],
+               phi_measured=rows[:, _PHIMEAS:_PHIMEAS + 3])
 
 
 def main(argv=None) -> int:

@@ -12,6 +12,7 @@ from spm_control.controllers import (RobotState, controller_from_params,
 from spm_control.pid import PidConfig, PidGains
 from spm_control.trajectory import ReferenceSampler
 from spm_sim.closed_loop import run_case
+from spm_sim.plant import SpmPlant
 
 PARAMS = node_parameters('spm_controller')
 
@@ -121,3 +122,43 @@ def test_unknown_controller_refused():
         make_controller('C4', PidConfig(PidGains(1, 1, 1)), 184.0)
     with pytest.raises(ValueError, match='force_limit'):
         make_controller('C1', PidConfig(PidGains(1, 1, 1)), -1.0)
+
+
+@pytest.mark.parametrize('name', ['C1', 'C3'])
+def test_compiled_loop_equals_the_objects_step_by_step(name):
+    """The kernel loop and its Python fallback (the controller and plant objects) agree."""
+    def run(compiled):
+        plant = SpmPlant(encoder_noise=2e-6, encoder_resolution=1e-6, seed=5,
+                         stroke_offsets=[2e-4, 0.0, -1e-4])
+        return run_case('B', name, duration=0.8, step_time=0.1, plant=plant,
+                        compiled=compiled), plant
+    (fast, p1), (slow, p2) = run(True), run(False)
+    for key in ('t', 'a', 'phi', 'thrust', 'command', 'gravity', 'integral', 'a_measured',
+                'phi_measured'):
+        np.testing.assert_allclose(getattr(fast, key), getattr(slow, key), atol=1e-9,
+                                   err_msg=key)
+    np.testing.assert_allclose(p1.phi, p2.phi, atol=1e-12)
+    np.testing.assert_array_equal(p1.measured()[0], p2.measured()[0])
+
+
+def test_run_carries_true_pose_measurement_and_integral(runs):
+    run = runs[('A', 'C3')]
+    assert np.abs(run.integral[-1]).max() > 0.0
+    np.testing.assert_allclose(run.phi_measured[-1], run.phi[-2], atol=1e-9)   # before the step
+    assert np.isnan(runs[('A', 'C1')].phi_measured).all()
+    plant = SpmPlant(stroke_offsets=[1e-3, 0.0, 0.0])
+    off = run_case('A', 'C2', duration=1.0, plant=plant)
+    np.testing.assert_allclose(off.a_measured[-1] - off.a[-2], [1e-3, 0, 0], atol=1e-5)
+    np.testing.assert_allclose(off.phi[-1], plant.phi)
+
+
+def test_controller_model_differs_from_the_plant_robot():
+    import dataclasses
+    from spm_control.config import default_robot
+    robot = default_robot()
+    heavy = dataclasses.replace(robot, masses=robot.masses.scaled(1.2))
+    nominal = run_case('A', 'C2', duration=2.0).metrics()['final_error']
+    informed = run_case('A', 'C2', duration=2.0, plant=SpmPlant(heavy),
+                        model=dyn.RigidBodyModel(heavy)).metrics()['final_error']
+    blind = run_case('A', 'C2', duration=2.0, plant=SpmPlant(heavy)).metrics()['final_error']
+    assert informed == pytest.approx(nominal, abs=2e-4) and blind > informed
