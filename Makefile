@@ -26,10 +26,13 @@ $(STAMP_V): requirements.txt
 	touch $@
 
 $(STAMP_B): $(STAMP_V) $(PKG_SRC)
-	$(ENV) $(PY) -m colcon build --symlink-install --base-paths . \
-	  --event-handlers console_direct- 2>&1 | grep -v "local_setup" || true
+	set -o pipefail; $(ENV) $(PY) -m colcon build --symlink-install --base-paths . \
+	  --event-handlers console_direct- 2>&1 | { grep -v "local_setup" || true; }
 	test -x install/spm_control/lib/spm_control/kinematics
+	# numba's cache does not notice a change in a kernel's callees in another file: recompile
+	find spm_control spm_sim -name '*.nb[ic]' -delete
 	$(ENV) $(PY) -m spm_control.warmup
+	$(ENV) $(PY) -m spm_sim.plant
 	touch $@
 
 setup: $(STAMP_B)

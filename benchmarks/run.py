@@ -34,7 +34,7 @@ TARGETS = {
     'dpk_speedup_vs_scipy': ('>=', 50), 'dpk_all_us': ('<=', 200),
     'controller_step_us_C3': ('<=', 100), 'loop_1khz_missed_fraction': ('<=', 0.01),
     'graph_cpu_cores': ('<=', 1.5), 'plant_realtime_factor': ('>=', 20),
-    'case_study_wall_per_sim_s': ('<=', 2),
+    'case_study_wall_per_sim_s': ('<=', 2), 'study_sim_s_per_wall_s_per_core': ('>=', 50),
 }
 
 
@@ -156,6 +156,19 @@ def bench_plant(out: dict) -> None:
     out['plant_cost_vs_step'] = rows
 
 
+def bench_study(out: dict) -> None:
+    """ROS-free closed loop (spm_sim.closed_loop.run_case, what the study runs), one core."""
+    from spm_sim.closed_loop import run_case
+    run_case('A', 'C3', duration=0.1)                # compile / load the kernels
+    runs = [(case, name) for case in 'AB' for name in ('C1', 'C2', 'C3')]
+    t0, c0 = time.perf_counter(), time.process_time()
+    for case, name in runs:
+        run_case(case, name, duration=3.0)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    out['study_sim_s_per_wall_s_per_core'] = 3.0 * len(runs) / wall
+    out['study_sim_s_per_cpu_s'] = 3.0 * len(runs) / cpu
+
+
 def cpu_seconds(pid: int) -> float:
     """User + system CPU time of a process [s]."""
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
@@ -258,7 +271,7 @@ def main(argv=None) -> int:
     out: dict = {'machine': f'{platform.machine()}, {os.cpu_count()} cores, '
                             f'Python {platform.python_version()}, {platform.platform()}',
                  'date': time.strftime('%Y-%m-%d %H:%M')}
-    steps = [bench_dpk, bench_controllers, bench_plant, bench_dpk_batch]
+    steps = [bench_dpk, bench_controllers, bench_plant, bench_dpk_batch, bench_study]
     if not ns.skip_graph:
         steps += [lambda o: bench_loop(o, ns.loop_seconds), bench_graph_cpu, bench_case_study]
     for step in steps:

@@ -3,10 +3,24 @@
 set -uo pipefail
 cd "$(dirname "$0")/.."
 export SPM_REQUIRE_ROS=1        # the ROS tests must run: a missing rclpy fails, never skips
-python -m pytest -q -p no:cacheprovider -rs "$@" test
+# The core again without the JIT (NUMBA_DISABLE_JIT=1): the kernels as plain Python.
+CORE_TESTS=(test/test_kinematics.py test/test_dynamics.py test/test_pid.py
+            test/test_controllers.py test/test_plant.py test/test_metrics.py)
+run() {
+  "$@"
+  local rc=$?
+  if [ "$rc" -eq 5 ]; then
+    echo "run_tests: pytest collected no test - treated as a failure" >&2
+    return 1
+  fi
+  return "$rc"
+}
+run python -m pytest -q -p no:cacheprovider -rs "$@" test
 rc=$?
-if [ "$rc" -eq 5 ]; then
-  echo "run_tests: pytest collected no test - treated as a failure" >&2
-  exit 1
+if [ "$#" -eq 0 ]; then
+  echo "run_tests: core tests with NUMBA_DISABLE_JIT=1" >&2
+  NUMBA_DISABLE_JIT=1 run python -m pytest -q -p no:cacheprovider -rs "${CORE_TESTS[@]}"
+  rc2=$?
+  [ "$rc" -ne 0 ] || rc=$rc2
 fi
 exit "$rc"

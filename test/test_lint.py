@@ -7,7 +7,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SOURCES = ['spm_control', 'spm_sim', 'test', 'setup.py', 'launch', 'benchmarks']
-CORE = ['spm_control/warmup.py',
+CORE = ['spm_control/warmup.py', 'spm_control/_jit.py',
         'spm_control/config.py', 'spm_control/kinematics.py', 'spm_control/dynamics.py',
         'spm_control/pid.py', 'spm_control/controllers.py', 'spm_control/trajectory.py',
         'spm_control/metrics.py', 'spm_control/tools/bagplot.py', 'spm_sim/plant.py',
