@@ -69,6 +69,20 @@ def _gram_apply_numpy(w, a, x):
     return np.einsum('b,bik,bi->k', w, a, x)
 
 
+def _stack_mat_vec_numpy(a, x):
+    return np.einsum('brk,k->br', a, x)
+
+
+@kernel(python=_stack_mat_vec_numpy)
+def stack_mat_vec(a, x):
+    """Return the rows a_b @ x for a stack of matrices a (nb, 3, 3) and one vector x (3,)."""
+    out = np.zeros((a.shape[0], 3))
+    for b in range(a.shape[0]):
+        for r in range(3):
+            out[b, r] = a[b, r, 0] * x[0] + a[b, r, 1] * x[1] + a[b, r, 2] * x[2]
+    return out
+
+
 @kernel(python=_gram_numpy)
 def gram(w, a):
     """Return sum_b w_b a_b^T a_b for a stack of matrices a (nb, 3, 3), weights w (nb,)."""
@@ -97,7 +111,12 @@ def gram_apply(w, a, x):
 @kernel
 def _rates_of_point(jw, r):
     """Columns jw_k x r: d r / d phi for a point r fixed in the platform (omega = jw phi_dot)."""
-    out = np.empty((3, 3), r.dtype)
+    return _rates_into(np.empty((3, 3), r.dtype), jw, r)
+
+
+@kernel
+def _rates_into(out, jw, r):
+    """Write the columns jw_k x r into ``out`` (3, 3) and return it."""
     for k in range(3):
         out[0, k] = jw[1, k] * r[2] - jw[2, k] * r[1]
         out[1, k] = jw[2, k] * r[0] - jw[0, k] * r[2]
@@ -122,29 +141,31 @@ def body_jacobians(phi, gv, mv):
     ja, j_th = np.zeros((3, 3), dt), np.zeros((3, 3), dt)
     j, pos = np.zeros((3, 3, 3, 3), dt), np.zeros((3, 3, 3), dt)
     r1, l2 = mv[_R1], mv[_L2]
+    pj = np.empty((3, 3), dt)                          # d p_i / d phi, leg after leg
+    n = np.empty(3, dt)
     for i in range(3):
-        ei, pi = e[:, i], p[:, i]
-        pj = _rates_of_point(jw, pi)                   # d p_i / d phi
-        x = ei[0] * pi[0] + ei[1] * pi[1] + ei[2] * pi[2]
-        rho = pi - x * ei
-        b = np.sqrt(rho[0] * rho[0] + rho[1] * rho[1] + rho[2] * rho[2])
-        n = rho / b
-        en = cross(ei, n)
+        e0, e1, e2 = e[0, i], e[1, i], e[2, i]
+        _rates_into(pj, jw, p[:, i])
+        x = e0 * p[0, i] + e1 * p[1, i] + e2 * p[2, i]
+        n[0], n[1], n[2] = p[0, i] - x * e0, p[1, i] - x * e1, p[2, i] - x * e2
+        b = np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+        n[0], n[1], n[2] = n[0] / b, n[1] / b, n[2] / b
+        en0, en1, en2 = e1 * n[2] - e2 * n[1], e2 * n[0] - e0 * n[2], e0 * n[1] - e1 * n[0]
         for k in range(3):
-            xj = ei[0] * pj[0, k] + ei[1] * pj[1, k] + ei[2] * pj[2, k]    # d a_i / d phi_k
+            xj = e0 * pj[0, k] + e1 * pj[1, k] + e2 * pj[2, k]             # d a_i / d phi_k
             ja[i, k] = xj
-            rj0, rj1, rj2 = pj[0, k] - ei[0] * xj, pj[1, k] - ei[1] * xj, pj[2, k] - ei[2] * xj
+            rj0, rj1, rj2 = pj[0, k] - e0 * xj, pj[1, k] - e1 * xj, pj[2, k] - e2 * xj
             bj = n[0] * rj0 + n[1] * rj1 + n[2] * rj2
             nj0, nj1, nj2 = (rj0 - n[0] * bj) / b, (rj1 - n[1] * bj) / b, (rj2 - n[2] * bj) / b
-            j_th[i, k] = en[0] * nj0 + en[1] * nj1 + en[2] * nj2
-            for r, njr in ((0, nj0), (1, nj1), (2, nj2)):
-                j[0, i, r, k] = ei[r] * xj
-                j[1, i, r, k] = ei[r] * xj + r1 * njr
+            j_th[i, k] = en0 * nj0 + en1 * nj1 + en2 * nj2
+            for r, er, njr in ((0, e0, nj0), (1, e1, nj1), (2, e2, nj2)):
+                j[0, i, r, k] = er * xj
+                j[1, i, r, k] = er * xj + r1 * njr
                 j[2, i, r, k] = pj[r, k] - l2 * njr
-        for r in range(3):
-            pos[0, i, r] = x * ei[r]
-            pos[1, i, r] = x * ei[r] + r1 * n[r]
-            pos[2, i, r] = pi[r] - l2 * n[r]
+        for r, er in ((0, e0), (1, e1), (2, e2)):
+            pos[0, i, r] = x * er
+            pos[1, i, r] = x * er + r1 * n[r]
+            pos[2, i, r] = p[r, i] - l2 * n[r]
     r_p = mat_vec(rot, mv[_RP0:_RP0 + 3])
     return rot, jw, ja, j, j_th, _rates_of_point(jw, r_p), pos, r_p
 
@@ -218,10 +239,7 @@ def dynamics_terms(phi, v, gv, mv):
     rot_c, jw_c, ja_c, j_c, j_th_c, j_p_c, _, _ = body_jacobians(phi + 1j * _H * v, gv, mv)
     rot, jw, ja, j_th = rot_c.real, jw_c.real, ja_c.real, j_th_c.real
     j = np.ascontiguousarray(j_c.real).reshape((9, 3, 3))
-    jd = np.ascontiguousarray(j_c.imag).reshape((9, 3, 3))
-    jdv = np.empty((9, 3))                                 # J_dot phi_dot per leg body
-    for b in range(9):
-        jdv[b] = mat_vec(jd[b], v) / _H
+    jdv = stack_mat_vec(np.ascontiguousarray(j_c.imag).reshape((9, 3, 3)), v / _H)
     w = _leg_weights(mv)
     i_w = _platform_inertia(rot, mv)
     mass = _kinetic_matrix(w, j, j_th, jw, i_w, mv[_IL])
