@@ -155,7 +155,16 @@ def geometry_vector(geom: Geometry) -> np.ndarray:
 
 
 def _gv(geom: Geometry | None) -> np.ndarray:
-    return geometry_vector(_geom(geom))
+    return _default_gv() if geom is None else geometry_vector(geom)
+
+
+@functools.lru_cache(maxsize=1)
+def _default_gv() -> np.ndarray:
+    return geometry_vector(default_geometry())
+
+
+_HOME = np.zeros(3)
+_HOME.setflags(write=False)
 
 
 # ---------------------------------------------------------------------------------------
@@ -435,17 +444,28 @@ def dpk_track(a, phi0, gv, max_iter, tol):
     return phi, False, False
 
 
+#: dpk_select's status: found, strokes out of range (or not finite), hint not finite, no branch
+DPK_FOUND, DPK_STROKES, DPK_HINT, DPK_NONE = 0, 1, 2, 3
+
+
 @kernel
 def dpk_select(a, hint, has_hint, gv, max_step):
-    """Return the feasible DPK branch nearest ``hint`` (home without one): (phi, found).
+    """Return the feasible DPK branch nearest ``hint`` (home without one): (phi, status).
 
     A warm-started Newton from the hint is taken when it converges to a feasible pose
-    within ``max_step`` [rad] of it; otherwise every branch is solved and compared.
+    within ``max_step`` [rad] of it; otherwise every branch is solved and compared.  Status
+    DPK_FOUND, or why not: DPK_STROKES (a outside the per-leg stroke range), DPK_HINT,
+    DPK_NONE (no feasible branch).
     """
+    for i in range(3):
+        if not gv[_LO + i] <= a[i] <= gv[_HI + i]:     # NaN fails too
+            return np.zeros(3), DPK_STROKES
     if has_hint:
+        if not np.all(np.isfinite(hint)):
+            return np.zeros(3), DPK_HINT
         phi, ok, feasible = dpk_track(a, hint, gv, 8, STROKE_TOL)
         if ok and feasible and np.abs(phi - hint).max() <= max_step:
-            return phi, True
+            return phi, DPK_FOUND
     phis, real, feas, _ = dpk_branches(a, gv)
     r_hint = platform_rotation(hint, gv) if has_hint else np.eye(3)
     best, best_angle = -1, np.inf
@@ -455,8 +475,8 @@ def dpk_select(a, hint, has_hint, gv, max_step):
             if angle < best_angle:
                 best, best_angle = n, angle
     if best < 0:
-        return np.zeros(3), False
-    return phis[best], True
+        return np.zeros(3), DPK_NONE
+    return phis[best], DPK_FOUND
 
 
 @kernel
@@ -724,23 +744,20 @@ def dpk(a, hint=None, geom: Geometry | None = None, max_step: float = DPK_MAX_ST
     branch jump) or lands outside the workspace.  Raises WorkspaceError naming the limit
     when the strokes are out of range or no feasible branch exists.
     """
-    g = _geom(geom)
-    gv = geometry_vector(g)
+    gv = _default_gv() if geom is None else geometry_vector(geom)
     arr = np.asarray(a, dtype=float) if not isinstance(a, str) else None
-    if arr is not None and arr.shape == (3,) and np.all(arr >= gv[_LO:_LO + 3]) \
-            and np.all(arr <= gv[_HI:_HI + 3]):
-        a = arr               # within both stroke and prismatic limits (NaN fails the test)
-    else:
-        a = check_strokes(a, g)                   # raises with the limit named
-    if hint is not None:
-        hint = np.asarray(hint, dtype=float)
-        if hint.shape != (3,) or not np.all(np.isfinite(hint)):
-            hint = as_vector3(hint, 'hint')
-    phi, found = dpk_select(a, np.zeros(3) if hint is None else hint, hint is not None, gv,
-                            float(max_step))
-    if found:
+    if arr is None or arr.shape != (3,):
+        arr = check_strokes(a, geom)                  # raises with the reason
+    h = _HOME if hint is None else np.asarray(hint, dtype=float)
+    if h.shape != (3,):
+        h = as_vector3(hint, 'hint')                  # raises with the reason
+    phi, status = dpk_select(arr, h, hint is not None, gv, float(max_step))
+    if status == DPK_FOUND:
         return phi
-    sols = dpk_solutions(a, g)
+    if status == DPK_HINT:
+        as_vector3(hint, 'hint')                      # raises: not finite
+    a = check_strokes(arr, geom)                      # raises with the limit named
+    sols = dpk_solutions(a, geom)
     if not sols:
         raise WorkspaceError(f'strokes {np.round(a * 1e3, 3).tolist()} mm have no real '
                              'direct-kinematics solution')

@@ -21,7 +21,7 @@ from spm_control.config import CASES, STEP_TIME, case_set_point, node_parameters
 from spm_control.controllers import (ControlOutput, RobotState, controller_from_params,
                                      damped_inverse_t)
 from spm_control.dynamics import RigidBodyModel, gravity_and_jacobian
-from spm_control.kinematics import (DPK_MAX_STEP, _HI, _LO, dpk_select, mat_vec,
+from spm_control.kinematics import (DPK_FOUND, DPK_MAX_STEP, dpk_select, mat_vec,
                                     strokes_and_jacobian)
 from spm_control.metrics import step_metrics
 from spm_control.pid import pid_step_affine
@@ -88,10 +88,8 @@ def loop_steps(k0, task, st, dt, h, nsub, gv_p, mv_p, fric, plant_limit, offsets
         if resolution > 0.0:
             a_meas = np.round(a_meas / resolution) * resolution
         if task:                                       # C3: J_A^-T (PID'(phi_D - phi) + G)
-            if np.any(a_meas < gv_c[_LO:_LO + 3]) or np.any(a_meas > gv_c[_HI:_HI + 3]):
-                return k
-            phi_m, found = dpk_select(a_meas, hint, st[10] > 0.0, gv_c, DPK_MAX_STEP)
-            if not found:
+            phi_m, status = dpk_select(a_meas, hint, st[10] > 0.0, gv_c, DPK_MAX_STEP)
+            if status != DPK_FOUND:
                 return k
             grav, ja = gravity_and_jacobian(phi_m, gv_c, mv_c)
             jinv_t, cond = damped_inverse_t(ja, s0)
