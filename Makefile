@@ -1,4 +1,4 @@
-# spm_control: set-up, run, test, demo and benchmarks (INTERFACE.md).
+# spm_control: set-up, run, test, demo and benchmarks.
 SHELL := /bin/bash
 .DEFAULT_GOAL := help
 
@@ -6,7 +6,7 @@ VENV    := .venv
 PY      := $(VENV)/bin/python
 STAMP_V := $(VENV)/.requirements.stamp
 STAMP_B := install/.build.stamp
-# DDS on loopback, a domain of this project's own, unless the user set them (FACTS.md 3).
+# DDS on loopback, a domain of this project's own, unless the user set them.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export ROS_DOMAIN_ID ?= 57
 ENV     := source scripts/env.sh &&

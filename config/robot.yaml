@@ -3,9 +3,11 @@
 # Every value that the paper does not give is marked ASSUMPTION with its reasoning.
 
 kinematics:
-  # Eq. (3) as reconciled in FACTS.md: a_i = c - d * r_ij with the two lengths of Table 3
-  # swapped: c is the home stroke (middle of the 319..661 mm travel), d the radius of the
-  # universal-joint centres (= b_max, so that b_i = d at home).
+  # Eq. (3) read so that the strokes of eqs. (18), (20) come out: a_i = c - d * r_ij with the
+  # two lengths of Table 3 swapped: c is the home stroke (middle of the 319..661 mm travel),
+  # d the radius of the universal-joint centres (= b_max, so that b_i = d at home).  The
+  # cylindrical axes are e_i = x, y, z and the U-joint centres p_i0 = -d y, -d z, -d x
+  # (Geometry.axes / u_joints, the defaults in spm_control.config; a study may change them).
   c: 0.490                # home stroke [m] (Table 3 lists it as "d")
   d: 0.210                # distance O -> universal-joint centre [m] (Table 3 lists it as "c")
   h: 0.280                # Table 3 "h" [m]; not used by the kinematics, kept for completeness
@@ -26,7 +28,7 @@ kinematics:
   theta_max: 0.6981317007977318
   psi_max: 0.6981317007977318
   # User frame O* of Sect. 2.3 (columns of O_O*R in the base frame, normalised in code):
-  # x* horizontal towards axis a1, z* along gravity.  Reconciled in FACTS.md.
+  # x* horizontal towards axis a1, z* along gravity (so that eqs. (18), (20) come out).
   user_frame:
     x: [2.0, -1.0, -1.0]
     y: [0.0, 1.0, -1.0]
