@@ -24,10 +24,17 @@ def warm_up() -> bool:
     phi = np.radians([-5.0, 3.0, 2.0])
     a = kin.ipk(phi)
     kin.dpk(a, hint=np.zeros(3))
-    kin.dpk_all(a)
-    kin.joint_angles(kin.base_rotation(phi))
+    kin.dpk(a)
+    kin.dpk_solutions(a)                  # dpk_all, stroke and rotation checks
+    kin.workspace_violations(phi)
+    kin.singularity_measure(phi)
+    kin.geometric_jacobian(phi)
+    kin.rate_matrix(phi)
+    kin.cardan_angles(kin.cardan_rotation(phi))
+    kin.strokes_from_rotation(kin.base_rotation(phi)[None])
     model.evaluate(phi, np.zeros(3))
     model.mass_matrix(phi)
+    model.potential_energy(phi)
     model.gravity_forces(phi)
     params = node_parameters('spm_controller')
     state = RobotState(a, np.zeros(3), 0.0)
@@ -36,6 +43,7 @@ def warm_up() -> bool:
         ctrl = controller_from_params(params, name)
         ctrl.reset(state, ref)
         ctrl.update(state, ref, 1e-3)
+        ctrl.pid.update(np.zeros(3), 1e-3, saturate=np.negative)
     return True
 
 

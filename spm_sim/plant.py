@@ -83,6 +83,7 @@ class SpmPlant:
         self._gv, self._mv = self.model.gv, self.model.mv
         self._rng = np.random.default_rng(seed)
         self._seed = seed
+        _warm_kernels(self)
         self.phi = np.zeros(3)
         self.phi_dot = np.zeros(3)
         self.time = 0.0
@@ -255,6 +256,24 @@ def _check_pos(name, value):
     if not (math.isfinite(value) and value > 0.0):
         raise ValueError(f'{name} must be a positive finite number, got {value!r}')
     return value
+
+
+_WARM = []
+
+
+def _warm_kernels(plant: SpmPlant) -> None:
+    """Call every kernel a plant calls, once per process, so that none loads mid-run."""
+    if _WARM:
+        return
+    _WARM.append(True)
+    phi = np.zeros(3)
+    strokes_and_jacobian(phi, plant._gv)
+    stop_margins(phi, plant._gv)
+    mass_matrix_of(phi, plant._gv, plant._mv)
+    substeps(phi, phi.copy(), phi.copy(), 1e-4, 1, plant._gv, plant._mv, plant._fric)
+    plant.model.kinetic_energy(phi, phi)
+    plant.model.potential_energy(phi)
+    kin.dpk(kin.check_strokes(np.full(3, plant.geometry.c), plant.geometry), geom=plant.geometry)
 
 
 def warm_up() -> bool:
