@@ -36,6 +36,7 @@ TARGETS = {
     'graph_cpu_cores': ('<=', 0.8), 'plant_realtime_factor': ('>=', 20),
     'case_study_wall_per_sim_s': ('<=', 0.5), 'loop_latency_p99_ms': ('<=', 0.8),
     'joint_states_hz': ('>=', 995), 'lockstep_steps_per_s': ('>=', 3000),
+    'study_sim_s_per_wall_s_per_core': ('>=', 50),
 }
 
 
@@ -155,6 +156,19 @@ def bench_plant(out: dict) -> None:
         rows.append({'dt_ms': dt * 1e3, 'us_per_step': t_med / 500 * 1e6,
                      'realtime_factor': 500 * dt / t_med})
     out['plant_cost_vs_step'] = rows
+
+
+def bench_study(out: dict) -> None:
+    """ROS-free closed loop (spm_sim.closed_loop.run_case, what the study runs), one core."""
+    from spm_sim.closed_loop import run_case
+    run_case('A', 'C3', duration=0.1)                # compile / load the kernels
+    runs = [(case, name) for case in 'AB' for name in ('C1', 'C2', 'C3')]
+    t0, c0 = time.perf_counter(), time.process_time()
+    for case, name in runs:
+        run_case(case, name, duration=3.0)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    out['study_sim_s_per_wall_s_per_core'] = 3.0 * len(runs) / wall
+    out['study_sim_s_per_cpu_s'] = 3.0 * len(runs) / cpu
 
 
 def cpu_seconds(pid: int) -> float:
@@ -396,7 +410,8 @@ def main(argv=None) -> int:
                  'date': time.strftime('%Y-%m-%d %H:%M')}
     # (name, function, nominal seconds on the 2-core reference machine, for the estimate)
     steps = [('dpk', bench_dpk, 3), ('controllers', bench_controllers, 5),
-             ('plant', bench_plant, 6), ('dpk_batch', bench_dpk_batch, 25)]
+             ('plant', bench_plant, 6), ('dpk_batch', bench_dpk_batch, 25),
+             ('study', bench_study, 20)]
     if not ns.skip_graph:
         steps += [('loop_1khz', lambda o: bench_loop(o, ns.loop_seconds), ns.loop_seconds + 12),
                   ('loop_1khz_loaded', lambda o: bench_loop_loaded(o, ns.loop_seconds),

@@ -30,7 +30,7 @@ from std_msgs.msg import String
 
 from spm_control.config import config_dir
 from spm_control.tools import bagplot
-from spm_sim.closed_loop import CASES, STEP_TIME
+from spm_control.config import CASES, STEP_TIME
 
 
 #: the recorder's counts standing still this long [s of wall time] end a run
