@@ -32,6 +32,7 @@ setup(
             'record = spm_control.nodes.recorder_node:main',
             'case_study = spm_control.tools.case_study:main',
             'plot = spm_control.tools.bagplot:main',
+            'study = spm_control.tools.study:main',
         ],
     },
 )

@@ -1,0 +1,393 @@
+"""study: the Monte Carlo sensitivity study of C1, C2, C3 to calibration and model errors.
+
+Every run is the ROS-free closed loop (``spm_sim.closed_loop.run_case``, the controller
+classes the nodes run): the controller on the nominal robot, the plant on a perturbed one
+(factors in ``spm_sim.study``).  The runs go to Dask: an embedded ``LocalCluster`` on
+127.0.0.1 by default, or an existing cluster with ``--scheduler tcp://HOST:PORT`` (its
+workers need this package importable).  Writes into ``--out``:
+
+  runs.csv       one row per run (a failing run is a row with stable=False and its reason)
+  summary.json   percentiles per case/controller/factor/level and the sensitivity at full
+                 scale; byte-identical for the same options (no timings, whatever the
+                 number of workers)
+  table.md       the sensitivity table of the README
+  timing.json    wall time, workers and throughput of this invocation
+  <factor>.png   true and believed final error against the factor's size, per controller
+  overview.png   increase of the true error at full scale, every factor and controller
+
+    study --quick --out /tmp/study          # a few minutes: every factor at 0 and full scale
+    study                                   # the full default (make study)
+    study --factors encoder_offset,mass --levels 0,0.5,1 --draws 4 --cases A --controllers C1,C3
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import json
+import logging
+import math
+import os
+import re
+import sys
+import time
+import uuid
+from pathlib import Path
+
+from spm_sim import study as core
+
+QUICK = {'levels': '0,1', 'draws': 2}
+FULL = {'levels': '0,0.25,0.5,1', 'draws': 6}
+SCHEDULER_RE = re.compile(r'^(tcp|tls)://[A-Za-z0-9_.\-\[\]:]+:\d{1,5}$')
+
+
+def _csv_list(text: str) -> list[str]:
+    return [t.strip() for t in text.split(',') if t.strip()]
+
+
+def parse_args(argv=None):
+    """Options and the planned runs; exits 2 with the reason when an option makes no sense."""
+    ap = argparse.ArgumentParser(prog='study', description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--quick', action='store_true',
+                    help=f'levels {QUICK["levels"]}, {QUICK["draws"]} draws (options given '
+                         'explicitly still win)')
+    ap.add_argument('--factors', default='all',
+                    help='comma list of ' + ', '.join(core.FACTORS) + ' or "all" (the ones '
+                         'this core models)')
+    ap.add_argument('--levels', default=None,
+                    help=f'comma list of fractions of each factor\'s full scale '
+                         f'(default {FULL["levels"]})')
+    ap.add_argument('--draws', type=int, default=None,
+                    help=f'random draws per level (default {FULL["draws"]})')
+    ap.add_argument('--cases', default='A,B', help='comma list of A, B')
+    ap.add_argument('--controllers', default='C1,C2,C3', help='comma list of C1, C2, C3')
+    ap.add_argument('--duration', type=float, default=4.0, help='simulated time per run [s]')
+    ap.add_argument('--out', default='results/study', help='output folder')
+    ap.add_argument('--workers', type=int, default=None,
+                    help='worker processes of the embedded cluster (default: CPU count)')
+    ap.add_argument('--scheduler', default=None,
+                    help='address of an existing Dask scheduler, e.g. tcp://host:8786')
+    ap.add_argument('--no-progress', action='store_true', help='no progress bar')
+    ns = ap.parse_args(argv)
+    preset = QUICK if ns.quick else FULL
+    levels = ns.levels if ns.levels is not None else preset['levels']
+    ns.draws = ns.draws if ns.draws is not None else preset['draws']
+    try:
+        ns.level_fractions = [float(v) for v in _csv_list(levels)]
+    except ValueError:
+        ap.error(f'--levels must be a comma list of numbers, got {levels!r}')
+    ns.factor_names = core.available_factors() if ns.factors == 'all' \
+        else _csv_list(ns.factors)
+    ns.case_names, ns.controller_names = _csv_list(ns.cases), _csv_list(ns.controllers)
+    try:
+        ns.specs = core.plan(ns.factor_names, ns.level_fractions, ns.draws, ns.case_names,
+                             ns.controller_names, duration=ns.duration)
+    except core.StudyError as exc:
+        ap.error(str(exc))
+    if ns.scheduler is not None:
+        if not SCHEDULER_RE.match(ns.scheduler):
+            ap.error(f'--scheduler must look like tcp://HOST:PORT, got {ns.scheduler!r}')
+        if ns.workers is not None:
+            ap.error('--workers applies to the embedded cluster only, not with --scheduler')
+    ns.workers = ns.workers if ns.workers is not None else (os.cpu_count() or 1)
+    if ns.workers < 1:
+        ap.error(f'--workers must be >= 1, got {ns.workers}')
+    ns.out = Path(ns.out)
+    try:
+        ns.out.mkdir(parents=True, exist_ok=True)
+        probe = ns.out / '.study_write_test'
+        probe.write_text('')
+        probe.unlink()
+    except OSError as exc:
+        ap.error(f'--out {str(ns.out)!r} is not a writable folder: {exc}')
+    return ns
+
+
+# ---------------------------------------------------------------------------------------
+# running on Dask
+# ---------------------------------------------------------------------------------------
+
+@contextlib.contextmanager
+def dask_client(scheduler: str | None, workers: int):
+    """Yield a Client of the given scheduler, or of an embedded LocalCluster on 127.0.0.1.
+
+    The embedded cluster (processes, one thread each, no dashboard) is closed on leaving,
+    also on an error or Ctrl-C.
+    """
+    from distributed import Client, LocalCluster
+    if scheduler:
+        with Client(scheduler, timeout='30s') as client:
+            yield client
+        return
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                      host='127.0.0.1', dashboard_address=None,
+                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+        yield client
+
+
+class Progress:
+    """A one-line text progress bar on stderr (a line per 10 % when stderr is no terminal)."""
+
+    def __init__(self, total: int, enabled: bool = True, stream=sys.stderr):
+        self.total, self.done, self.unstable = total, 0, 0
+        self.enabled, self.stream = enabled, stream
+        self.tty = stream.isatty()
+        self.t0 = time.monotonic()
+        self._last_decile = -1
+
+    def update(self, row: dict) -> None:
+        """Count one finished run."""
+        self.done += 1
+        self.unstable += not row['stable']
+        if not self.enabled:
+            return
+        decile = 10 * self.done // self.total
+        if not self.tty and decile == self._last_decile and self.done != self.total:
+            return
+        self._last_decile = decile
+        elapsed = time.monotonic() - self.t0
+        left = elapsed / self.done * (self.total - self.done)
+        bar = '#' * (30 * self.done // self.total)
+        text = (f'[{bar:<30}] {self.done}/{self.total} runs, {self.unstable} unstable, '
+                f'{elapsed:.0f} s, ~{left:.0f} s left')
+        self.stream.write(('\r' + text) if self.tty else text + '\n')
+        if self.tty and self.done == self.total:
+            self.stream.write('\n')
+        self.stream.flush()
+
+
+def run_all(specs, scheduler=None, workers=1, progress=True) -> list[dict]:
+    """Run every distinct spec once on Dask; one row per spec, in the order of ``specs``."""
+    from distributed import as_completed
+    unique = {}
+    for s in specs:
+        unique.setdefault(s.identity(), s)
+    reps = list(unique.values())
+    results = {}
+    bar = Progress(len(reps), progress)
+    with dask_client(scheduler, workers) as client:
+        token = uuid.uuid4().hex[:12]          # keys unique on a shared scheduler
+        keys = [f'spm-study-{token}-{i}' for i in range(len(reps))]
+        futures = client.map(core.run_one, reps, key=keys)
+        which = {f.key: s for f, s in zip(futures, reps)}
+        for fut in as_completed(futures):
+            spec = which[fut.key]
+            try:
+                row = fut.result()
+            except Exception as exc:       # the worker died: still a row, with the reason
+                row = _lost_row(spec, exc)
+            results[spec.identity()] = row
+            bar.update(row)
+            fut.release()
+    rows = []
+    for s in specs:
+        row = dict(results[s.identity()])
+        row.update(factor=s.factor, level=s.level, unit=core.FACTORS[s.factor].unit,
+                   draw=s.draw, seed=s.seed)
+        rows.append(row)
+    return rows
+
+
+def _lost_row(spec, exc) -> dict:
+    """Row of a run whose worker failed (the run itself never raises)."""
+    row = {c: math.nan for c in core.COLUMNS}
+    row.update(case=spec.case, controller=spec.controller, factor=spec.factor,
+               level=spec.level, unit=core.FACTORS[spec.factor].unit, draw=spec.draw,
+               seed=spec.seed, settled=False, off_stops=False, stable=False,
+               reason=f'worker failed: {type(exc).__name__}: {exc}'.replace('\n', ' '))
+    return row
+
+
+# ---------------------------------------------------------------------------------------
+# outputs
+# ---------------------------------------------------------------------------------------
+
+def write_csv(rows, path: Path) -> None:
+    """runs.csv: COLUMNS, floats in full precision (repr), sorted by case/controller/factor."""
+    with open(path, 'w', newline='', encoding='utf-8') as f:
+        w = csv.DictWriter(f, fieldnames=core.COLUMNS, lineterminator='\n')
+        w.writeheader()
+        for r in sorted(rows, key=core.row_order):
+            w.writerow({k: repr(v) if isinstance(v, float) else v for k, v in r.items()
+                        if k in core.COLUMNS})
+
+
+def sensitivity_table(summary: dict) -> str:
+    """Markdown: per factor and case, the shift of the real final pose at full scale."""
+    sens = summary['sensitivity']
+    ctrls = list(dict.fromkeys(g['controller'] for g in summary['groups']))
+    head = ('| factor (full scale) | case | '
+            + ' | '.join(f'{c} shift p50 / p95 [deg]' for c in ctrls)
+            + ' | most sensitive |\n|' + '---|' * (3 + len(ctrls)) + '\n')
+    lines = []
+    for factor, by_case in sens.items():
+        mult, unit = core.FACTORS[factor].display
+        for case, e in by_case.items():
+            cells = []
+            for c in ctrls:
+                v = e['controllers'].get(c)
+                cells.append('-' if v is None else
+                             f'{_fmt(v["shift_p50_deg"])} / {_fmt(v["shift_p95_deg"])}'
+                             + ('' if v['stable_fraction'] == 1 else
+                                f' ({100 * v["stable_fraction"]:.0f} % stable)'))
+            lines.append(f'| {factor} ({e["level"] * mult:.3g} {unit}) | {case} | '
+                         + ' | '.join(cells) + f' | {e["most_sensitive"]} |')
+    return head + '\n'.join(lines) + '\n'
+
+
+def response_table(summary: dict) -> str:
+    """Markdown: nominal response, then p95 settling time, overshoot, ripple at full scale."""
+    ctrls = list(dict.fromkeys(g['controller'] for g in summary['groups']))
+    out = ['| nominal | true error [deg] | settling [s] | overshoot [%] | peak thrust [N] |',
+           '|---|---|---|---|---|']
+    for key, n in summary['nominal'].items():
+        out.append(f'| {key} | {n["true_error_deg"]:.3f} | {n["settling_time"]:.2f} | '
+                   f'{100 * n["overshoot"]:.1f} | {n["peak_force"]:.0f} |')
+    out += ['', '| factor (full scale) | case | '
+            + ' | '.join(f'{c} settling [s] / overshoot [%] / ripple [N]' for c in ctrls)
+            + ' |', '|' + '---|' * (2 + len(ctrls))]
+    for factor, by_case in summary['sensitivity'].items():
+        mult, unit = core.FACTORS[factor].display
+        for case, e in by_case.items():
+            cells = []
+            for c in ctrls:
+                v = e['controllers'].get(c)
+                cells.append('-' if v is None or v['settling_p95_s'] is None else
+                             f'{v["settling_p95_s"]:.2f} / {100 * v["overshoot_p95"]:.1f} / '
+                             f'{v["ripple_p95_N"]:.2f}')
+            out.append(f'| {factor} ({e["level"] * mult:.3g} {unit}) | {case} | '
+                       + ' | '.join(cells) + ' |')
+    return '\n'.join(out) + '\n'
+
+
+def _fmt(x) -> str:
+    return 'n/a' if x is None else f'{x:.3f}'
+
+
+COLOURS = {'C1': 'tab:blue', 'C2': 'tab:orange', 'C3': 'tab:green'}
+
+
+def plot_factor(summary: dict, factor: str, path: Path) -> None:
+    """Against the factor's size, per case and controller (median, p5-p95 band).
+
+    Top: the true final error (believed error dashed); bottom: the shift of the real final
+    pose from the controller's nominal one.
+    """
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    mult, unit = core.FACTORS[factor].display
+    groups = [g for g in summary['groups'] if g['factor'] == factor]
+    cases = list(dict.fromkeys(g['case'] for g in groups))
+    fig, axes = plt.subplots(2, len(cases), figsize=(5.5 * len(cases), 7.5), squeeze=False)
+    for j, case in enumerate(cases):
+        for ctrl in dict.fromkeys(g['controller'] for g in groups):
+            gs = sorted((g for g in groups if g['case'] == case and g['controller'] == ctrl),
+                        key=lambda g: g['level'])
+            x = [g['level'] * mult for g in gs]
+
+            def col(key, q, gs=gs):
+                return [g[key][q] if g[key][q] is not None else math.nan for g in gs]
+            c = COLOURS.get(ctrl)
+            for ax, key in zip(axes[:, j], ('true_error_deg', 'shift_deg')):
+                ax.fill_between(x, col(key, 'p5'), col(key, 'p95'), color=c, alpha=0.2)
+                ax.plot(x, col(key, 'p50'), '-o', color=c, label=ctrl)
+            axes[0, j].plot(x, col('believed_error_deg', 'p50'), '--', color=c,
+                            label=f'{ctrl} believed')
+        for ax, what in zip(axes[:, j], ('final error to the set point',
+                                         'shift from the nominal final pose')):
+            ax.set_xlabel(f'{factor} [{unit}]')
+            ax.set_ylabel(f'{what} [deg]')
+            ax.set_title(f'case {case}: {what}', fontsize=9)
+            ax.grid(True, which='both', alpha=0.3)
+            ax.legend(fontsize=7)
+        axes[0, j].set_yscale('log')
+    fig.suptitle(f'{factor}: median, p5-p95 band over the draws; dashed: believed',
+                 fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_overview(summary: dict, path: Path) -> None:
+    """Bars: p95 shift of the real final pose at full scale per factor and controller."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    sens = summary['sensitivity']
+    factors = list(sens)
+    cases = list(dict.fromkeys(c for f in sens.values() for c in f))
+    ctrls = list(dict.fromkeys(g['controller'] for g in summary['groups']))
+    fig, axes = plt.subplots(len(cases), 1, figsize=(10, 3.6 * len(cases)), squeeze=False)
+    width = 0.8 / max(len(ctrls), 1)
+    for ax, case in zip(axes[:, 0], cases):
+        for j, ctrl in enumerate(ctrls):
+            vals = [(sens[f][case]['controllers'].get(ctrl) or {}).get('shift_p95_deg')
+                    for f in factors]
+            ax.bar([i + (j - (len(ctrls) - 1) / 2) * width for i in range(len(factors))],
+                   [v or 0.0 for v in vals], width, color=COLOURS.get(ctrl), label=ctrl)
+        ax.set_yscale('symlog', linthresh=1e-3)
+        ax.set_xticks(range(len(factors)))
+        ax.set_xticklabels(factors, fontsize=8)
+        ax.set_ylabel('p95 shift of the real final pose [deg]')
+        ax.set_title(f'case {case}: each factor at full scale, against the nominal run')
+        ax.grid(True, axis='y', alpha=0.3)
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_outputs(rows, ns, wall: float) -> dict:
+    """runs.csv, summary.json, table.md, timing.json and the figures into ``ns.out``."""
+    options = {'factors': ns.factor_names, 'level_fractions': ns.level_fractions,
+               'draws': ns.draws, 'cases': ns.case_names, 'controllers': ns.controller_names,
+               'duration': ns.duration, 'dt': core.RunSpec.dt}
+    summary = core.summarise(rows, options)
+    write_csv(rows, ns.out / 'runs.csv')
+    (ns.out / 'summary.json').write_text(json.dumps(summary, indent=1) + '\n')
+    (ns.out / 'table.md').write_text(
+        '## Shift of the real final pose from the nominal one, at full scale (p95 over draws)'
+        '\n\n' + sensitivity_table(summary) + '\n## Response at full scale (p95 over draws)'
+        '\n\n' + response_table(summary))
+    distinct = len({s.identity() for s in ns.specs})
+    sim = distinct * ns.duration
+    workers = ns.workers if ns.scheduler is None else None
+    timing = {'wall_s': round(wall, 2), 'runs': len(rows), 'distinct_runs': distinct,
+              'workers': workers, 'scheduler': ns.scheduler or 'embedded LocalCluster',
+              'sim_s_per_wall_s': round(sim / wall, 2),
+              'sim_s_per_wall_s_per_core': round(sim / wall / workers, 2) if workers else None}
+    (ns.out / 'timing.json').write_text(json.dumps(timing, indent=1) + '\n')
+    for factor in ns.factor_names:
+        plot_factor(summary, factor, ns.out / f'{factor}.png')
+    plot_overview(summary, ns.out / 'overview.png')
+    return timing
+
+
+def main(argv=None) -> int:
+    """Entry point of ``study``."""
+    ns = parse_args(argv)
+    distinct = len({s.identity() for s in ns.specs})
+    where = ns.scheduler or f'a LocalCluster of {ns.workers} workers on 127.0.0.1'
+    print(f'study: {len(ns.specs)} rows, {distinct} distinct runs of {ns.duration} s '
+          f'on {where}', file=sys.stderr)
+    t0 = time.monotonic()
+    try:
+        rows = run_all(ns.specs, ns.scheduler, ns.workers, not ns.no_progress)
+    except KeyboardInterrupt:
+        print('\nstudy: interrupted, the cluster is closed', file=sys.stderr)
+        return 130
+    except OSError as exc:
+        print(f'study: cannot reach the Dask scheduler: {exc}', file=sys.stderr)
+        return 1
+    timing = write_outputs(rows, ns, time.monotonic() - t0)
+    print(sensitivity_table(json.loads((ns.out / 'summary.json').read_text())), end='')
+    print(f'study: {timing["runs"]} rows in {timing["wall_s"]} s, '
+          f'{timing["sim_s_per_wall_s"]} simulated s per wall s; results in {ns.out}',
+          file=sys.stderr)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
