@@ -23,6 +23,7 @@ touched a stop and whether it stayed stable.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import math
 from typing import Callable
@@ -31,6 +32,7 @@ import numpy as np
 
 from spm_control import kinematics as kin
 from spm_control.config import RobotModel, default_robot, node_parameters
+from spm_control.dynamics import RigidBodyModel
 from spm_sim.closed_loop import CASES, STEP_TIME, run_case, set_point
 from spm_sim.plant import SpmPlant
 
@@ -138,10 +140,29 @@ class Factor:
     apply: Callable = dataclasses.field(repr=False, compare=False)
 
     def available(self) -> bool:
-        """Tell whether the core models this factor (tilted axes need Geometry.axes)."""
-        if self.name == 'axes':
-            return 'axes' in {f.name for f in dataclasses.fields(default_robot().geometry)}
-        return True
+        """Tell whether the core models this factor (tilted axes: see core_models_axes)."""
+        return core_models_axes() if self.name == 'axes' else True
+
+
+@functools.lru_cache(maxsize=None)
+def core_models_axes() -> bool:
+    """Tell whether kinematics and dynamics honour ``Geometry.axes`` (tilted cylinder axes).
+
+    Checked by behaviour, not by the field's presence: a 0.5 deg tilt must change the strokes
+    (IPK) and the gravity thrusts at a test pose.
+    """
+    robot = default_robot()
+    if 'axes' not in {f.name for f in dataclasses.fields(robot.geometry)}:
+        return False
+    g = robot.geometry
+    axes = np.column_stack([_tilted(np.asarray(g.axes)[:, i], math.radians(0.5), 1.0)
+                            for i in range(3)])
+    tilted = dataclasses.replace(robot, geometry=g.replace(axes=axes))
+    phi = np.radians([5.0, -5.0, 5.0])
+    moved = np.abs(kin.ipk(phi, tilted.geometry) - kin.ipk(phi, g)).max() > 1e-6
+    weighs = np.abs(RigidBodyModel(tilted).gravity_forces(phi)
+                    - RigidBodyModel(robot).gravity_forces(phi)).max() > 1e-6
+    return bool(moved and weighs)
 
 
 FACTORS = {f.name: f for f in (
@@ -226,7 +247,8 @@ def plan(factors, levels, draws: int, cases, controllers, duration: float = 4.0,
             raise StudyError(f'unknown factor {name!r}; known: {", ".join(known)}')
         if name not in known:
             raise StudyError(f'factor {name!r} is not modelled by this core '
-                             f'(Geometry has no axes yet); available: {", ".join(known)}')
+                             f'(the kinematics and dynamics ignore Geometry.axes); '
+                             f'available: {", ".join(known)}')
     for case in cases:
         if case not in CASES:
             raise StudyError(f'unknown case {case!r}; known: {", ".join(sorted(CASES))}')

@@ -157,8 +157,13 @@ class Progress:
         self.stream.flush()
 
 
-def run_all(specs, scheduler=None, workers=1, progress=True) -> list[dict]:
-    """Run every distinct spec once on Dask; one row per spec, in the order of ``specs``."""
+def run_all(specs, scheduler=None, workers=1, progress=True):
+    """Run every distinct spec once on Dask.
+
+    Returns (rows, timing): one row per spec in the order of ``specs``; the seconds to
+    start the cluster (``cluster_start_s``) and from the first submission to the last
+    result (``runs_wall_s``).
+    """
     from distributed import as_completed
     unique = {}
     for s in specs:
@@ -166,7 +171,11 @@ def run_all(specs, scheduler=None, workers=1, progress=True) -> list[dict]:
     reps = list(unique.values())
     results = {}
     bar = Progress(len(reps), progress)
+    timing = {}
+    t0 = time.monotonic()
     with dask_client(scheduler, workers) as client:
+        timing['cluster_start_s'] = time.monotonic() - t0
+        t1 = time.monotonic()
         token = uuid.uuid4().hex[:12]          # keys unique on a shared scheduler
         keys = [f'spm-study-{token}-{i}' for i in range(len(reps))]
         futures = client.map(core.run_one, reps, key=keys)
@@ -180,13 +189,14 @@ def run_all(specs, scheduler=None, workers=1, progress=True) -> list[dict]:
             results[spec.identity()] = row
             bar.update(row)
             fut.release()
+        timing['runs_wall_s'] = time.monotonic() - t1
     rows = []
     for s in specs:
         row = dict(results[s.identity()])
         row.update(factor=s.factor, level=s.level, unit=core.FACTORS[s.factor].unit,
                    draw=s.draw, seed=s.seed)
         rows.append(row)
-    return rows
+    return rows, timing
 
 
 def _lost_row(spec, exc) -> dict:
@@ -339,7 +349,7 @@ def plot_overview(summary: dict, path: Path) -> None:
     plt.close(fig)
 
 
-def write_outputs(rows, ns, wall: float) -> dict:
+def write_outputs(rows, ns, wall: float, run_timing: dict) -> dict:
     """runs.csv, summary.json, table.md, timing.json and the figures into ``ns.out``."""
     options = {'factors': ns.factor_names, 'level_fractions': ns.level_fractions,
                'draws': ns.draws, 'cases': ns.case_names, 'controllers': ns.controller_names,
@@ -354,10 +364,14 @@ def write_outputs(rows, ns, wall: float) -> dict:
     distinct = len({s.identity() for s in ns.specs})
     sim = distinct * ns.duration
     workers = ns.workers if ns.scheduler is None else None
-    timing = {'wall_s': round(wall, 2), 'runs': len(rows), 'distinct_runs': distinct,
+    runs_wall = run_timing['runs_wall_s']
+    timing = {'wall_s': round(wall, 2), 'cluster_start_s': round(run_timing['cluster_start_s'], 2),
+              'runs_wall_s': round(runs_wall, 2), 'runs': len(rows), 'distinct_runs': distinct,
               'workers': workers, 'scheduler': ns.scheduler or 'embedded LocalCluster',
-              'sim_s_per_wall_s': round(sim / wall, 2),
-              'sim_s_per_wall_s_per_core': round(sim / wall / workers, 2) if workers else None}
+              'simulated_s': sim, 'sim_s_per_wall_s': round(sim / runs_wall, 2),
+              'sim_s_per_wall_s_per_core':
+                  round(sim / runs_wall / workers, 2) if workers else None,
+              'load_average_1min_at_end': round(os.getloadavg()[0], 2)}
     (ns.out / 'timing.json').write_text(json.dumps(timing, indent=1) + '\n')
     for factor in ns.factor_names:
         plot_factor(summary, factor, ns.out / f'{factor}.png')
@@ -374,14 +388,14 @@ def main(argv=None) -> int:
           f'on {where}', file=sys.stderr)
     t0 = time.monotonic()
     try:
-        rows = run_all(ns.specs, ns.scheduler, ns.workers, not ns.no_progress)
+        rows, run_timing = run_all(ns.specs, ns.scheduler, ns.workers, not ns.no_progress)
     except KeyboardInterrupt:
         print('\nstudy: interrupted, the cluster is closed', file=sys.stderr)
         return 130
     except OSError as exc:
         print(f'study: cannot reach the Dask scheduler: {exc}', file=sys.stderr)
         return 1
-    timing = write_outputs(rows, ns, time.monotonic() - t0)
+    timing = write_outputs(rows, ns, time.monotonic() - t0, run_timing)
     print(sensitivity_table(json.loads((ns.out / 'summary.json').read_text())), end='')
     print(f'study: {timing["runs"]} rows in {timing["wall_s"]} s, '
           f'{timing["sim_s_per_wall_s"]} simulated s per wall s; results in {ns.out}',
