@@ -1,15 +1,14 @@
-"""Dynamics core: eq. (13), consistency of M, c, G and V, the compiled mirror."""
+"""Dynamics core: eq. (13), consistency of M, c, G and V against independent oracles."""
 import dataclasses
 
 import numpy as np
 import pytest
 
-from spm_control import _fastdyn
 from spm_control import dynamics as dyn
 from spm_control import kinematics as kin
 from spm_control.config import default_robot
 
-from test_kinematics import workspace_sample
+from test_kinematics import perturbed_geometry, workspace_sample
 
 MODEL = dyn.default_model()
 
@@ -85,11 +84,18 @@ def test_mass_scale_changes_gravity_proportionally():
                                rtol=1e-12)
 
 
-@pytest.mark.skipif(not _fastdyn.AVAILABLE, reason='numba not installed')
-def test_compiled_dynamics_equal_reference():
-    prm = _fastdyn.pack_params(MODEL)
-    rng = np.random.default_rng(18)
-    for phi in workspace_sample(20, seed=19, box=0.7):
+def test_perturbed_geometry_gravity_virtual_work_and_christoffel():
+    """A robot with tilted axes and moved U joints: G = dV/dphi, J_A^T f_g = G, c = Gamma v v."""
+    robot = default_robot()
+    model = dyn.RigidBodyModel(dataclasses.replace(robot, geometry=perturbed_geometry(seed=3)))
+    rng = np.random.default_rng(26)
+    h = 1e-6
+    for phi in workspace_sample(5, seed=27):
+        grad = np.array([(model.potential_energy(phi + h * e)
+                          - model.potential_energy(phi - h * e)) / (2 * h) for e in np.eye(3)])
+        np.testing.assert_allclose(model.gravity_torques(phi), grad, atol=1e-7)
+        ja = kin.analytic_jacobian(phi, model.robot.geometry)
+        np.testing.assert_allclose(ja.T @ model.gravity_forces(phi), grad, atol=1e-7)
         v = rng.normal(size=3)
-        for fast, ref in zip(_fastdyn.evaluate(phi, v, prm), MODEL.evaluate(phi, v)):
-            np.testing.assert_allclose(fast, ref, atol=1e-11)
+        np.testing.assert_allclose(model.evaluate(phi, v)[1], model.velocity_terms(phi, v),
+                                   atol=1e-10)
