@@ -283,16 +283,16 @@ def plan(factors, levels, draws: int, cases, controllers, duration: float = 4.0,
     return specs
 
 
-class _ObservedPlant(SpmPlant):
-    """SpmPlant that notes when it first rests on a hard stop (strokes or passive joints)."""
+def first_stop_time(plant: SpmPlant, t, phi) -> float | None:
+    """Time [s] of the first sample at which the plant rests on a hard stop, None if never.
 
-    first_stop = None
-
-    def step(self, force, dt):
-        """Advance as SpmPlant.step, then look at the stop margins."""
-        super().step(force, dt)
-        if self.first_stop is None and self.limit_values().max() > -1e-9:
-            self.first_stop = self.time
+    Stops: strokes and prismatic strokes, link-1 rotations, U-joint spins (SpmPlant).  The
+    plant projects a state that reaches a stop onto it, so a contact shows in the samples.
+    """
+    for k in range(len(t)):
+        if plant.limit_values(phi[k]).max() > -1e-9:
+            return float(t[k])
+    return None
 
 
 def _angle_deg(phi, phi_d) -> float:
@@ -338,7 +338,7 @@ def run_one(spec: RunSpec) -> dict:
 def _measure(spec: RunSpec) -> dict:
     p = perturbation(spec.factor, spec.level, spec.seed, spec.controller)
     force_limit = node_parameters('spm_controller')['force_limit']
-    plant = _ObservedPlant(robot=p.robot, force_limit=force_limit, **p.plant)
+    plant = SpmPlant(robot=p.robot, force_limit=force_limit, **p.plant)
     run = run_case(spec.case, spec.controller, duration=spec.duration, dt=spec.dt,
                    params=p.params, plant=plant)
     m = run.metrics()
@@ -352,8 +352,9 @@ def _measure(spec: RunSpec) -> dict:
     step = float(np.abs(phi_d).max())
     resting = bool(np.all(np.ptp(window, axis=0) <= STEADY_FRACTION * step))
     reasons = []
-    if plant.first_stop is not None:
-        reasons.append(f'hard stop touched at t = {plant.first_stop:.3f} s')
+    stop = first_stop_time(plant, run.t, run.phi)
+    if stop is not None:
+        reasons.append(f'hard stop touched at t = {stop:.3f} s')
     if not resting:
         reasons.append(f'still moving: {math.degrees(float(np.ptp(window, axis=0).max())):.3f}'
                        f' deg peak to peak in the last {STEADY_WINDOW} s')
@@ -366,7 +367,7 @@ def _measure(spec: RunSpec) -> dict:
             'settling_time': m['settling_time'], 'overshoot': m['overshoot'],
             'peak_force': m['peak_force'], 'time_saturated': float(sat.sum() * spec.dt),
             'thrust_ripple': float(run.thrust[late].std(axis=0).max()),
-            'settled': m['settled'], 'off_stops': plant.first_stop is None,
+            'settled': m['settled'], 'off_stops': stop is None,
             'stable': not reasons, 'reason': '; '.join(reasons)}
 
 

@@ -112,6 +112,13 @@ def test_a_failing_run_is_a_row_with_its_reason():
     assert 'case must be one of' in row['reason'], row
 
 
+def test_a_run_that_reaches_a_stop_is_unstable_with_the_reason():
+    # offsets of up to 0.15 m (this draw: -64, -118, -116 mm) drive the robot onto a stop
+    row = study.run_one(study.RunSpec('A', 'C2', 'encoder_offset', 0.15, 1, duration=1.0))
+    assert not row['off_stops'] and not row['stable'], row
+    assert 'hard stop touched at t = ' in row['reason'], row
+
+
 def test_most_sensitive_names_ties():
     assert study.most_sensitive({'C1': 1.0, 'C2': 0.95, 'C3': 0.5}) == 'C1=C2'
     assert study.most_sensitive({'C1': 0.1, 'C2': 0.2, 'C3': 0.5}) == 'C3'
