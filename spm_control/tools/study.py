@@ -29,6 +29,7 @@ import logging
 import math
 import os
 import re
+import signal
 import sys
 import time
 import uuid
@@ -386,6 +387,10 @@ def main(argv=None) -> int:
     where = ns.scheduler or f'a LocalCluster of {ns.workers} workers on 127.0.0.1'
     print(f'study: {len(ns.specs)} rows, {distinct} distinct runs of {ns.duration} s '
           f'on {where}', file=sys.stderr)
+
+    def on_term(signum, frame):
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGTERM, on_term)        # kill PID closes the cluster too
     t0 = time.monotonic()
     try:
         rows, run_timing = run_all(ns.specs, ns.scheduler, ns.workers, not ns.no_progress)
