@@ -296,9 +296,15 @@ def first_stop_time(plant: SpmPlant, t, phi) -> float | None:
 
 
 def _angle_deg(phi, phi_d) -> float:
-    """Geodesic angle [deg] between the orientations phi and phi_d (user frame)."""
-    rot = kin.cardan_rotation(phi_d).T @ kin.cardan_rotation(phi)
-    return math.degrees(float(kin.rotation_angle(rot)))
+    """Geodesic angle [deg] between the orientations phi and phi_d (user frame).
+
+    atan2(|axial part|, trace part) of R_d^T R: exact also for tiny angles, where the
+    arccos of the trace loses half the digits.
+    """
+    r = kin.cardan_rotation(phi_d).T @ kin.cardan_rotation(phi)
+    sin = 0.5 * math.sqrt((r[2, 1] - r[1, 2])**2 + (r[0, 2] - r[2, 0])**2
+                          + (r[1, 0] - r[0, 1])**2)
+    return math.degrees(math.atan2(sin, 0.5 * (r[0, 0] + r[1, 1] + r[2, 2] - 1.0)))
 
 
 COLUMNS = ('case', 'controller', 'factor', 'level', 'unit', 'draw', 'seed',
@@ -379,9 +385,9 @@ PERCENTILES = (5, 50, 95)
 
 
 def _num(x):
-    """Return a float for JSON: 6 significant digits (stable across runs), None for NaN."""
+    """Return a float for JSON: 6 significant digits, at most 9 decimals; None for NaN."""
     x = float(x)
-    return float(f'{x:.6g}') if math.isfinite(x) else None
+    return float(f'{round(x, 9):.6g}') if math.isfinite(x) else None
 
 
 def _stats(values) -> dict:

@@ -119,6 +119,11 @@ def test_a_run_that_reaches_a_stop_is_unstable_with_the_reason():
     assert 'hard stop touched at t = ' in row['reason'], row
 
 
+def test_angles_are_exact_also_when_tiny():
+    for phi, deg in (([1e-9, 0, 0], math.degrees(1e-9)), ([0, 0, 0.3], math.degrees(0.3))):
+        assert study._angle_deg(np.array(phi), np.zeros(3)) == pytest.approx(deg, rel=1e-12)
+
+
 def test_most_sensitive_names_ties():
     assert study.most_sensitive({'C1': 1.0, 'C2': 0.95, 'C3': 0.5}) == 'C1=C2'
     assert study.most_sensitive({'C1': 0.1, 'C2': 0.2, 'C3': 0.5}) == 'C3'
