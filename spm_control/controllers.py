@@ -27,7 +27,7 @@ import numpy as np
 
 from . import kinematics as kin
 from ._jit import kernel
-from .config import Geometry, node_parameters
+from .config import Geometry, default_robot, node_parameters
 from .dynamics import RigidBodyModel, default_model
 from .pid import Pid, PidConfig, PidGains
 from .trajectory import Reference
@@ -271,8 +271,9 @@ def pid_config_from_params(params: dict, name: str) -> PidConfig:
 
 
 def _with_defaults(params: dict) -> dict:
-    """``params`` completed by the spm_controller defaults of spm.yaml (the one source)."""
-    return {**node_parameters('spm_controller'), **params}
+    """``params`` completed by the spm_controller defaults (spm.yaml; the limit: robot.yaml)."""
+    return {'force_limit': default_robot().motors.force_limit,
+            **node_parameters('spm_controller'), **params}
 
 
 def controller_from_params(params: dict, name: str | None = None,
