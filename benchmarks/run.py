@@ -258,7 +258,8 @@ def _missed(s0: dict, s1: dict) -> float:
     return 1.0 - (s1['fresh_steps'] - s0['fresh_steps']) / max(steps, 1)
 
 
-def _realtime_graph(seconds: float, load: bool = False, chrt: bool = False) -> dict:
+def _realtime_graph(seconds: float, load: bool = False, chrt: bool = False,
+                    low_latency: bool = False) -> dict:
     """The whole graph in realtime (C3): missed cycles, latency, joint_states rate, CPU."""
     names = ['plant', 'kinematics', 'controller', 'commander']
     busy = [subprocess.Popen([sys.executable, '-c', 'while True: pass'],
@@ -266,7 +267,9 @@ def _realtime_graph(seconds: float, load: bool = False, chrt: bool = False) -> d
             for _ in range(os.cpu_count() or 2)] if load else []
     with tempfile.TemporaryDirectory() as tmp:
         stats = Path(tmp) / 'plant.json'
-        extra = {'plant': ['-p', f'stats_file:={stats}'], 'controller': ['-p', 'controller:=C3']}
+        ll = ['-p', 'low_latency:=true'] if low_latency else []
+        extra = {'plant': ['-p', f'stats_file:={stats}', *ll],
+                 'controller': ['-p', 'controller:=C3', *ll]}
         procs = [start(n, *extra.get(n, [])) for n in names]
         if chrt:             # opt-in: the loop's two processes at a real-time priority
             for p in procs[::2]:
@@ -308,19 +311,36 @@ def bench_loop(out: dict, seconds: float) -> None:
     out['loop_seconds'] = seconds
 
 
+def bench_loop_opt_in(out: dict, seconds: float) -> None:
+    """The opt-ins (root): low_latency (CPUs out of deep idle), idle and loaded with chrt."""
+    if os.geteuid() != 0:
+        return
+    r = _realtime_graph(seconds, low_latency=True)
+    out['loop_1khz_missed_fraction_low_latency'] = r['missed']
+    out['loop_latency_p99_ms_low_latency'] = r['p99']
+    out['graph_cpu_cores_low_latency'] = r['cpu']
+    out['loop_1khz_missed_fraction_loaded_chrt'] = _realtime_graph(
+        seconds, load=True, chrt=True)['missed']
+    out['loop_1khz_missed_fraction_loaded_chrt_low_latency'] = _realtime_graph(
+        seconds, load=True, chrt=True, low_latency=True)['missed']
+    out['lockstep_steps_per_s_low_latency'] = _lockstep_rate(10.0, low_latency=True)
+
+
 def bench_loop_loaded(out: dict, seconds: float) -> None:
-    """The same beside one busy process per core; then with chrt -f 20 (opt-in, root)."""
+    """The same beside one busy process per core (what a shared machine does to it)."""
     out['loop_1khz_missed_fraction_loaded'] = _realtime_graph(seconds, load=True)['missed']
-    if os.geteuid() == 0:
-        out['loop_1khz_missed_fraction_loaded_chrt'] = _realtime_graph(
-            seconds, load=True, chrt=True)['missed']
 
 
 def bench_lockstep(out: dict, seconds: float = 10.0) -> None:
     """Plant (lockstep) and controller alone: round trips, i.e. steps, per second."""
+    out['lockstep_steps_per_s'] = _lockstep_rate(seconds)
+
+
+def _lockstep_rate(seconds: float, low_latency: bool = False) -> float:
+    ll = ['-p', 'low_latency:=true'] if low_latency else []
     procs = [start('controller', '-p', 'feedback_reliable:=true', '-p', 'controller:=C3',
-                   '-p', 'watchdog_timeout:=1.0'),
-             start('plant', '-p', 'mode:=lockstep')]
+                   '-p', 'watchdog_timeout:=10.0', *ll),
+             start('plant', '-p', 'mode:=lockstep', *ll)]
     probe = GraphProbe()
     try:
         probe.wait(lambda: probe.status.get('brake') is False, 60.0)
@@ -331,7 +351,7 @@ def bench_lockstep(out: dict, seconds: float = 10.0) -> None:
     finally:
         probe.close()
         stop(procs[::-1])
-    out['lockstep_steps_per_s'] = (s1['steps'] - s0['steps']) / (t1 - t0)
+    return (s1['steps'] - s0['steps']) / (t1 - t0)
 
 
 def bench_case_study(out: dict) -> None:
@@ -416,7 +436,9 @@ def main(argv=None) -> int:
         steps += [('loop_1khz', lambda o: bench_loop(o, ns.loop_seconds), ns.loop_seconds + 12),
                   ('loop_1khz_loaded', lambda o: bench_loop_loaded(o, ns.loop_seconds),
                    2 * ns.loop_seconds + 24),
-                  ('lockstep', bench_lockstep, 20), ('case_study', bench_case_study, 20)]
+                  ('lockstep', bench_lockstep, 20), ('case_study', bench_case_study, 20),
+                  ('opt_in', lambda o: bench_loop_opt_in(o, ns.loop_seconds / 2),
+                   1.5 * ns.loop_seconds + 60)]
     progress = Progress([nominal for _, _, nominal in steps])
     for k, (name, step, _) in enumerate(steps):
         progress.start(k, name)

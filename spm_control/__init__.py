@@ -3,6 +3,6 @@
 The core modules (kinematics, dynamics, pid, controllers, trajectory, metrics, visual, config)
 import numpy and yaml only; numba, when it is installed, compiles their scalar kernels
 (``_jit.kernel``), which otherwise run as plain Python - the same code either way.  The
-tools (``plot``, ``case_study``) also use matplotlib and rosbags.  The ROS nodes live in ``spm_control.nodes`` and, with ``case_study``,
-are the only code that imports rclpy.
+tools (``plot``, ``case_study``) also use matplotlib and rosbags.  The ROS nodes live in
+``spm_control.nodes`` and, with the tools, are the only code that imports rclpy.
 """

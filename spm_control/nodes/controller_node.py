@@ -28,7 +28,7 @@ from spm_control.controllers import (CONTROLLER_NAMES, RobotState, controller_fr
                                      pid_config_from_params)
 from spm_control.dynamics import default_model
 from spm_control.nodes.common import (REFERENCE_QOS, RELIABLE_QOS, SENSOR_QOS, STATUS_QOS,
-                                      STREAM_QOS,
+                                      STREAM_QOS, LowLatency,
                                       MessageError, NodeParameters, ReasonThrottle, array_msg,
                                       command_label, joint_state_arrays, problem_kind,
                                       run_node, stamp_seconds, status_msg)
@@ -61,6 +61,7 @@ class ControllerNode(Node):
                                      apply=self._apply)
         p = self.params.values
         self.id = f'{self.get_name()}.{secrets.token_hex(3)}'
+        self._low_latency = LowLatency(self.get_logger()) if p['low_latency'] else None
         self.model = default_model()
         self.controller = controller_from_params(p, model=self.model)
         warm_up()               # the compiled kernels now, not at the first update (no stall)
@@ -352,6 +353,12 @@ class ControllerNode(Node):
             [cond, self.loop_period, self.compute_time, float(self.in_watchdog),
              float(self.invalid)]])
         self._pub_state.publish(array_msg(row, [(','.join(STATE_FIELDS), len(STATE_FIELDS))]))
+
+    def destroy_node(self):
+        """Let the CPUs idle again (low_latency), then destroy the node."""
+        if self._low_latency:
+            self._low_latency.release()
+        return super().destroy_node()
 
 
 def main(args=None) -> int:

@@ -86,6 +86,9 @@ TABLES: dict[str, list[Param]] = {
         Param('encoder_noise', 'double', 'encoder noise standard deviation [m]', 0.0, 0.01,
               read_only=True),
         Param('seed', 'int', 'encoder noise seed', 0, 2**31 - 1, read_only=True),
+        Param('low_latency', 'bool', 'hold /dev/cpu_dma_latency at 0 while running: idle CPUs '
+              'poll instead of halting, so a 1 kHz message wakes its reader in microseconds '
+              '(opt-in: costs power, needs root)', read_only=True),
         Param('stats_file', 'string', 'write the final counters (JSON) here at exit; '
               "'' = none", read_only=True),
         Param('stop_time', 'double', 'freeze the plant at this sim time [s]; 0 = never',
@@ -120,6 +123,9 @@ TABLES: dict[str, list[Param]] = {
               'every update', 0.0, 1e4),
         Param('feedback_reliable', 'bool', 'joint_states and force_command over reliable QoS '
               '(lockstep graphs)', read_only=True),
+        Param('low_latency', 'bool', 'hold /dev/cpu_dma_latency at 0 while running: idle CPUs '
+              'poll instead of halting, so a 1 kHz message wakes its reader in microseconds '
+              '(opt-in: costs power, needs root)', read_only=True),
     ],
     'spm_commander': [
         Param('profile', 'string', 'reference profile of the next set point',

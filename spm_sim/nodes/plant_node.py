@@ -25,7 +25,7 @@ from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from spm_control import kinematics as kin
-from spm_control.nodes.common import (JOINT_NAMES, RUN_PREFIX, SENSOR_QOS, STATUS_QOS,
+from spm_control.nodes.common import (LowLatency, JOINT_NAMES, RUN_PREFIX, SENSOR_QOS, STATUS_QOS,
                                       STREAM_QOS,
                                       MessageError, NodeParameters, ReasonThrottle,
                                       float_array, parse_command_label, problem_kind,
@@ -61,6 +61,7 @@ class PlantNode(Node):
                                      apply=self._on_parameters)
         p = self.params.values
         self.mode = p['mode']
+        self._low_latency = LowLatency(self.get_logger()) if p['low_latency'] else None
         self.dt = 1.0 / p['rate_hz']
         self.plant = SpmPlant(
             damping=p['damping'], friction=p['friction'], force_limit=p['force_limit'],
@@ -351,6 +352,8 @@ class PlantNode(Node):
 
     def destroy_node(self):
         """Write the final counters to ``stats_file`` (if set), then destroy the node."""
+        if self._low_latency:
+            self._low_latency.release()
         path = self.params.values['stats_file']
         if path:
             tmp = f'{path}.tmp'
