@@ -40,6 +40,10 @@ RECOVERY_S = 5.0
 LIMIT = 184.0
 
 
+#: the loop's opt-ins (README, Benchmarks), where permitted: set by run()
+OPT_IN = {'on': False}
+
+
 class Node:
     """One executable in its own process; stopped by PID, bounded in time."""
 
@@ -47,8 +51,12 @@ class Node:
         self.exe = exe
         self.log_path = log_dir / f'{exe}-{time.time_ns()}.log'
         self._log = open(self.log_path, 'wb')
+        loop = OPT_IN['on'] and exe in ('plant', 'controller')
+        if loop:
+            params = (*params, 'low_latency:=true')
         self.proc = subprocess.Popen(
-            [str(EXE / exe), '--ros-args', '--params-file', str(PARAMS),
+            [*(['chrt', '-f', '20'] if loop else []),
+             str(EXE / exe), '--ros-args', '--params-file', str(PARAMS),
              *[x for p in params for x in ('-p', p)]],
             stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True)
 
@@ -274,13 +282,20 @@ def lockstep_determinism(runs: int, out: Path, duration: float = 1.0) -> dict:
             'differences': differences, 'first': first}
 
 
-def run(rounds: int, seed: int, load: bool, determinism: int, out_dir: Path) -> dict:
-    """The chaos run; returns its report (``ok`` says whether everything held)."""
+def run(rounds: int, seed: int, load: bool, determinism: int, out_dir: Path,
+        opt_in: bool | None = None) -> dict:
+    """The chaos run; returns its report (``ok`` says whether everything held).
+
+    ``opt_in`` (default: when running as root) runs plant and controller with the loop's
+    opt-ins, real-time priority and ``low_latency``.
+    """
     global _OBS
+    OPT_IN['on'] = os.geteuid() == 0 if opt_in is None else opt_in
     rng = random.Random(seed)
     log_dir = Path(tempfile.mkdtemp(prefix='spm_chaos_'))
     busy = busy_processes(os.cpu_count() or 2) if load else []
-    report = {'rounds': [], 'seed': seed, 'load': load, 'logs': str(log_dir)}
+    report = {'rounds': [], 'seed': seed, 'load': load, 'opt_in': OPT_IN['on'],
+              'logs': str(log_dir)}
     try:
         _OBS = Observer()
         for r in range(rounds):
@@ -323,11 +338,15 @@ def main(argv=None) -> int:
     ap.add_argument('--determinism', type=int, default=20,
                     help='lockstep case study runs that must be identical (0: none)')
     ap.add_argument('--no-load', action='store_true', help='without the busy processes')
+    ap.add_argument('--no-opt-in', action='store_true',
+                    help='plant and controller without chrt -f 20 and low_latency (the '
+                         'default when root)')
     ap.add_argument('--out', default=str(ROOT / 'results'))
     ns = ap.parse_args(argv)
     if ns.rounds < 0 or ns.determinism < 0:
         ap.error('--rounds and --determinism must be >= 0')
-    rep = run(ns.rounds, ns.seed, not ns.no_load, ns.determinism, Path(ns.out))
+    rep = run(ns.rounds, ns.seed, not ns.no_load, ns.determinism, Path(ns.out),
+              False if ns.no_opt_in else None)
     print(f"faults {rep['faults']}, recovered {rep['recovered']}, worst recovery "
           f"{rep['worst_recovery_s']:.2f} s, bad messages {len(rep['bad_messages'])} of "
           f"{rep['commands_checked']} commands checked, clean exits {rep['clean_exits']}")

@@ -1,6 +1,7 @@
 """The whole graph as separate processes: set point by topic, recording, lockstep determinism."""
 import json
 import math
+import os
 import subprocess
 import sys
 
@@ -131,10 +132,14 @@ def test_realtime_gives_the_science_of_lockstep(tmp_path):
     The recorder keeps every state in lockstep and at least 99 % of them in realtime.
     """
     metrics = {}
+    # where permitted (CI runs as root), the opt-ins that make a 1 kHz loop in Python hold on
+    # a shared machine: real-time priority and no deep idle for plant and controller
+    opt_in = ['--rt-priority', '20', '--low-latency'] if os.geteuid() == 0 else []
     for mode in ('lockstep', 'realtime'):
         res = subprocess.run([str(EXE_DIR / 'case_study'), '--case', 'A', '--controller', 'all',
                               '--duration', '3.0', '--mode', mode, '--out',
-                              str(tmp_path / mode)], capture_output=True, text=True, timeout=600)
+                              str(tmp_path / mode), *opt_in], capture_output=True, text=True,
+                             timeout=600)
         assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
         for c in ('C1', 'C2', 'C3'):
             metrics[mode, c] = json.loads(

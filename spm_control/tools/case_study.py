@@ -98,9 +98,9 @@ class Graph:
         self.procs: list[tuple[str, subprocess.Popen]] = []
         self.exe_dir = Path(sys.argv[0]).resolve().parent
 
-    def start(self, exe: str, *ros_args: str) -> subprocess.Popen:
+    def start(self, exe: str, *ros_args: str, prefix=()) -> subprocess.Popen:
         log = open(self.log_dir / f'{exe}.log', 'wb')
-        cmd = [str(self.exe_dir / exe), '--ros-args', *ros_args]
+        cmd = [*prefix, str(self.exe_dir / exe), '--ros-args', *ros_args]
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
                                 start_new_session=True)
         self.procs.append((exe, proc))
@@ -129,7 +129,7 @@ class Graph:
 
 
 def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
-            profile: str, node) -> dict:
+            profile: str, node, rt_priority: int = 0, low_latency: bool = False) -> dict:
     """Run one controller on one case; returns its metrics."""
     out.mkdir(parents=True, exist_ok=True)
     bag = out / 'bag'
@@ -173,10 +173,13 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
         graph.start('record', '-p', f'output:={bag}', '-p', f'stats_file:={out / "counts.json"}')
         graph.start('kinematics', '--params-file', params,
                     '-p', f'feedback_reliable:={"true" if lockstep else "false"}')
+        # the loop's two processes: opt-in real-time priority and PM QoS (README, Benchmarks)
+        loop = {'prefix': ['chrt', '-f', str(rt_priority)] if rt_priority > 0 else []}
+        ll = ['-p', f'low_latency:={"true" if low_latency else "false"}']
         graph.start('controller', '--params-file', params, '-p', f'controller:={controller}',
                     '-p', f'feedback_reliable:={"true" if lockstep else "false"}',
                     # lockstep has no deadline: a pause of the machine is not a lost plant
-                    '-p', f'watchdog_timeout:={10.0 if lockstep else 0.05}')
+                    '-p', f'watchdog_timeout:={10.0 if lockstep else 0.05}', *ll, **loop)
         graph.start('commander', '--params-file', params, '-p', f'start_time:={STEP_TIME}',
                     '-p', f'profile:={profile}')
         spin_until(lambda: pub.get_subscription_count() > 0
@@ -198,7 +201,8 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
         # the loop starts once controller, kinematics and recorder listen to joint_states
         graph.start('plant', '--params-file', params, '-p', f'mode:={mode}',
                     '-p', f'stats_file:={out / "plant.json"}',
-                    '-p', 'start_after_subscribers:=3', '-p', f'stop_time:={duration}')
+                    '-p', 'start_after_subscribers:=3', '-p', f'stop_time:={duration}', *ll,
+                    **loop)
         t_wall = time.monotonic()
         last_print = 0.0
         while clock['t'] < duration - 1e-9:
@@ -259,9 +263,16 @@ def main(argv=None) -> int:
     ap.add_argument('--out', default='results')
     ap.add_argument('--mode', choices=['lockstep', 'realtime'], default='lockstep')
     ap.add_argument('--profile', choices=['step', 'quintic', 'trapezoid'], default='step')
+    ap.add_argument('--rt-priority', type=int, default=0,
+                    help='> 0: plant and controller under chrt -f at this priority (opt-in; '
+                         'needs CAP_SYS_NICE)')
+    ap.add_argument('--low-latency', action='store_true',
+                    help='plant and controller hold the CPUs out of deep idle (needs root)')
     ns = ap.parse_args(argv)
     if not (math.isfinite(ns.duration) and ns.duration > STEP_TIME):
         ap.error(f'--duration must exceed the step time {STEP_TIME} s')
+    if not 0 <= ns.rt_priority <= 99:
+        ap.error(f'--rt-priority must be in 0..99, got {ns.rt_priority}')
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     names = ['C1', 'C2', 'C3'] if ns.controller == 'all' else [ns.controller]
     root = Path(ns.out)
@@ -275,7 +286,8 @@ def main(argv=None) -> int:
     try:
         for name in names:
             results[name] = run_one(ns.case, name, ns.duration, root / f'case{ns.case}_{name}',
-                                    ns.mode, ns.profile, node)
+                                    ns.mode, ns.profile, node, ns.rt_priority,
+                                    ns.low_latency)
     except (KeyboardInterrupt, ExternalShutdownException):
         print('\ninterrupted: every node stopped', file=sys.stderr)
         return 130
