@@ -14,3 +14,19 @@ def isolate(env_var: str, offset: int) -> None:
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ['ROS_DOMAIN_ID'] = os.environ.get(env_var,
                                                  str(10 + (os.getpid() + offset) % 90))
+
+
+def stop_processes(procs, timeout: float = 10.0) -> None:
+    """SIGINT every process still running, wait ``timeout``, then SIGKILL what is left."""
+    import signal
+    import subprocess
+    procs = list(procs)
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in procs:
+        try:
+            p.wait(timeout)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(5)

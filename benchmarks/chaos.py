@@ -16,7 +16,6 @@ import json
 import math
 import os
 import random
-import signal
 import subprocess
 import sys
 import tempfile
@@ -25,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import EXE, PARAMS, ROOT, isolate
+from _common import EXE, PARAMS, ROOT, isolate, stop_processes
 
 isolate('SPM_CHAOS_ROS_DOMAIN_ID', 61)
 
@@ -61,14 +60,7 @@ class Node:
             stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True)
 
     def stop(self) -> int:
-        for sig, wait in ((signal.SIGINT, 10.0), (signal.SIGKILL, 5.0)):
-            if self.proc.poll() is not None:
-                break
-            self.proc.send_signal(sig)
-            try:
-                self.proc.wait(wait)
-            except subprocess.TimeoutExpired:
-                continue
+        stop_processes([self.proc])
         self._log.close()
         return self.proc.returncode
 

@@ -15,14 +15,13 @@ import argparse
 import collections
 import json
 import shutil
-import signal
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from _common import EXE, PARAMS, isolate
+from _common import EXE, PARAMS, isolate, stop_processes
 
 isolate('SPM_PROFILE_ROS_DOMAIN_ID', 71)
 
@@ -76,13 +75,7 @@ def profile(exe_dir: Path, seconds: float, rate: int = 2000) -> dict:
             for s in spies.values():
                 s.wait(seconds + 30)
         finally:
-            for p in procs.values():
-                p.send_signal(signal.SIGINT)
-            for p in procs.values():
-                try:
-                    p.wait(10)
-                except subprocess.TimeoutExpired:
-                    p.kill()
+            stop_processes(procs.values())
         cycles = seconds * 1000.0
         for name in procs:
             counts = collections.Counter()

@@ -10,7 +10,6 @@ import argparse
 import json
 import os
 import platform
-import signal
 import statistics
 import subprocess
 import sys
@@ -20,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import EXE, PARAMS, ROOT, isolate
+from _common import EXE, PARAMS, ROOT, isolate, stop_processes
 
 isolate('SPM_BENCH_ROS_DOMAIN_ID', 37)
 
@@ -183,18 +182,6 @@ def start(exe, *args, log=None):
                             start_new_session=True)
 
 
-def stop(procs) -> None:
-    for p in procs:
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    for p in procs:
-        try:
-            p.wait(10)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait(5)
-
-
 class GraphProbe:
     """The benchmark's view of a running graph: joint_states counted raw, plant_status kept."""
 
@@ -286,7 +273,7 @@ def _realtime_graph(seconds: float, load: bool = False, chrt: bool = False,
             wall = time.monotonic() - t0
         finally:
             probe.close()
-            stop(procs[::-1])
+            stop_processes(procs[::-1])
             for p in busy:
                 p.kill()
                 p.wait(5)
@@ -350,7 +337,7 @@ def _lockstep_rate(seconds: float, low_latency: bool = False) -> float:
         s1, t1 = probe.snapshot(), time.monotonic()
     finally:
         probe.close()
-        stop(procs[::-1])
+        stop_processes(procs[::-1])
     return (s1['steps'] - s0['steps']) / (t1 - t0)
 
 

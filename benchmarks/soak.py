@@ -8,7 +8,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import signal
 import subprocess
 import sys
 import tempfile
@@ -17,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import EXE, PARAMS, ROOT, isolate
+from _common import EXE, PARAMS, ROOT, isolate, stop_processes
 
 isolate('SPM_SOAK_ROS_DOMAIN_ID', 53)
 
@@ -81,14 +80,7 @@ def main(argv=None) -> int:
                     raise RuntimeError(f'{n} died with {p.returncode}')
             rclpy.spin_once(node, timeout_sec=0.1)
     finally:
-        for p in procs.values():
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for p in procs.values():
-            try:
-                p.wait(15)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop_processes(procs.values(), 15.0)
         node.destroy_node()
         rclpy.try_shutdown()
     print(file=sys.stderr)
