@@ -80,7 +80,7 @@ def damped_inverse_transpose(ja: np.ndarray, s0: float):
 
 
 class Controller:
-    """Common machinery: one PID, the thrust limit, bumpless (re)initialisation."""
+    """Common machinery: one PID, the thrust limit, a fresh start from a measured state."""
 
     name = ''
 
@@ -108,10 +108,6 @@ class Controller:
 
     def reset(self, state: RobotState, ref: Reference) -> None:
         """Start from the measured state with no integral and no derivative kick."""
-        raise NotImplementedError
-
-    def initialise_from(self, state: RobotState, ref: Reference, thrust) -> None:
-        """Bumpless start: choose the integral so that the output now equals ``thrust`` [N]."""
         raise NotImplementedError
 
     def _hold(self, reason: str) -> ControlOutput:
@@ -151,13 +147,6 @@ class JointPid(Controller):
         fg = self.gravity_term(state, ref)
         self.pid.reset(error=ref.a - state.a, measurement=state.a,
                        saturate=lambda v: self.saturate(v + fg) - fg)
-        self.last = None
-
-    def initialise_from(self, state, ref, thrust):
-        """Bumpless start: the PID output now equals ``thrust - f_g``."""
-        fg = self.gravity_term(state, ref)
-        self.pid.bumpless(np.asarray(thrust, dtype=float) - fg, ref.a - state.a,
-                          measurement=state.a)
         self.last = None
 
 
@@ -225,16 +214,6 @@ class TaskPidGravity(Controller):
                 f = jinv_t @ (tau + grav)
                 return tau + ja.T @ (self.saturate(f) - f)
             self.pid.reset(error=ref.phi - phi, saturate=sat)
-        self.last = None
-
-    def initialise_from(self, state, ref, thrust):
-        """Bumpless start: the task-space PID output now equals J_A^T f - G."""
-        try:
-            phi, ja, _, grav, _ = self._pose(state)
-        except ValueError:
-            self.reset(state, ref)
-            return
-        self.pid.bumpless(ja.T @ np.asarray(thrust, dtype=float) - grav, ref.phi - phi)
         self.last = None
 
 

@@ -294,11 +294,3 @@ class Pid:
                               self.tt, self._mode, self.integral, self.derivative, a_mat,
                               b_vec, back, limit)
         return self._store(*out, x)
-
-    def bumpless(self, target_output, error, measurement=None) -> None:
-        """Re-initialise so that the output now equals ``target_output`` (controller switch)."""
-        e = np.asarray(error, dtype=float)
-        self.reset(error=e, measurement=measurement)
-        self.integral = np.asarray(target_output, dtype=float) - self.kp * e
-        self.output_unsat = np.asarray(target_output, dtype=float).copy()
-        self.output = self.output_unsat.copy()

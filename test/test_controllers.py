@@ -82,22 +82,6 @@ def test_c2_and_c3_hold_still_at_the_set_point_with_exact_gravity():
         np.testing.assert_allclose(out.thrust, dyn.gravity_forces(phi), atol=1e-9)
 
 
-def test_bumpless_switch_between_controllers():
-    phi = np.radians([-5, 3, 2])
-    a = kin.ipk(phi) + np.array([1e-3, -2e-3, 5e-4])
-    state = RobotState(a, np.zeros(3), 0.0)
-    ref = ReferenceSampler().hold(phi)
-    c1 = controller_from_params(PARAMS, 'C1')
-    c1.reset(state, ref)
-    for _ in range(50):
-        out = c1.update(state, ref, 1e-3)
-    for name in ('C2', 'C3'):
-        new = controller_from_params(PARAMS, name)
-        new.initialise_from(state, ref, out.thrust)
-        after = new.update(state, ref, 1e-3)
-        assert np.abs(after.thrust - out.thrust).max() < 1.0, (name, after.thrust, out.thrust)
-
-
 def test_damped_inverse_stays_finite_at_a_singularity():
     ja = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]]) * 0.2
     inv, cond = damped_inverse_transpose(ja, 0.02)

@@ -141,13 +141,6 @@ def test_derivative_on_measurement_has_no_setpoint_kick():
     np.testing.assert_allclose(u_meas, 0.1)
 
 
-def test_bumpless_initialisation():
-    pid = make(kp=5.0, ti=1.0, td=0.1)
-    pid.bumpless([7.0, -3.0, 1.0], error=[0.1, 0.1, 0.1])
-    np.testing.assert_allclose(pid.update([0.1] * 3, DT), [7.0, -3.0, 1.0],
-                               atol=5.0 * DT * 0.1 + 1e-12)
-
-
 @pytest.mark.parametrize('kwargs, match', [
     ({'kp': -1.0}, r'kp\[0\] must be finite and >= 0'),
     ({'kp': math.nan}, 'kp'),
