@@ -3,9 +3,11 @@
 set -uo pipefail
 cd "$(dirname "$0")/.."
 export SPM_REQUIRE_ROS=1        # the ROS tests must run: a missing rclpy fails, never skips
-# The core again without the JIT (NUMBA_DISABLE_JIT=1): the kernels as plain Python.
+# The core again without the JIT (NUMBA_DISABLE_JIT=1): the kernels as plain Python.  The
+# closed-loop case studies (test_controllers.py, a minute as plain Python) run compiled only;
+# their Python path (compiled=False) is compared with the kernel there.
 CORE_TESTS=(test/test_kinematics.py test/test_dynamics.py test/test_pid.py
-            test/test_controllers.py test/test_plant.py test/test_metrics.py)
+            test/test_plant.py test/test_metrics.py)
 run() {
   "$@"
   local rc=$?
