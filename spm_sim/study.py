@@ -343,8 +343,7 @@ def run_one(spec: RunSpec) -> dict:
 
 def _measure(spec: RunSpec) -> dict:
     p = perturbation(spec.factor, spec.level, spec.seed, spec.controller)
-    force_limit = node_parameters('spm_controller')['force_limit']
-    plant = SpmPlant(robot=p.robot, force_limit=force_limit, **p.plant)
+    plant = SpmPlant(robot=p.robot, **p.plant)       # the thrust limit: robot.yaml
     run = run_case(spec.case, spec.controller, duration=spec.duration, dt=spec.dt,
                    params=p.params, plant=plant)
     m = run.metrics()

@@ -88,12 +88,22 @@ def test_spm_base_has_z_up_and_x_towards_axis_a1():
     assert np.all(pose.ujoint[:, 2] > 0) and np.all(pose.slider[:, 2] < 0)
 
 
+def _rodrigues(delta) -> np.ndarray:
+    """Rotation by the vector delta [rad] (an independent oracle: Rodrigues' formula)."""
+    angle = float(np.linalg.norm(delta))
+    if angle == 0.0:
+        return np.eye(3)
+    k = np.asarray(delta) / angle
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + math.sin(angle) * kx + (1 - math.cos(angle)) * kx @ kx
+
+
 def test_quaternion_round_trip():
     rng = np.random.default_rng(14)
     half_turns = [math.pi * np.array(v) / np.linalg.norm(v)
                   for v in ([1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1], [1, -2, 0.5])]
     for delta in [*rng.normal(size=(20, 3)), *half_turns, np.zeros(3)]:
-        rot = kin.rotation_exp(delta)
+        rot = _rodrigues(delta)
         x, y, z, w = visual.quaternion_xyzw(rot)
         assert w >= 0
         back = np.array([
