@@ -27,8 +27,8 @@ from spm_control.config import default_robot
 from spm_control.controllers import (CONTROLLER_NAMES, RobotState, controller_from_params,
                                      pid_config_from_params)
 from spm_control.dynamics import default_model
-from spm_control.nodes.common import (REFERENCE_QOS, RELIABLE_QOS, SENSOR_QOS, STATUS_QOS,
-                                      STREAM_QOS, LowLatency,
+from spm_control.nodes.common import (LOCKSTEP_QOS, REFERENCE_QOS, RELIABLE_QOS, SENSOR_QOS,
+                                      STATUS_QOS, STREAM_QOS, LowLatency,
                                       MessageError, NodeParameters, ReasonThrottle, array_msg,
                                       command_label, joint_state_arrays, problem_kind,
                                       run_node, stamp_seconds, status_msg)
@@ -90,11 +90,11 @@ class ControllerNode(Node):
         self._problems = ReasonThrottle(self.get_logger())
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         feedback_qos = reliable if p['feedback_reliable'] else SENSOR_QOS
+        lockstep = p['feedback_reliable']
         self._pub_force = self.create_publisher(Float64MultiArray, 'force_command',
-                                                reliable if p['feedback_reliable']
-                                                else STREAM_QOS)
+                                                LOCKSTEP_QOS if lockstep else STREAM_QOS)
         self._pub_state = self.create_publisher(Float64MultiArray, 'controller_state',
-                                                RELIABLE_QOS)
+                                                LOCKSTEP_QOS if lockstep else RELIABLE_QOS)
         self._pub_status = self.create_publisher(String, 'controller_status', STATUS_QOS)
         self.create_subscription(JointState, 'joint_states', self.on_joint_states, feedback_qos)
         self.create_subscription(Float64MultiArray, 'reference', self.on_reference,

@@ -9,7 +9,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
 from spm_control import kinematics as kin
-from spm_control.nodes.common import (RELIABLE_QOS, SENSOR_QOS, STATUS_QOS, STREAM_QOS,
+from spm_control.nodes.common import (LOCKSTEP_QOS, RELIABLE_QOS, SENSOR_QOS, STATUS_QOS,
+                                      STREAM_QOS,
                                       MessageError, NodeParameters, array_msg, float_array,
                                       joint_state_arrays, raw_stamp_ns, run_node, status_msg,
                                       vector3_array)
@@ -30,7 +31,9 @@ class KinematicsNode(Node):
         self._phi = None                    # last tracked solution [rad]
         self._last_stamp = None             # [ns]
         self._refused = 0
-        self._pub_orientation = self.create_publisher(Vector3, 'orientation', RELIABLE_QOS)
+        self._pub_orientation = self.create_publisher(
+            Vector3, 'orientation',
+            LOCKSTEP_QOS if self.params.values['feedback_reliable'] else RELIABLE_QOS)
         self._pub_ipk = self.create_publisher(Float64MultiArray, 'ipk_response', RELIABLE_QOS)
         self._pub_dpk = self.create_publisher(Float64MultiArray, 'dpk_response', RELIABLE_QOS)
         self._pub_status = self.create_publisher(String, 'kinematics_status', STATUS_QOS)

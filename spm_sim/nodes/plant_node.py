@@ -18,15 +18,15 @@ import time
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from spm_control import kinematics as kin
-from spm_control.nodes.common import (LowLatency, JOINT_NAMES, RUN_PREFIX, SENSOR_QOS, STATUS_QOS,
-                                      STREAM_QOS,
+from spm_control.nodes.common import (JOINT_NAMES, LOCKSTEP_QOS, RUN_PREFIX, SENSOR_QOS,
+                                      STATUS_QOS, STREAM_QOS, LowLatency,
                                       MessageError, NodeParameters, ReasonThrottle,
                                       float_array, parse_command_label, problem_kind,
                                       run_node, seconds_stamp, status_msg)
@@ -42,10 +42,6 @@ COMMAND_QOS = {
     'realtime': SENSOR_QOS,
     'lockstep': QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
 }
-#: lockstep: what the plant publishes is also transient local with a deep history, so that a
-#: reader whose side of the discovery completes a little after the writer's loses nothing
-LOCKSTEP_STATE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: wall time [s] between the start gate opening and the first lockstep state
 GATE_GRACE = 0.2
 #: a realtime plant this far behind the wall clock [steps] drops the backlog (a stall)
@@ -86,10 +82,10 @@ class PlantNode(Node):
         self.owner = None                            # id of the controller in charge
         self.owner_wall = -math.inf                  # its last valid command [s, monotonic]
         self._foreign: dict[str, float] = {}         # refused controllers: id -> last seen
-        state_qos = LOCKSTEP_STATE_QOS if self.mode == 'lockstep' else STREAM_QOS
+        state_qos = LOCKSTEP_QOS if self.mode == 'lockstep' else STREAM_QOS
         self._pub_state = self.create_publisher(JointState, 'joint_states', state_qos)
         self._pub_clock = self.create_publisher(
-            ClockMsg, '/clock', LOCKSTEP_STATE_QOS if self.mode == 'lockstep' else 10) \
+            ClockMsg, '/clock', LOCKSTEP_QOS if self.mode == 'lockstep' else 10) \
             if p['publish_clock'] else None
         self._pub_status = self.create_publisher(String, 'plant_status', STATUS_QOS)
         self.create_subscription(Float64MultiArray, 'force_command', self.on_force_command,
