@@ -12,6 +12,7 @@ import re
 import signal
 import struct
 import sys
+import threading
 import time
 
 import numpy as np
@@ -28,6 +29,8 @@ from spm_control.nodes.parameters import TABLES, coerce, defaults
 JOINT_NAMES = ('a1', 'a2', 'a3')
 #: longest wait of the node loop [s]: how soon a stop request is seen
 IDLE_WAIT = 0.05
+#: longest teardown of a node [s] before the process ends regardless
+TEARDOWN_LIMIT = 5.0
 
 #: what a 1 kHz loop reads: the newest sample wins, no retransmission asked for.
 SENSOR_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -176,12 +179,23 @@ def run_node(node_factory, args=None) -> int:
         # interpreter while it finalises, when Python's handler is gone)
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, signal.SIG_IGN)
-        if executor is not None:
-            executor.shutdown()
+        # bounded: should rclpy's teardown ever hang (it once did, 1 exit in many tries, with
+        # the EventsExecutor shut down first), the process still ends
+        guard = threading.Timer(TEARDOWN_LIMIT, _end_now, args=(code,))
+        guard.daemon = True
+        guard.start()
         if node is not None:
             node.destroy_node()
+        if executor is not None:
+            executor.shutdown()
         rclpy.try_shutdown(context=context)
+        guard.cancel()
     return code
+
+
+def _end_now(code: int) -> None:
+    print(f'teardown took over {TEARDOWN_LIMIT} s: exiting now', file=sys.stderr, flush=True)
+    os._exit(code)
 
 
 class LowLatency:
