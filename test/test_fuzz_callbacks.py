@@ -13,6 +13,7 @@ hypothesis = pytest.importorskip('hypothesis')
 from geometry_msgs.msg import Vector3  # noqa: E402
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
@@ -48,12 +49,12 @@ def nodes():
 def _good_state(sec, nsec=0):
     msg = JointState(name=['a1', 'a2', 'a3'], position=[0.49, 0.5, 0.48], velocity=[0.0] * 3)
     msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
-    return msg
+    return serialize_message(msg)          # the 1 kHz subscriptions are raw
 
 
 def _check_force(msgs):
     for m in msgs:
-        f = np.asarray(m.data)
+        f = np.asarray(deserialize_message(m, Float64MultiArray).data)
         assert f.shape == (3,) and np.all(np.isfinite(f)) and np.abs(f).max() <= LIMIT, f
     msgs.clear()
 
@@ -65,8 +66,19 @@ def test_controller_joint_states(nodes, names, pos, vel, sec, nsec):
     made, sent = nodes
     msg = JointState(name=names, position=pos, velocity=vel)
     msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
-    made['controller'].on_joint_states(msg)
+    made['controller'].on_joint_states(serialize_message(msg))
     made['controller'].on_joint_states(_good_state(sec + 10, nsec))
+    _check_force(sent['controller'])
+
+
+@SETTINGS
+@given(data=st.binary(max_size=200), cut=st.integers(0, 120))
+def test_controller_joint_states_bytes(nodes, data, cut):
+    """Garbage, and good states cut short: refused with a reason, never a crash."""
+    made, sent = nodes
+    made['controller'].on_joint_states(data)
+    made['controller'].on_joint_states(_good_state(50)[:cut])
+    made['controller'].on_joint_states(_good_state(60))
     _check_force(sent['controller'])
 
 
@@ -84,14 +96,33 @@ def test_controller_reference(nodes, data):
 def test_plant_force_command(nodes, data):
     made, sent = nodes
     plant = made['plant']
-    plant.on_force_command(Float64MultiArray(data=data))
+    plant.on_force_command(serialize_message(Float64MultiArray(data=data)))
     plant._advance(1)
     plant.publish_state()
+    _check_plant(plant, sent['plant'])
+
+
+@SETTINGS
+@given(data=st.binary(max_size=200), cut=st.integers(0, 60))
+def test_plant_force_command_bytes(nodes, data, cut):
+    """Garbage, and a good command cut short: refused, the last good thrust kept."""
+    made, sent = nodes
+    plant = made['plant']
+    plant.on_force_command(data)
+    plant.on_force_command(serialize_message(Float64MultiArray(data=[1.0, 2.0, 3.0]))[:cut])
+    plant._advance(1)
+    plant.publish_state()
+    _check_plant(plant, sent['plant'])
+
+
+def _check_plant(plant, published):
     assert np.all(np.isfinite(plant.plant.applied_force))
     assert np.abs(plant.plant.applied_force).max() <= LIMIT
-    for m in sent['plant']:
-        assert np.all(np.isfinite(m.position)) and np.all(np.isfinite(m.effort))
-    sent['plant'].clear()
+    assert published
+    for m in published:
+        state = deserialize_message(m, JointState)
+        assert np.all(np.isfinite(state.position)) and np.all(np.isfinite(state.effort))
+    published.clear()
 
 
 @SETTINGS

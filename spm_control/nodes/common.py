@@ -5,6 +5,7 @@ Only node modules import this file (it imports rclpy and message types).
 from __future__ import annotations
 
 import array
+import gc
 import json
 import math
 import os
@@ -24,6 +25,7 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 
+from spm_control.nodes import wire
 from spm_control.nodes.parameters import TABLES, coerce, defaults
 
 JOINT_NAMES = ('a1', 'a2', 'a3')
@@ -131,18 +133,26 @@ class MessageError(ValueError):
 
 
 def run_node(node_factory, args=None) -> int:
-    """Init, construct, spin and tear down a node (the Jazzy form), on the EventsExecutor.
+    """Init, construct, spin and tear down one node: :func:`run_nodes` of one factory."""
+    return run_nodes([node_factory], args)
 
-    The executor is rclpy's EventsExecutor: it waits in C++ and wakes only for work, which
-    is what makes a 1 kHz loop in Python miss under 1 % of its cycles (the default
-    SingleThreadedExecutor rebuilds its wait set in Python at every wake-up and misses a
-    fifth of them).  A node that must act at wall-clock instants (the realtime plant)
-    defines ``next_deadline()`` (monotonic seconds, or None) and ``on_deadline()``: the loop
-    waits for events only until the next deadline, so the instants are absolute and never
-    drift, whatever the executor's timers do.
+
+def run_nodes(node_factories, args=None) -> int:
+    """Init, construct, spin and tear down nodes in this process (the Jazzy form).
+
+    Several factories compose the nodes in one process, on one thread: each keeps its name,
+    parameters, services and topics, and the messages between them go through the
+    middleware's intra-process path - no thread of another process to wake up per message.
+
+    The executor is rclpy's EventsExecutor: it waits in C++ and wakes only for work (the
+    default SingleThreadedExecutor rebuilds its wait set in Python at every wake-up and misses
+    a fifth of a 1 kHz loop's cycles).  A node that must act at wall-clock instants (the
+    realtime plant) defines ``next_deadline()`` (monotonic seconds, or None) and
+    ``on_deadline()``: the loop waits for events only until the earliest deadline, so the
+    instants are absolute and never drift, whatever the executor's timers do.
 
     SIGINT and SIGTERM only ask the loop to stop: no KeyboardInterrupt is ever raised inside
-    a callback or a compiled kernel, the node is destroyed (and may still log) while its
+    a callback or a compiled kernel, the nodes are destroyed (and may still log) while their
     context is valid, and the process exits 0.  Returns the exit code.
     """
     from spm_control.nodes import STOP_REQUESTS as stop_requests, _request_stop
@@ -150,22 +160,29 @@ def run_node(node_factory, args=None) -> int:
         signal.signal(sig, _request_stop)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     context = rclpy.get_default_context()
-    node = executor = None
+    nodes, executor = [], None
     code = 0
     try:
-        try:
-            node = node_factory()
-        except (ValueError, FileExistsError) as exc:      # refused start-up parameters
-            print(f'[{node_factory.__name__}] cannot start: {exc}', file=sys.stderr)
-            return 2
+        for factory in node_factories:
+            try:
+                nodes.append(factory())
+            except (ValueError, FileExistsError) as exc:      # refused start-up parameters
+                print(f'[{factory.__name__}] cannot start: {exc}', file=sys.stderr)
+                return 2
         executor = EventsExecutor(context=context)
-        executor.add_node(node)
-        deadline_of = getattr(node, 'next_deadline', None)
+        for node in nodes:
+            executor.add_node(node)
+        # what start-up made (modules, kernels, tables) is never garbage: out of the
+        # collector's reach, a collection in the loop has only the loop's own objects to scan
+        gc.collect()
+        gc.freeze()
+        timed = [n for n in nodes if hasattr(n, 'next_deadline')]
         while not stop_requests and context.ok():
-            deadline = deadline_of() if deadline_of else None
-            if deadline is None:
+            due = [(d, n) for n in timed if (d := n.next_deadline()) is not None]
+            if not due:
                 executor.spin_once(timeout_sec=IDLE_WAIT)
                 continue
+            deadline, node = min(due, key=lambda item: item[0])
             wait = deadline - time.monotonic()
             if wait > 0.0:
                 executor.spin_once(timeout_sec=min(wait, IDLE_WAIT))
@@ -184,7 +201,7 @@ def run_node(node_factory, args=None) -> int:
         guard = threading.Timer(TEARDOWN_LIMIT, _end_now, args=(code,))
         guard.daemon = True
         guard.start()
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         if executor is not None:
             executor.shutdown()
@@ -240,23 +257,47 @@ def joint_state_arrays(msg, need_velocity: bool = True):
 
     Raises MessageError with the reason when names, lengths or values are wrong.
     """
-    names = msg.name
-    if len(msg.position) != 3:
-        raise MessageError(f'position must have 3 values, got {len(msg.position)}')
-    if need_velocity and len(msg.velocity) != 3:
-        raise MessageError(f'velocity must have 3 values, got {len(msg.velocity)}')
-    pos = np.array(msg.position, dtype=float)
-    vel = np.array(msg.velocity, dtype=float) if len(msg.velocity) == 3 else np.zeros(3)
-    if names != list(JOINT_NAMES):                     # the plant's order: no reordering
+    return joint_arrays(msg.name, msg.position, msg.velocity, need_velocity)
+
+
+def joint_arrays(names, position, velocity, need_velocity: bool = True):
+    """(position, velocity) (3,) each from a JointState's fields (:func:`joint_state_arrays`)."""
+    if len(position) != 3:
+        raise MessageError(f'position must have 3 values, got {len(position)}')
+    if need_velocity and len(velocity) != 3:
+        raise MessageError(f'velocity must have 3 values, got {len(velocity)}')
+    pos = np.array(position, dtype=float)
+    vel = np.array(velocity, dtype=float) if len(velocity) == 3 else np.zeros(3)
+    if list(names) != list(JOINT_NAMES):               # the plant's order: no reordering
         names = list(names)
         if sorted(names) != sorted(JOINT_NAMES) or len(names) != 3:
             raise MessageError(f'joint names must be {list(JOINT_NAMES)}, got {names}')
         order = [names.index(n) for n in JOINT_NAMES]
         pos, vel = pos[order], vel[order]
-    if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(vel))):
+    if not math.isfinite(pos.sum() + vel.sum()):
         raise MessageError(f'non-finite joint state: position {pos.tolist()}, '
                            f'velocity {vel.tolist()}')
     return pos, vel
+
+
+def read_joint_state(data: bytes, need_velocity: bool = True):
+    """(stamp [ns], frame_id, position, velocity) of a serialised JointState (a raw take).
+
+    Raises MessageError when the bytes, the names, the lengths or the values are wrong.
+    """
+    try:
+        sec, nanosec, frame_id, names, pos, vel, _ = wire.decode_joint_state(data)
+    except wire.WireError as exc:
+        raise MessageError(str(exc)) from None
+    a, v = joint_arrays(names, pos, vel, need_velocity)
+    return sec * 1_000_000_000 + nanosec, frame_id, a, v
+
+
+def joint_state_bytes(stamp_ns: int, frame_id: str, position, velocity, effort) -> bytes:
+    """Serialise a JointState of joints a1 a2 a3 (what :func:`read_joint_state` reads)."""
+    sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+    return wire.encode_joint_state(sec, nanosec, frame_id, JOINT_NAMES, position, velocity,
+                                   effort)
 
 
 def vector3_array(msg) -> np.ndarray:
@@ -269,12 +310,40 @@ def vector3_array(msg) -> np.ndarray:
 
 def float_array(msg, length: int | None = 3) -> np.ndarray:
     """Array from a Float64MultiArray, checked for length and finiteness."""
-    arr = np.asarray(msg.data, dtype=float)
+    return checked_array(msg.data, length)
+
+
+def checked_array(values, length: int | None = 3) -> np.ndarray:
+    """Array of ``values``, checked for length and finiteness (MessageError)."""
+    arr = np.asarray(values, dtype=float)
     if length is not None and arr.size != length:
         raise MessageError(f'expected {length} values, got {arr.size}')
     if not np.all(np.isfinite(arr)):
         raise MessageError(f'non-finite values {arr.tolist()}')
     return arr
+
+
+def read_command(data: bytes) -> tuple[np.ndarray, int | None, str]:
+    """(thrust (3,), stamp [ns] answered or None, sender) of a serialised force_command.
+
+    Raises MessageError when the bytes are not a Float64MultiArray of 3 finite values.
+    """
+    try:
+        dims, _, values = wire.decode_float64_array(data)
+    except wire.WireError as exc:
+        raise MessageError(str(exc)) from None
+    stamp, sender = parse_label(dims[0][0] if dims else '')
+    return checked_array(values, 3), stamp, sender
+
+
+def array_bytes(values, dims=None) -> bytes:
+    """Serialise a Float64MultiArray (as :func:`array_msg` builds it)."""
+    flat = np.asarray(values, dtype=float).reshape(-1)
+    layout, stride = [], int(flat.size)
+    for label, size in dims or ():
+        layout.append((label, int(size), stride))
+        stride = stride // max(int(size), 1)
+    return wire.encode_float64_array(flat.tolist(), layout)
 
 
 def array_msg(values, dims=None) -> Float64MultiArray:
@@ -337,17 +406,21 @@ def parse_command_label(msg) -> tuple[int | None, str]:
     A command typed by hand (``ros2 topic pub``) has neither: it answers no state and comes
     from the anonymous controller ''.
     """
+    return parse_label(msg.layout.dim[0].label if msg.layout.dim else '')
+
+
+def parse_label(label: str) -> tuple[int | None, str]:
+    """(stamp [ns] or None, controller id or '') of a force_command's layout label."""
     stamp, sender = None, ''
-    if msg.layout.dim:
-        for word in msg.layout.dim[0].label.split():
-            key, _, value = word.partition(':')
-            if key == 'stamp':
-                try:
-                    stamp = int(value)
-                except ValueError:
-                    stamp = None
-            elif key == 'controller':
-                sender = value
+    for word in label.split():
+        key, _, value = word.partition(':')
+        if key == 'stamp':
+            try:
+                stamp = int(value)
+            except ValueError:
+                stamp = None
+        elif key == 'controller':
+            sender = value
     return stamp, sender
 
 

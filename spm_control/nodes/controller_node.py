@@ -29,9 +29,9 @@ from spm_control.controllers import (CONTROLLER_NAMES, RobotState, controller_fr
 from spm_control.dynamics import default_model
 from spm_control.nodes.common import (LOCKSTEP_QOS, REFERENCE_QOS, RELIABLE_QOS, SENSOR_QOS,
                                       STATUS_QOS, STREAM_QOS, LowLatency,
-                                      MessageError, NodeParameters, ReasonThrottle, array_msg,
-                                      command_label, joint_state_arrays, problem_kind,
-                                      run_node, stamp_seconds, status_msg)
+                                      MessageError, NodeParameters, ReasonThrottle,
+                                      array_bytes, command_label, problem_kind,
+                                      read_joint_state, run_node, status_msg)
 from spm_control.trajectory import ReferenceSampler, Segment
 from spm_control.warmup import warm_up
 
@@ -42,6 +42,7 @@ STATE_FIELDS = (
                             'thrust_unsat', 'thrust', 'integral', 'saturated')
        for i in (1, 2, 3)]
     + ['singularity', 'loop_period', 'compute_time', 'watchdog', 'invalid_messages'])
+STATE_LABEL = ','.join(STATE_FIELDS)
 
 #: measured strokes beyond the travel by more than this [m] are not a measurement
 STROKE_MARGIN = 0.05
@@ -96,7 +97,10 @@ class ControllerNode(Node):
         self._pub_state = self.create_publisher(Float64MultiArray, 'controller_state',
                                                 LOCKSTEP_QOS if lockstep else RELIABLE_QOS)
         self._pub_status = self.create_publisher(String, 'controller_status', STATUS_QOS)
-        self.create_subscription(JointState, 'joint_states', self.on_joint_states, feedback_qos)
+        # the 1 kHz topics go as bytes (spm_control.nodes.wire): rclpy's conversion of a
+        # message to and from Python costs more than the DDS write itself
+        self.create_subscription(JointState, 'joint_states', self.on_joint_states, feedback_qos,
+                                 raw=True)
         self.create_subscription(Float64MultiArray, 'reference', self.on_reference,
                                  REFERENCE_QOS)
         # the watchdog looks 5 times per timeout; while holding it re-sends the hold thrust
@@ -176,10 +180,11 @@ class ControllerNode(Node):
                        f'{[float(v) for v in seg.goal]} from t0={seg.t0}')
         self.publish_status()
 
-    def on_joint_states(self, msg: JointState) -> None:
+    def on_joint_states(self, data: bytes) -> None:
+        """Control one step on a serialised JointState (the subscription is raw)."""
         wall = time.monotonic()
         try:
-            a, v = joint_state_arrays(msg)
+            stamp_ns, run, a, v = read_joint_state(data)
         except MessageError as exc:
             self._ignore(problem_kind(exc), f'joint_states ignored: {exc}')
             return
@@ -188,8 +193,7 @@ class ControllerNode(Node):
             self._ignore('range', f'joint_states ignored: strokes {a.tolist()} m are beyond '
                          f'the travel [{g.a_min}, {g.a_max}] m by more than {STROKE_MARGIN} m')
             return
-        t = stamp_seconds(msg.header.stamp)
-        run = msg.header.frame_id
+        t = stamp_ns // 1_000_000_000 + (stamp_ns % 1_000_000_000) * 1e-9
         dt = self.nominal_dt
         if run != self.run:
             if run in self._old_runs and not self._silent(wall):
@@ -202,7 +206,7 @@ class ControllerNode(Node):
                          f'last one, {self.last_stamp:.4f} s, of the same run')
             return
         elif t == self.last_stamp and not self.in_watchdog:
-            self._publish_force(self.last_answer, msg.header.stamp)    # a re-sent state
+            self._publish_force(self.last_answer, stamp_ns)    # a re-sent state
             return
         elif self.in_watchdog:
             # resume from the hold without a jump: the same controller (its integrators were
@@ -235,7 +239,7 @@ class ControllerNode(Node):
                 thrust = (1.0 - w) * self._ramp[1] + w * thrust
         thrust = self._safe(thrust)
         self.last_thrust = self.last_answer = thrust
-        self._publish_force(thrust, msg.header.stamp)
+        self._publish_force(thrust, stamp_ns)
         self.compute_time = time.monotonic() - wall
         self._maybe_publish_state(t, a, ref, out, thrust)
 
@@ -322,11 +326,10 @@ class ControllerNode(Node):
         limit = self.params.values['force_limit']
         return np.clip(thrust, -limit, limit)
 
-    def _publish_force(self, thrust, stamp) -> None:
-        ns = None if stamp is None else stamp.sec * 1_000_000_000 + stamp.nanosec
+    def _publish_force(self, thrust, stamp_ns: int | None) -> None:
         limit = self.params.values['force_limit']             # a limit lowered meanwhile
-        self._pub_force.publish(array_msg(np.clip(thrust, -limit, limit),
-                                          [(command_label(ns, self.id), 3)]))
+        self._pub_force.publish(array_bytes(np.clip(thrust, -limit, limit),
+                                            [(command_label(stamp_ns, self.id), 3)]))
 
     def publish_status(self) -> None:
         """controller_status: a snapshot (JSON) of what the controller is doing."""
@@ -352,7 +355,7 @@ class ControllerNode(Node):
             np.abs(thrust) >= self.params.values['force_limit'] - 1e-9,
             [cond, self.loop_period, self.compute_time, float(self.in_watchdog),
              float(self.invalid)]])
-        self._pub_state.publish(array_msg(row, [(','.join(STATE_FIELDS), len(STATE_FIELDS))]))
+        self._pub_state.publish(array_bytes(row, [(STATE_LABEL, len(STATE_FIELDS))]))
 
     def destroy_node(self):
         """Let the CPUs idle again (low_latency), then destroy the node."""

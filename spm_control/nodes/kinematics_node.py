@@ -4,7 +4,6 @@ from __future__ import annotations
 import numpy as np
 from geometry_msgs.msg import Vector3
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
@@ -12,7 +11,7 @@ from spm_control import kinematics as kin
 from spm_control.nodes.common import (LOCKSTEP_QOS, RELIABLE_QOS, SENSOR_QOS, STATUS_QOS,
                                       STREAM_QOS,
                                       MessageError, NodeParameters, array_msg, float_array,
-                                      joint_state_arrays, raw_stamp_ns, run_node, status_msg,
+                                      raw_stamp_ns, read_joint_state, run_node, status_msg,
                                       vector3_array)
 from spm_control.warmup import warm_up
 
@@ -64,8 +63,7 @@ class KinematicsNode(Node):
                 last // self._period_ns:
             return                          # not the first state of this period
         try:
-            a, _ = joint_state_arrays(deserialize_message(data, JointState),
-                                      need_velocity=False)
+            _, _, a, _ = read_joint_state(data, need_velocity=False)
             self._phi = kin.dpk(a, hint=self._phi)
         except ValueError as exc:
             self._phi = None

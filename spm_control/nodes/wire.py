@@ -1,0 +1,147 @@
+"""The 1 kHz messages as bytes: CDR of sensor_msgs/JointState and std_msgs/Float64MultiArray.
+
+rclpy converts a Python message to its C form (and back) field by field; for a JointState
+that costs more than the DDS write itself (measured on a 2-core VM: ``publish(msg)`` 46-70 us,
+``publish(bytes)`` 8-18 us).  The loop's nodes therefore read those two types raw
+(``raw=True``) and publish bytes, built here with :mod:`struct`.  The bytes are exactly what
+``rclpy.serialization.serialize_message`` gives (tested, every field, every length), so every
+other reader - ``ros2 topic echo``, a bag, RViz2 - sees ordinary messages.
+
+The format is classic CDR (XCDR1, what rmw_fastrtps and rmw_cyclonedds write for ROS types):
+a 4-byte encapsulation header (0x0001 little-endian, 0x0000 big-endian), then the fields,
+each aligned to its size counted from the end of the header; a string is a uint32 length
+(with the terminating NUL), its bytes and the NUL; a sequence is a uint32 count then its
+elements.  No rclpy import: the decoders are tested without ROS.
+"""
+from __future__ import annotations
+
+import struct
+
+__all__ = ['WireError', 'decode_joint_state', 'encode_joint_state', 'decode_float64_array',
+           'encode_float64_array']
+
+_HEADER = {1: b'\x00\x01\x00\x00', 0: b'\x00\x00\x00\x00'}
+#: longest string or sequence accepted when reading [elements]: a guard against a bad count
+_MAX_COUNT = 1 << 20
+
+
+class WireError(ValueError):
+    """Bytes that are not a message of the expected type (the text says where)."""
+
+
+def _pad(out: bytearray, align: int) -> None:
+    out.extend(b'\x00' * (-(len(out) - 4) % align))
+
+
+def _put_string(out: bytearray, text: str) -> None:
+    raw = text.encode('utf-8')
+    _pad(out, 4)
+    out.extend(struct.pack('<I', len(raw) + 1))
+    out.extend(raw)
+    out.append(0)
+
+
+def _put_doubles(out: bytearray, values) -> None:
+    _pad(out, 4)
+    out.extend(struct.pack('<I', len(values)))
+    if len(values):
+        _pad(out, 8)
+        out.extend(struct.pack(f'<{len(values)}d', *values))
+
+
+def encode_joint_state(sec: int, nanosec: int, frame_id: str, name, position, velocity,
+                       effort) -> bytes:
+    """CDR (little-endian) of a sensor_msgs/JointState."""
+    out = bytearray(_HEADER[1])
+    out.extend(struct.pack('<iI', sec, nanosec))
+    _put_string(out, frame_id)
+    _pad(out, 4)
+    out.extend(struct.pack('<I', len(name)))
+    for n in name:
+        _put_string(out, n)
+    for values in (position, velocity, effort):
+        _put_doubles(out, values)
+    return bytes(out)
+
+
+def encode_float64_array(data, dims=()) -> bytes:
+    """CDR (little-endian) of a std_msgs/Float64MultiArray; dims [(label, size, stride)]."""
+    out = bytearray(_HEADER[1])
+    out.extend(struct.pack('<I', len(dims)))
+    for label, size, stride in dims:
+        _put_string(out, label)
+        _pad(out, 4)
+        out.extend(struct.pack('<II', size, stride))
+    _pad(out, 4)
+    out.extend(struct.pack('<I', 0))                  # data_offset
+    _put_doubles(out, data)
+    return bytes(out)
+
+
+class _Reader:
+    """Reads CDR fields in order; every overrun or bad count raises WireError."""
+
+    __slots__ = ('data', 'off', 'end')
+
+    def __init__(self, data: bytes, what: str):
+        if len(data) < 4 or data[0] != 0 or data[1] not in _HEADER or data[2:4] != b'\x00\x00':
+            raise WireError(f'{what}: not classic CDR (encapsulation {bytes(data[:4])!r})')
+        self.data, self.off = data, 4
+        self.end = '<' if data[1] == 1 else '>'
+
+    def _align(self, n: int) -> None:
+        self.off += -(self.off - 4) % n
+
+    def uint(self) -> int:
+        self._align(4)
+        (v,) = struct.unpack_from(self.end + 'I', self.data, self.off)
+        self.off += 4
+        return v
+
+    def int(self) -> int:
+        self._align(4)
+        (v,) = struct.unpack_from(self.end + 'i', self.data, self.off)
+        self.off += 4
+        return v
+
+    def count(self) -> int:
+        n = self.uint()
+        if n > _MAX_COUNT:
+            raise WireError(f'sequence of {n} elements')
+        return n
+
+    def string(self) -> str:
+        n = self.count()
+        start, self.off = self.off, self.off + n
+        if n == 0 or self.off > len(self.data) or self.data[self.off - 1] != 0:
+            raise WireError('bad string')
+        return bytes(self.data[start:self.off - 1]).decode('utf-8')
+
+    def doubles(self) -> tuple:
+        n = self.count()
+        if n:
+            self._align(8)
+        values = struct.unpack_from(f'{self.end}{n}d', self.data, self.off)
+        self.off += 8 * n
+        return values
+
+
+def decode_joint_state(data: bytes) -> tuple:
+    """(sec, nanosec, frame_id, name, position, velocity, effort) of JointState bytes."""
+    try:
+        r = _Reader(data, 'JointState')
+        sec, nanosec, frame_id = r.int(), r.uint(), r.string()
+        name = [r.string() for _ in range(r.count())]
+        return sec, nanosec, frame_id, name, r.doubles(), r.doubles(), r.doubles()
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise WireError(f'JointState: truncated or malformed ({exc})') from None
+
+
+def decode_float64_array(data: bytes) -> tuple:
+    """(dims [(label, size, stride)], data_offset, values) of Float64MultiArray bytes."""
+    try:
+        r = _Reader(data, 'Float64MultiArray')
+        dims = [(r.string(), r.uint(), r.uint()) for _ in range(r.count())]
+        return dims, r.uint(), r.doubles()
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise WireError(f'Float64MultiArray: truncated or malformed ({exc})') from None
