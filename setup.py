@@ -34,6 +34,7 @@ setup(
             'case_study = spm_control.tools.case_study:main',
             'plot = spm_control.tools.bagplot:main',
             'visualizer = spm_control.nodes:visualizer',
+            'graph = spm_control.nodes:graph',
             'study = spm_control.tools.study:main',
         ],
     },

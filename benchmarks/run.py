@@ -176,16 +176,21 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def start(exe, *args, log=None):
-    return subprocess.Popen([str(EXE / exe), '--ros-args', '--params-file', str(PARAMS), *args],
+def start(exe, *args, log=None, pre=()):
+    return subprocess.Popen([str(EXE / exe), *pre, '--ros-args', '--params-file', str(PARAMS),
+                             *args],
                             stdout=log or subprocess.DEVNULL, stderr=subprocess.STDOUT,
                             start_new_session=True)
 
 
 class GraphProbe:
-    """The benchmark's view of a running graph: joint_states counted raw, plant_status kept."""
+    """The benchmark's view of a running graph: plant_status kept, joint_states counted raw.
 
-    def __init__(self):
+    states=False: no joint_states reader (a 1 kHz reader in another process is work for the
+    plant's writes and for this machine's two cores: it is measured apart).
+    """
+
+    def __init__(self, states: bool = True):
         import threading
 
         import rclpy
@@ -199,9 +204,10 @@ class GraphProbe:
         self.node = rclpy.create_node(f'spm_bench_{os.getpid()}', context=self.context)
         self.states = 0
         self.status = {}
-        self.node.create_subscription(
-            JointState, 'joint_states', self._count,
-            QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
+        if states:
+            self.node.create_subscription(
+                JointState, 'joint_states', self._count,
+                QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
         self.node.create_subscription(
             String, 'plant_status', lambda m: self.status.update(json.loads(m.data)),
             QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -246,9 +252,13 @@ def _missed(s0: dict, s1: dict) -> float:
 
 
 def _realtime_graph(seconds: float, load: bool = False, chrt: bool = False,
-                    low_latency: bool = False) -> dict:
-    """The whole graph in realtime (C3): missed cycles, latency, joint_states rate, CPU."""
-    names = ['plant', 'kinematics', 'controller', 'commander']
+                    low_latency: bool = False, composed: bool = True) -> dict:
+    """The whole graph in realtime (C3): missed cycles, latency, joint_states rate, CPU.
+
+    composed: plant, kinematics, controller and commander in one process (``graph``, what
+    the launch file runs); else one process per node (``ros2 run`` each, by hand).
+    """
+    names = ['graph'] if composed else ['plant', 'kinematics', 'controller', 'commander']
     busy = [subprocess.Popen([sys.executable, '-c', 'while True: pass'],
                              start_new_session=True)
             for _ in range(os.cpu_count() or 2)] if load else []
@@ -256,45 +266,57 @@ def _realtime_graph(seconds: float, load: bool = False, chrt: bool = False,
         stats = Path(tmp) / 'plant.json'
         ll = ['-p', 'low_latency:=true'] if low_latency else []
         extra = {'plant': ['-p', f'stats_file:={stats}', *ll],
-                 'controller': ['-p', 'controller:=C3', *ll]}
+                 'controller': ['-p', 'controller:=C3', *ll],
+                 'graph': ['-p', f'stats_file:={stats}', '-p', 'controller:=C3', *ll]}
         procs = [start(n, *extra.get(n, [])) for n in names]
         if chrt:             # opt-in: the loop's two processes at a real-time priority
             for p in procs[::2]:
                 subprocess.run(['chrt', '-a', '-f', '-p', '20', str(p.pid)], check=True,
                                capture_output=True)
-        probe = GraphProbe()
+        probe = GraphProbe(states=False)
+        reader = None
         try:
             probe.wait(lambda: probe.status.get('brake') is False, 60.0)
             time.sleep(3.0)                                # discovery, caches, first steps
-            s0, c0, n0 = probe.snapshot(), [cpu_seconds(p.pid) for p in procs], probe.states
-            t0 = time.monotonic()
+            # the graph alone: missed cycles, latency (the plant's window of the last 20 s)
+            s0, c0, t0 = probe.snapshot(), [cpu_seconds(p.pid) for p in procs], time.monotonic()
             time.sleep(seconds)
-            s1, c1, n1 = probe.snapshot(), [cpu_seconds(p.pid) for p in procs], probe.states
+            s1, c1 = probe.snapshot(), [cpu_seconds(p.pid) for p in procs]
             wall = time.monotonic() - t0
+            # then with a 1 kHz reader in another process (what ros2 topic hz is)
+            reader = GraphProbe()
+            reader.wait(lambda: reader.states > 100, 10.0)
+            s2, n2, t2 = probe.snapshot(), reader.states, time.monotonic()
+            time.sleep(seconds / 3)
+            s3, n3 = probe.snapshot(), reader.states
+            wall_r = time.monotonic() - t2
         finally:
-            probe.close()
+            for p in (reader, probe):
+                if p is not None:
+                    p.close()
             stop_processes(procs[::-1])
             for p in busy:
                 p.kill()
                 p.wait(5)
-        final = json.loads(stats.read_text())
     per = [(b - a) / wall for a, b in zip(c0, c1)]
-    return {'missed': _missed(s0, s1), 'hz': (n1 - n0) / wall, 'cpu': sum(per),
-            'cpu_per_node': dict(zip(names, per)), 'p50': final.get('latency_ms_p50'),
-            'p99': final.get('latency_ms_p99'), 'steps': s1['steps'] - s0['steps'],
-            'wall': wall}
+    return {'missed': _missed(s0, s1), 'hz': (n3 - n2) / wall_r, 'cpu': sum(per),
+            'cpu_per_node': dict(zip(names, per)), 'p50': s1.get('latency_ms_p50'),
+            'p99': s1.get('latency_ms_p99'), 'steps': s1['steps'] - s0['steps'],
+            'wall': wall, 'missed_with_reader': _missed(s2, s3)}
 
 
-def bench_loop(out: dict, seconds: float) -> None:
+def bench_loop(out: dict, seconds: float, composed: bool = True) -> None:
     """Plant (realtime, 1 kHz), kinematics, controller (C3), commander: the loop's quality."""
-    r = _realtime_graph(seconds)
-    out['loop_1khz_missed_fraction'] = r['missed']
-    out['loop_latency_p50_ms'] = r['p50']
-    out['loop_latency_p99_ms'] = r['p99']
-    out['joint_states_hz'] = r['hz']
-    out['graph_cpu_cores'] = r['cpu']
-    out['graph_cpu_per_node'] = r['cpu_per_node']
-    out['loop_sim_per_wall'] = r['steps'] * 1e-3 / r['wall']
+    r = _realtime_graph(seconds, composed=composed)
+    tail = '' if composed else '_processes'
+    out['loop_1khz_missed_fraction' + tail] = r['missed']
+    out['loop_latency_p50_ms' + tail] = r['p50']
+    out['loop_latency_p99_ms' + tail] = r['p99']
+    out['joint_states_hz' + tail] = r['hz']
+    out['graph_cpu_cores' + tail] = r['cpu']
+    out['graph_cpu_per_node' + tail] = r['cpu_per_node']
+    out['loop_sim_per_wall' + tail] = r['steps'] * 1e-3 / r['wall']
+    out['loop_1khz_missed_fraction_with_reader' + tail] = r['missed_with_reader']
     out['loop_seconds'] = seconds
 
 
@@ -316,19 +338,26 @@ def bench_loop_opt_in(out: dict, seconds: float) -> None:
 def bench_loop_loaded(out: dict, seconds: float) -> None:
     """The same beside one busy process per core (what a shared machine does to it)."""
     out['loop_1khz_missed_fraction_loaded'] = _realtime_graph(seconds, load=True)['missed']
+    out['loop_1khz_missed_fraction_loaded_processes'] = _realtime_graph(
+        seconds, load=True, composed=False)['missed']
 
 
 def bench_lockstep(out: dict, seconds: float = 10.0) -> None:
     """Plant (lockstep) and controller alone: round trips, i.e. steps, per second."""
     out['lockstep_steps_per_s'] = _lockstep_rate(seconds)
+    out['lockstep_steps_per_s_processes'] = _lockstep_rate(seconds, composed=False)
 
 
-def _lockstep_rate(seconds: float, low_latency: bool = False) -> float:
+def _lockstep_rate(seconds: float, low_latency: bool = False, composed: bool = True) -> float:
     ll = ['-p', 'low_latency:=true'] if low_latency else []
-    procs = [start('controller', '-p', 'feedback_reliable:=true', '-p', 'controller:=C3',
-                   '-p', 'watchdog_timeout:=10.0', *ll),
-             start('plant', '-p', 'mode:=lockstep', *ll)]
-    probe = GraphProbe()
+    args = ['-p', 'feedback_reliable:=true', '-p', 'controller:=C3',
+            '-p', 'watchdog_timeout:=10.0', *ll]
+    if composed:
+        procs = [start('graph', *args, '-p', 'mode:=lockstep',
+                       pre=['--nodes', 'plant,controller'])]
+    else:
+        procs = [start('controller', *args), start('plant', '-p', 'mode:=lockstep', *ll)]
+    probe = GraphProbe(states=False)
     try:
         probe.wait(lambda: probe.status.get('brake') is False, 60.0)
         time.sleep(2.0)
@@ -421,9 +450,11 @@ def main(argv=None) -> int:
              ('study', bench_study, 20)]
     if not ns.skip_graph:
         steps += [('loop_1khz', lambda o: bench_loop(o, ns.loop_seconds), ns.loop_seconds + 12),
+                  ('loop_1khz_processes', lambda o: bench_loop(o, ns.loop_seconds, False),
+                   ns.loop_seconds + 12),
                   ('loop_1khz_loaded', lambda o: bench_loop_loaded(o, ns.loop_seconds),
                    2 * ns.loop_seconds + 24),
-                  ('lockstep', bench_lockstep, 20), ('case_study', bench_case_study, 20),
+                  ('lockstep', bench_lockstep, 40), ('case_study', bench_case_study, 20),
                   ('opt_in', lambda o: bench_loop_opt_in(o, ns.loop_seconds / 2),
                    1.5 * ns.loop_seconds + 60)]
     progress = Progress([nominal for _, _, nominal in steps])

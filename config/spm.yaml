@@ -25,6 +25,7 @@ spm_plant:
     stats_file: ''              # write the final counters (JSON) here at exit
     stop_time: 0.0              # [s of sim time] freeze the plant then; 0 = never
     start_after_subscribers: 0  # lockstep start gate: joint_states subscribers to wait for
+    hold_start: false           # true: the start gate stays closed until set false (ros2 param)
 
 spm_kinematics:
   ros__parameters:

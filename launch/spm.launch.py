@@ -2,22 +2,26 @@
 
     ros2 launch spm_control spm.launch.py controller:=C2 mode:=lockstep use_sim_time:=false
     ros2 launch spm_control spm.launch.py visualize:=false      # without robot_markers
+    ros2 launch spm_control spm.launch.py composed:=false       # one process per node
 
-All nodes read config/spm.yaml; the arguments override what they name.  The plant is the
-clock source, so it never uses sim time itself.
+All nodes read config/spm.yaml; the arguments override what they name.  By default plant,
+kinematics, controller and commander are composed in one process (``graph``: the 1 kHz loop
+wakes no other process); the recorder and the visualizer run in their own.  The composed
+process has no ``name=`` (it would rename every node in it).  The plant is the clock source,
+so it never uses sim time itself.
 """
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
-from launch.conditions import IfCondition
+from launch.conditions import IfCondition, UnlessCondition
 from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node
 
 
 def generate_launch_description():
-    """Build the LaunchDescription: four nodes, visualizer (unless visualize:=false), recorder."""
+    """Build the LaunchDescription: the loop (composed or not), visualizer, recorder."""
     params = os.path.join(get_package_share_directory('spm_control'), 'config', 'spm.yaml')
     controller = LaunchConfiguration('controller')
     mode = LaunchConfiguration('mode')
@@ -27,6 +31,10 @@ def generate_launch_description():
     priority = LaunchConfiguration('rt_priority')
     rt_prefix = PythonExpression(["'chrt -f ", priority, "' if int('", priority,
                                   "') > 0 else ''"])
+    composed = LaunchConfiguration('composed')
+    apart = UnlessCondition(composed)
+    # lockstep has no deadline: a pause of the machine is not a lost plant
+    watchdog = PythonExpression(['10.0 if ', lockstep, ' else 0.05'])
     return LaunchDescription([
         DeclareLaunchArgument('controller', default_value='C1', description='C1 | C2 | C3'),
         DeclareLaunchArgument('mode', default_value='realtime', description='realtime | lockstep'),
@@ -39,24 +47,34 @@ def generate_launch_description():
                               description='> 0: run plant and controller under chrt -f at this '
                                           'priority (a loaded machine misses far fewer 1 kHz '
                                           'cycles; needs CAP_SYS_NICE)'),
+        DeclareLaunchArgument('composed', default_value='true',
+                              description='plant, kinematics, controller, commander in one '
+                                          'process (false: one process per node)'),
         DeclareLaunchArgument('visualize', default_value='true',
                               description='also start spm_visualizer (robot_markers for RViz2 '
                                           '/ Foxglove)'),
+        # composed: every override reaches every node in the process that declares it
+        Node(package='spm_control', executable='graph', prefix=rt_prefix,
+             arguments=['--nodes', 'plant,kinematics,controller,commander'],
+             parameters=[params, {'mode': mode, 'controller': controller,
+                                  'use_sim_time': use_sim_time, 'feedback_reliable': lockstep,
+                                  'watchdog_timeout': watchdog}],
+             output='screen', condition=IfCondition(composed)),
         Node(package='spm_control', executable='plant', name='spm_plant', prefix=rt_prefix,
-             parameters=[params, {'mode': mode}], output='screen'),
+             parameters=[params, {'mode': mode}], output='screen', condition=apart),
         Node(package='spm_control', executable='kinematics', name='spm_kinematics',
              parameters=[params, {'use_sim_time': use_sim_time,
-                                  'feedback_reliable': lockstep}], output='screen'),
+                                  'feedback_reliable': lockstep}], output='screen',
+             condition=apart),
         Node(package='spm_control', executable='controller', name='spm_controller',
              prefix=rt_prefix,
              parameters=[params, {'controller': controller, 'use_sim_time': use_sim_time,
                                   'feedback_reliable': lockstep,
-                                  # lockstep has no deadline: a pause is not a lost plant
-                                  'watchdog_timeout': PythonExpression(
-                                      ['10.0 if ', lockstep, ' else 0.05'])}],
-             output='screen'),
+                                  'watchdog_timeout': watchdog}],
+             output='screen', condition=apart),
         Node(package='spm_control', executable='commander', name='spm_commander',
-             parameters=[params, {'use_sim_time': use_sim_time}], output='screen'),
+             parameters=[params, {'use_sim_time': use_sim_time}], output='screen',
+             condition=apart),
         Node(package='spm_control', executable='record', name='spm_recorder',
              parameters=[{'output': LaunchConfiguration('bag')}], output='screen',
              condition=IfCondition(LaunchConfiguration('record'))),

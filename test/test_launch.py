@@ -25,6 +25,7 @@ def _stub_modules():
     mods['launch'].LaunchDescription = lambda entities: list(entities)
     mods['launch.actions'].DeclareLaunchArgument = type('DeclareLaunchArgument', (_Recorder,), {})
     mods['launch.conditions'].IfCondition = type('IfCondition', (_Recorder,), {})
+    mods['launch.conditions'].UnlessCondition = type('UnlessCondition', (_Recorder,), {})
     mods['launch.substitutions'].LaunchConfiguration = type('LaunchConfiguration', (_Recorder,),
                                                             {})
     mods['launch.substitutions'].PythonExpression = type('PythonExpression', (_Recorder,), {})
@@ -55,10 +56,16 @@ def test_launch_file_builds_description(monkeypatch):
             if type(e).__name__ == 'DeclareLaunchArgument'}
     assert args == {'controller': 'C1', 'mode': 'realtime', 'use_sim_time': 'false',
                     'record': 'false', 'bag': 'spm_bag', 'visualize': 'true',
-                    'rt_priority': '0'}
+                    'rt_priority': '0', 'composed': 'true'}
     nodes = {e.kwargs['executable']: e.kwargs for e in desc if type(e).__name__ == 'Node'}
-    assert set(nodes) == {'plant', 'kinematics', 'controller', 'commander', 'record',
+    assert set(nodes) == {'graph', 'plant', 'kinematics', 'controller', 'commander', 'record',
                           'visualizer'}
+    # composed (the default): one process, no name= (it would rename every node in it)
+    assert 'name' not in nodes['graph']
+    assert nodes['graph']['arguments'] == ['--nodes', 'plant,kinematics,controller,commander']
+    assert type(nodes['graph']['condition']).__name__ == 'IfCondition'
+    for exe in ('plant', 'kinematics', 'controller', 'commander'):     # composed:=false
+        assert type(nodes[exe]['condition']).__name__ == 'UnlessCondition', exe
     assert nodes['visualizer']['name'] == 'spm_visualizer'
     condition = nodes['visualizer']['condition']          # visualize:=false drops it
     assert condition.args[0].args[0] == 'visualize'

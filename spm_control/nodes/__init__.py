@@ -53,3 +53,8 @@ def record() -> int:
 def visualizer() -> int:
     """``ros2 run spm_control visualizer``."""
     return launch('spm_control.nodes.visualizer_node')
+
+
+def graph() -> int:
+    """``ros2 run spm_control graph``: several nodes in one process."""
+    return launch('spm_control.nodes.composition')

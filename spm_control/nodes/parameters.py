@@ -97,6 +97,9 @@ TABLES: dict[str, list[Param]] = {
               'joint_states has this many subscribers and every other plant topic one, so '
               'that a recorder misses nothing',
               0, 100, read_only=True),
+        Param('hold_start', 'bool', 'keep the start gate closed (no first state, sim time 0 '
+              'not begun) until this is set false, e.g. `ros2 param set /spm_plant hold_start '
+              'false`: what sets up the rest of a graph composed with the plant first'),
     ],
     'spm_controller': [
         Param('controller', 'string', 'C1 joint PID | C2 joint PID + gravity compensation | '

@@ -1,9 +1,10 @@
 """case_study: one experiment of the paper end to end, through the real ROS graph.
 
-Starts the recorder, kinematics, controller, commander and plant as separate processes,
-holds the robot at home, applies the set point at t = 0.5 s (sim time) as in Sect. 4.2,
-records a rosbag2 bag (MCAP), stops everything (also on Ctrl-C or failure), then writes
-``metrics.json`` and the figures from the bag.
+Starts the recorder, kinematics, controller, commander and plant - composed in one process
+(``graph``, the default) or each in its own (``--processes``) -, holds the robot at home,
+applies the set point at t = 0.5 s (sim time) as in Sect. 4.2, records a rosbag2 bag (MCAP),
+stops everything (also on Ctrl-C or failure), then writes ``metrics.json`` and the figures
+from the bag.
 
     case_study --case A --controller all --duration 3 --out results --mode lockstep
 
@@ -23,7 +24,9 @@ from pathlib import Path
 
 import rclpy
 from geometry_msgs.msg import Vector3
+from rcl_interfaces.srv import SetParameters
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
@@ -98,9 +101,9 @@ class Graph:
         self.procs: list[tuple[str, subprocess.Popen]] = []
         self.exe_dir = Path(sys.argv[0]).resolve().parent
 
-    def start(self, exe: str, *ros_args: str, prefix=()) -> subprocess.Popen:
+    def start(self, exe: str, *ros_args: str, prefix=(), pre=()) -> subprocess.Popen:
         log = open(self.log_dir / f'{exe}.log', 'wb')
-        cmd = [*prefix, str(self.exe_dir / exe), '--ros-args', *ros_args]
+        cmd = [*prefix, str(self.exe_dir / exe), *pre, '--ros-args', *ros_args]
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
                                 start_new_session=True)
         self.procs.append((exe, proc))
@@ -129,14 +132,38 @@ class Graph:
 
 
 def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
-            profile: str, node, rt_priority: int = 0, low_latency: bool = False) -> dict:
+            profile: str, node, rt_priority: int = 0, low_latency: bool = False,
+            composed: bool = True) -> dict:
     """Run one controller on one case; returns its metrics."""
     out.mkdir(parents=True, exist_ok=True)
     bag = out / 'bag'
     if bag.exists():
         import shutil
         shutil.rmtree(bag)
-    params = str(config_dir() / 'spm.yaml')
+    lockstep = mode == 'lockstep'
+    flag = {True: 'true', False: 'false'}
+    # every node's settings for this run, per node (composed, a -p would reach every node)
+    settings = {
+        'spm_recorder': {'output': str(bag), 'stats_file': str(out / 'counts.json')},
+        'spm_kinematics': {'feedback_reliable': lockstep},
+        # lockstep has no deadline: a pause of the machine is not a lost plant
+        'spm_controller': {'controller': controller, 'feedback_reliable': lockstep,
+                           'watchdog_timeout': 10.0 if lockstep else 0.05,
+                           'low_latency': low_latency},
+        'spm_commander': {'start_time': STEP_TIME, 'profile': profile},
+        # the loop starts once controller, kinematics and recorder listen to joint_states
+        # (and, composed, once the set point is in: hold_start)
+        'spm_plant': {'mode': mode, 'stats_file': str(out / 'plant.json'),
+                      'start_after_subscribers': 3, 'stop_time': duration,
+                      'low_latency': low_latency, 'hold_start': composed},
+    }
+    run_params = out / 'params.yaml'
+    run_params.write_text(''.join(
+        f'{name}:\n  ros__parameters:\n' + ''.join(
+            f'    {k}: {flag[v] if isinstance(v, bool) else json.dumps(v)}\n'
+            for k, v in values.items())
+        for name, values in settings.items()))
+    params = ['--params-file', str(config_dir() / 'spm.yaml'), '--params-file', str(run_params)]
     graph = Graph(out)
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
@@ -158,6 +185,7 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
             node.create_subscription(Clock, '/clock', lambda m: clock.__setitem__(
                 't', m.clock.sec + m.clock.nanosec * 1e-9), 10)]
     pub = node.create_publisher(Vector3, 'setpoint', latched)     # a late recorder gets it
+    set_plant = node.create_client(SetParameters, 'spm_plant/set_parameters')
 
     def spin_until(pred, timeout, what):
         end = time.monotonic() + timeout
@@ -168,20 +196,17 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
                 return
         raise TimeoutError(f'timed out after {timeout} s waiting for {what}')
 
-    lockstep = mode == 'lockstep'
+    # the loop (plant and controller): opt-in real-time priority (README, Benchmarks)
+    loop = {'prefix': ['chrt', '-f', str(rt_priority)] if rt_priority > 0 else []}
     try:
-        graph.start('record', '-p', f'output:={bag}', '-p', f'stats_file:={out / "counts.json"}')
-        graph.start('kinematics', '--params-file', params,
-                    '-p', f'feedback_reliable:={"true" if lockstep else "false"}')
-        # the loop's two processes: opt-in real-time priority and PM QoS (README, Benchmarks)
-        loop = {'prefix': ['chrt', '-f', str(rt_priority)] if rt_priority > 0 else []}
-        ll = ['-p', f'low_latency:={"true" if low_latency else "false"}']
-        graph.start('controller', '--params-file', params, '-p', f'controller:={controller}',
-                    '-p', f'feedback_reliable:={"true" if lockstep else "false"}',
-                    # lockstep has no deadline: a pause of the machine is not a lost plant
-                    '-p', f'watchdog_timeout:={10.0 if lockstep else 0.05}', *ll, **loop)
-        graph.start('commander', '--params-file', params, '-p', f'start_time:={STEP_TIME}',
-                    '-p', f'profile:={profile}')
+        if composed:
+            graph.start('graph', *params, **loop,
+                        pre=['--nodes', 'record,kinematics,controller,commander,plant'])
+        else:
+            graph.start('record', *params)
+            graph.start('kinematics', *params)
+            graph.start('controller', *params, **loop)
+            graph.start('commander', *params)
         spin_until(lambda: pub.get_subscription_count() > 0
                    and all(s.get_publisher_count() > 0 for s in subs[:2]), 60.0,
                    'the commander and the controller')
@@ -198,11 +223,15 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
                 continue
         spin_until(lambda: status['controller_status'].get('reference_seq', 0) >= 1, 60.0,
                    'the controller to accept the reference')
-        # the loop starts once controller, kinematics and recorder listen to joint_states
-        graph.start('plant', '--params-file', params, '-p', f'mode:={mode}',
-                    '-p', f'stats_file:={out / "plant.json"}',
-                    '-p', 'start_after_subscribers:=3', '-p', f'stop_time:={duration}', *ll,
-                    **loop)
+        if composed:                 # the set point is in: let the plant start
+            spin_until(set_plant.service_is_ready, 60.0, 'the plant\'s parameter service')
+            future = set_plant.call_async(SetParameters.Request(
+                parameters=[Parameter('hold_start', value=False).to_parameter_msg()]))
+            spin_until(future.done, 30.0, 'the plant to start')
+            if not future.result().results[0].successful:
+                raise RuntimeError(f'the plant refused to start: {future.result().results}')
+        else:
+            graph.start('plant', *params, **loop)
         t_wall = time.monotonic()
         last_print = 0.0
         while clock['t'] < duration - 1e-9:
@@ -228,12 +257,12 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
             return bool(counts) and time.monotonic() - quiet['since'] > QUIET
         spin_until(recorded_all, 30.0, 'the recorder to catch up')
     finally:
-        graph.stop('plant')
-        for exe in ('commander', 'controller', 'kinematics', 'record'):
+        for exe in ('plant', 'graph', 'commander', 'controller', 'kinematics', 'record'):
             graph.stop(exe)
         for s in subs:
             node.destroy_subscription(s)
         node.destroy_publisher(pub)
+        node.destroy_client(set_plant)
         executor.remove_node(node)
     sig = bagplot.read_bag(bag)
     metrics = sig.metrics(STEP_TIME)
@@ -268,6 +297,8 @@ def main(argv=None) -> int:
                          'needs CAP_SYS_NICE)')
     ap.add_argument('--low-latency', action='store_true',
                     help='plant and controller hold the CPUs out of deep idle (needs root)')
+    ap.add_argument('--processes', action='store_true',
+                    help='every node in its own process (default: composed in one, `graph`)')
     ns = ap.parse_args(argv)
     if not (math.isfinite(ns.duration) and ns.duration > STEP_TIME):
         ap.error(f'--duration must exceed the step time {STEP_TIME} s')
@@ -287,7 +318,7 @@ def main(argv=None) -> int:
         for name in names:
             results[name] = run_one(ns.case, name, ns.duration, root / f'case{ns.case}_{name}',
                                     ns.mode, ns.profile, node, ns.rt_priority,
-                                    ns.low_latency)
+                                    ns.low_latency, composed=not ns.processes)
     except (KeyboardInterrupt, ExternalShutdownException):
         print('\ninterrupted: every node stopped', file=sys.stderr)
         return 130

@@ -18,6 +18,7 @@ import time
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
@@ -25,11 +26,11 @@ from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from spm_control import kinematics as kin
-from spm_control.nodes.common import (JOINT_NAMES, LOCKSTEP_QOS, RUN_PREFIX, SENSOR_QOS,
+from spm_control.nodes.common import (LOCKSTEP_QOS, RUN_PREFIX, SENSOR_QOS,
                                       STATUS_QOS, STREAM_QOS, LowLatency,
                                       MessageError, NodeParameters, ReasonThrottle,
-                                      float_array, parse_command_label, problem_kind,
-                                      run_node, seconds_stamp, status_msg)
+                                      joint_state_bytes, problem_kind, read_command,
+                                      run_node, status_msg)
 from spm_sim.plant import SpmPlant
 
 #: latency statistics over the last this many commands (a fixed ring buffer: no growth)
@@ -53,6 +54,9 @@ class PlantNode(Node):
 
     def __init__(self):
         super().__init__('spm_plant')
+        if self.get_parameter('use_sim_time').value:      # e.g. composed with sim-time nodes
+            self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
+            self.get_logger().info('use_sim_time ignored: the plant is the clock source')
         self.params = NodeParameters(self, 'spm_plant', check=self._check,
                                      apply=self._on_parameters)
         p = self.params.values
@@ -74,7 +78,8 @@ class PlantNode(Node):
         self._latency_n = 0
         self._sent_stamp = np.full(SENT_WINDOW, -1, dtype=np.int64)   # the last states sent
         self._sent_wall = np.zeros(SENT_WINDOW)                       # and when [s]
-        self._gate = p['start_after_subscribers']        # readers to wait for before t = 0
+        self._gate_count = p['start_after_subscribers']  # readers to wait for before t = 0
+        self._gate = bool(self._gate_count) or p['hold_start']   # the start gate is closed
         self._gate_open = None
         self._problems = ReasonThrottle(self.get_logger())
         self._boot = secrets.token_hex(4)            # this process; a reset adds a counter
@@ -88,8 +93,10 @@ class PlantNode(Node):
             ClockMsg, '/clock', LOCKSTEP_QOS if self.mode == 'lockstep' else 10) \
             if p['publish_clock'] else None
         self._pub_status = self.create_publisher(String, 'plant_status', STATUS_QOS)
+        # the 1 kHz topics go as bytes (spm_control.nodes.wire): rclpy's conversion of a
+        # message to and from Python costs more than the DDS write itself
         self.create_subscription(Float64MultiArray, 'force_command', self.on_force_command,
-                                 COMMAND_QOS[self.mode])
+                                 COMMAND_QOS[self.mode], raw=True)
         self.create_service(Trigger, 'reset', self.on_reset)
         steady = Clock(clock_type=ClockType.STEADY_TIME)   # the plant is the clock source
         self._wall0 = time.monotonic()
@@ -133,6 +140,7 @@ class PlantNode(Node):
         self._last_clock = -math.inf
         self._state_stamp_ns = -1
         self._sent_stamp[:] = -1
+        self._ahead = 0                  # realtime: 1 when the next step is taken, unpublished
 
     def _lost(self) -> bool:
         return time.monotonic() - self.owner_wall > self.params.values['command_timeout']
@@ -175,18 +183,22 @@ class PlantNode(Node):
         return True
 
     # ------------------------------------------------------------------ callbacks
-    def on_force_command(self, msg: Float64MultiArray) -> None:
+    def on_force_command(self, data: bytes) -> None:
+        """Take a serialised Float64MultiArray (the subscription is raw): the thrust [N]."""
         try:
-            cmd = float_array(msg, 3)
+            cmd, stamp, sender = read_command(data)
         except MessageError as exc:
             self.stats['refused'] += 1
             self._problems.warn(problem_kind(exc),
                                 f'force_command refused, keeping the last good one: {exc}')
             return
-        stamp, sender = parse_command_label(msg)
-        if stamp is not None and stamp not in self._sent_stamp:
-            self.stats['stale'] += 1     # answers a state of an earlier run, or a lost one
-            return
+        slot = -1
+        if stamp is not None:
+            hits = np.flatnonzero(self._sent_stamp == stamp)
+            if not hits.size:
+                self.stats['stale'] += 1     # answers a state of an earlier run, or a lost one
+                return
+            slot = int(hits[0])
         if self.mode == 'lockstep' and (stamp != self._state_stamp_ns
                                         if stamp is not None else sender != ''):
             self.stats['stale'] += 1     # answers an older state, or a hold: no step
@@ -204,29 +216,41 @@ class PlantNode(Node):
         if self.brake:
             self.brake = False
             self.get_logger().info(f'force_command from {sender!r}: brakes released')
-        if stamp is not None:
-            self._record_latency(stamp)
+        if slot >= 0:
+            self._record_latency(slot)
         if self.mode == 'lockstep':
             self._advance(1)
             if not self._stopped:
                 self.publish_state()
+        elif stamp == self._state_stamp_ns and not self._ahead and not self._gate:
+            # realtime: the answer to the state just published - take the step now, publish
+            # it at its instant (the deadline then only publishes: less to do on time)
+            taken = self.stats['steps']
+            self._advance(1)
+            self._ahead = self.stats['steps'] - taken
 
     def next_deadline(self) -> float | None:
-        """Realtime: wall time [s, monotonic] of the next step (run_node waits until then)."""
-        if self.mode != 'realtime' or self._stopped or self._gate:
+        """Realtime: wall time [s, monotonic] of the next state (run_node waits until then)."""
+        if self.mode != 'realtime' or (self._stopped and not self._ahead) or self._gate:
             return None
-        return self._wall0 + (self.stats['steps'] - self._steps_at_wall0 + 1) * self.dt
+        done = self.stats['steps'] - self._ahead          # steps published
+        return self._wall0 + (done - self._steps_at_wall0 + 1) * self.dt
 
     def on_deadline(self) -> None:
         """Realtime: the step's instant has come; catch up at most MAX_CATCH_UP steps."""
         target = int((time.monotonic() - self._wall0) / self.dt) + self._steps_at_wall0
-        n = target - self.stats['steps']
+        n = target - (self.stats['steps'] - self._ahead)
         if n > MAX_CATCH_UP:      # far behind (the machine stalled): drop the backlog
             self._steps_at_wall0 -= n - 1
             n = 1
-        self._check_timeout()
-        self._advance(max(n, 1))
-        if not self._stopped:
+        if self._ahead:           # the step was taken when its command came
+            self._ahead = 0
+            n -= 1
+        else:
+            n = max(n, 1)
+            self._check_timeout()
+        self._advance(n)
+        if not self._stopped or n == 0:
             self.publish_state()
 
     def on_resend(self) -> None:
@@ -255,13 +279,11 @@ class PlantNode(Node):
         return response
 
     # ------------------------------------------------------------------ helpers
-    def _record_latency(self, stamp: int) -> None:
-        """Wall time from publishing the state ``stamp`` [ns] to receiving its command [ms]."""
-        slot = np.flatnonzero(self._sent_stamp == stamp)
-        if slot.size:
-            lat = (time.monotonic() - self._sent_wall[slot[0]]) * 1e3
-            self._latency[self._latency_n % LATENCY_WINDOW] = lat
-            self._latency_n += 1
+    def _record_latency(self, slot: int) -> None:
+        """Wall time from publishing the state in ``slot`` to receiving its command [ms]."""
+        lat = (time.monotonic() - self._sent_wall[slot]) * 1e3
+        self._latency[self._latency_n % LATENCY_WINDOW] = lat
+        self._latency_n += 1
 
     def _advance(self, n: int) -> None:
         stop = self.params.values['stop_time']
@@ -284,7 +306,8 @@ class PlantNode(Node):
     def _gate_closed(self) -> bool:
         """Lockstep start gate: every reader matched, then a grace for their side."""
         pubs = [p for p in (self._pub_clock, self._pub_status) if p is not None]
-        if self._pub_state.get_subscription_count() < self._gate or \
+        if self.params.values['hold_start'] or \
+                self._pub_state.get_subscription_count() < self._gate_count or \
                 any(p.get_subscription_count() < 1 for p in pubs):
             self._gate_open = None
             return True
@@ -292,8 +315,9 @@ class PlantNode(Node):
             self._gate_open = time.monotonic()
         if time.monotonic() - self._gate_open < GATE_GRACE:
             return True
-        self.get_logger().info(f'{self._gate} subscriber(s) on joint_states: starting')
-        self._gate = 0
+        self.get_logger().info(f'{self._gate_count} subscriber(s) on joint_states, not held: '
+                               'starting')
+        self._gate = False
         self._wall0 = time.monotonic()            # realtime: the wall clock starts now
         self._steps_at_wall0 = self.stats['steps']
         return False
@@ -302,16 +326,9 @@ class PlantNode(Node):
         if self._gate and self._gate_closed():
             return
         a, v = self.plant.measured()
-        msg = JointState()
-        sec, nsec = seconds_stamp(self.plant.time)
-        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
-        msg.header.frame_id = RUN_PREFIX + self.run_id
-        self._state_stamp_ns = sec * 1_000_000_000 + nsec
-        msg.name = list(JOINT_NAMES)
-        msg.position = a.tolist()
-        msg.velocity = v.tolist()
-        msg.effort = self.plant.applied_force.tolist()
-        self._pub_state.publish(msg)
+        self._state_stamp_ns = stamp = int(round(self.plant.time * 1e9))
+        self._pub_state.publish(joint_state_bytes(stamp, RUN_PREFIX + self.run_id, a.tolist(),
+                                                  v.tolist(), self.plant.applied_force.tolist()))
         slot = self.stats['published'] % SENT_WINDOW
         self._sent_stamp[slot], self._sent_wall[slot] = self._state_stamp_ns, time.monotonic()
         self.stats['published'] += 1
@@ -322,7 +339,7 @@ class PlantNode(Node):
                 or 0.0 < stop <= self.plant.time + 1e-9):       # the last one, always
             self._last_clock = self.plant.time
             clock = ClockMsg()
-            clock.clock = msg.header.stamp
+            clock.clock.sec, clock.clock.nanosec = divmod(stamp, 1_000_000_000)
             self._pub_clock.publish(clock)
 
     def status(self) -> dict:

@@ -1,0 +1,64 @@
+"""spm_graph: several nodes of the graph composed in one process (``ros2 run spm_control graph``).
+
+The nodes are the same classes ``ros2 run spm_control plant`` (and the others) run, each
+with its own name, parameters, services and topics: ``ros2 param set /spm_controller
+controller C2`` works as before.  They share one process, one thread and one executor, so
+a message from one to another takes the middleware's intra-process path and wakes no thread
+of another process: on a small (virtual) machine those wake-ups are what a 1 kHz loop
+across processes spends most of its time on (README, "Benchmarks").  Parameters go per node
+in a params file (``config/spm.yaml`` has a section per node); a ``-p name:=value`` on the
+command line reaches every node that declares ``name``.  Under ``ros2 launch``, give such a
+process no ``name=``: it would rename every node in it.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+#: node -> (module, class) of every node that can be composed
+NODES = {
+    'plant': ('spm_sim.nodes.plant_node', 'PlantNode'),
+    'kinematics': ('spm_control.nodes.kinematics_node', 'KinematicsNode'),
+    'controller': ('spm_control.nodes.controller_node', 'ControllerNode'),
+    'commander': ('spm_control.nodes.commander_node', 'CommanderNode'),
+    'record': ('spm_control.nodes.recorder_node', 'RecorderNode'),
+    'visualizer': ('spm_control.nodes.visualizer_node', 'VisualizerNode'),
+}
+#: what ``graph`` runs without --nodes: the loop and its companions
+DEFAULT_NODES = ('plant', 'kinematics', 'controller', 'commander')
+
+
+def parse_nodes(text: str) -> list[str]:
+    """Return the node list of --nodes (comma separated); ValueError naming what is wrong."""
+    names = [n.strip() for n in text.split(',') if n.strip()]
+    bad = [n for n in names if n not in NODES]
+    if bad or not names:
+        raise ValueError(f'--nodes: unknown {bad or "(empty)"}; choose from {", ".join(NODES)}')
+    if len(set(names)) != len(names):
+        raise ValueError(f'--nodes: a node named twice in {names}')
+    # the plant last: when it publishes its first state, every reader here exists
+    return sorted(names, key=lambda n: n == 'plant')
+
+
+def main(args=None) -> int:
+    """Entry point of ``ros2 run spm_control graph [--nodes a,b,...] [--ros-args ...]``."""
+    from rclpy.utilities import remove_ros_args
+
+    from spm_control.nodes.common import run_nodes
+    argv = list(sys.argv if args is None else args)
+    ap = argparse.ArgumentParser(prog='graph', description=__doc__.split('\n\n')[0])
+    ap.add_argument('--nodes', default=','.join(DEFAULT_NODES),
+                    help=f'comma-separated, from {", ".join(NODES)} '
+                         f'(default {",".join(DEFAULT_NODES)})')
+    ns = ap.parse_args(remove_ros_args(argv)[1:])
+    try:
+        names = parse_nodes(ns.nodes)
+    except ValueError as exc:
+        ap.error(str(exc))
+    classes = [getattr(importlib.import_module(NODES[n][0]), NODES[n][1]) for n in names]
+    return run_nodes(classes, argv)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
