@@ -29,12 +29,14 @@ isolate('SPM_PROFILE_ROS_DOMAIN_ID', 71)
 #: innermost frame of ours that a sample passes through wins
 CATEGORIES = [
     ('publish', ('Publisher.publish', 'array_msg', 'publish_state', '_publish_force',
-                 '_maybe_publish_state', 'status_msg')),
+                 '_maybe_publish_state', 'status_msg', 'array_bytes', 'joint_state_bytes',
+                 'encode_')),
     ('compute', ('update', 'step', 'dpk', 'statics', 'gravity', 'Pid', 'measured', '_advance',
                  '_pose', '_safe', 'sample', 'hold', 'saturate', 'clip')),
     ('take', ('joint_state_arrays', 'float_array', 'parse_command_label', 'command_stamp',
               'on_joint_states', 'on_force_command', '_record_latency', 'stamp_seconds',
-              'take', 'deserialize')),
+              'take', 'deserialize', 'read_joint_state', 'read_command', 'joint_arrays',
+              'checked_array', 'parse_label', 'decode_')),
 ]
 
 

@@ -176,9 +176,9 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def start(exe, *args, log=None, pre=()):
-    return subprocess.Popen([str(EXE / exe), *pre, '--ros-args', '--params-file', str(PARAMS),
-                             *args],
+def start(exe, *args, log=None, pre=(), exe_dir=None):
+    return subprocess.Popen([str((exe_dir or EXE) / exe), *pre, '--ros-args',
+                             '--params-file', str(PARAMS), *args],
                             stdout=log or subprocess.DEVNULL, stderr=subprocess.STDOUT,
                             start_new_session=True)
 
@@ -252,7 +252,7 @@ def _missed(s0: dict, s1: dict) -> float:
 
 
 def _realtime_graph(seconds: float, load: bool = False, chrt: bool = False,
-                    low_latency: bool = False, composed: bool = True) -> dict:
+                    low_latency: bool = False, composed: bool = True, exe_dir=None) -> dict:
     """The whole graph in realtime (C3): missed cycles, latency, joint_states rate, CPU.
 
     composed: plant, kinematics, controller and commander in one process (``graph``, what
@@ -268,7 +268,7 @@ def _realtime_graph(seconds: float, load: bool = False, chrt: bool = False,
         extra = {'plant': ['-p', f'stats_file:={stats}', *ll],
                  'controller': ['-p', 'controller:=C3', *ll],
                  'graph': ['-p', f'stats_file:={stats}', '-p', 'controller:=C3', *ll]}
-        procs = [start(n, *extra.get(n, [])) for n in names]
+        procs = [start(n, *extra.get(n, []), exe_dir=exe_dir) for n in names]
         if chrt:             # opt-in: the loop's two processes at a real-time priority
             for p in procs[::2]:
                 subprocess.run(['chrt', '-a', '-f', '-p', '20', str(p.pid)], check=True,
@@ -320,6 +320,18 @@ def bench_loop(out: dict, seconds: float, composed: bool = True) -> None:
     out['loop_seconds'] = seconds
 
 
+def bench_baseline(out: dict, seconds: float, exe_dir: Path) -> None:
+    """Another build (an older commit's install/), one process per node, in this run."""
+    r = _realtime_graph(seconds, composed=False, exe_dir=exe_dir)
+    for key, value in (('loop_1khz_missed_fraction', r['missed']), ('graph_cpu_cores', r['cpu']),
+                       ('loop_latency_p99_ms', r['p99']), ('joint_states_hz', r['hz']),
+                       ('loop_1khz_missed_fraction_with_reader', r['missed_with_reader'])):
+        out[key + '_baseline'] = value
+    out['graph_cpu_per_node_baseline'] = r['cpu_per_node']
+    out['lockstep_steps_per_s_baseline'] = _lockstep_rate(10.0, composed=False, exe_dir=exe_dir)
+    out['baseline_exe'] = str(exe_dir)
+
+
 def bench_loop_opt_in(out: dict, seconds: float) -> None:
     """The opt-ins (root): low_latency (CPUs out of deep idle), idle and loaded with chrt."""
     if os.geteuid() != 0:
@@ -348,7 +360,8 @@ def bench_lockstep(out: dict, seconds: float = 10.0) -> None:
     out['lockstep_steps_per_s_processes'] = _lockstep_rate(seconds, composed=False)
 
 
-def _lockstep_rate(seconds: float, low_latency: bool = False, composed: bool = True) -> float:
+def _lockstep_rate(seconds: float, low_latency: bool = False, composed: bool = True,
+                   exe_dir=None) -> float:
     ll = ['-p', 'low_latency:=true'] if low_latency else []
     args = ['-p', 'feedback_reliable:=true', '-p', 'controller:=C3',
             '-p', 'watchdog_timeout:=10.0', *ll]
@@ -356,7 +369,8 @@ def _lockstep_rate(seconds: float, low_latency: bool = False, composed: bool = T
         procs = [start('graph', *args, '-p', 'mode:=lockstep',
                        pre=['--nodes', 'plant,controller'])]
     else:
-        procs = [start('controller', *args), start('plant', '-p', 'mode:=lockstep', *ll)]
+        procs = [start('controller', *args, exe_dir=exe_dir),
+                 start('plant', '-p', 'mode:=lockstep', *ll, exe_dir=exe_dir)]
     probe = GraphProbe(states=False)
     try:
         probe.wait(lambda: probe.status.get('brake') is False, 60.0)
@@ -440,6 +454,8 @@ def main(argv=None) -> int:
     ap.add_argument('--out', default=str(ROOT / 'results' / 'bench.json'))
     ap.add_argument('--loop-seconds', type=float, default=30.0)
     ap.add_argument('--skip-graph', action='store_true', help='only the in-process benchmarks')
+    ap.add_argument('--baseline-exe', default='',
+                    help="another build's lib/spm_control directory: its graph too, this run")
     ns = ap.parse_args(argv)
     out: dict = {'machine': f'{platform.machine()}, {os.cpu_count()} cores, '
                             f'Python {platform.python_version()}, {platform.platform()}',
@@ -457,6 +473,10 @@ def main(argv=None) -> int:
                   ('lockstep', bench_lockstep, 40), ('case_study', bench_case_study, 20),
                   ('opt_in', lambda o: bench_loop_opt_in(o, ns.loop_seconds / 2),
                    1.5 * ns.loop_seconds + 60)]
+        if ns.baseline_exe:
+            steps.append(('baseline', lambda o: bench_baseline(o, ns.loop_seconds,
+                                                               Path(ns.baseline_exe)),
+                          ns.loop_seconds + 30))
     progress = Progress([nominal for _, _, nominal in steps])
     for k, (name, step, _) in enumerate(steps):
         progress.start(k, name)

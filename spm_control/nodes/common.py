@@ -192,10 +192,11 @@ def run_nodes(node_factories, args=None) -> int:
     except ExternalShutdownException:
         pass
     finally:
-        # the teardown is short and bounded: a second Ctrl-C must not cut it (nor kill the
-        # interpreter while it finalises, when Python's handler is gone)
+        # the teardown is short and bounded: a second Ctrl-C must not cut it (a Python
+        # handler that does nothing: a signal caught at any moment of the teardown is
+        # harmless), nor kill the interpreter while it finalises (then SIG_IGN, at the end)
         for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, signal.SIG_IGN)
+            signal.signal(sig, _ignore_signal)
         # bounded: should rclpy's teardown ever hang (it once did, 1 exit in many tries, with
         # the EventsExecutor shut down first), the process still ends
         guard = threading.Timer(TEARDOWN_LIMIT, _end_now, args=(code,))
@@ -207,7 +208,33 @@ def run_nodes(node_factories, args=None) -> int:
             executor.shutdown()
         rclpy.try_shutdown(context=context)
         guard.cancel()
+        _ignore_signals()
     return code
+
+
+def _ignore_signal(_signum, _frame) -> None:
+    """Handle a signal received during the teardown: nothing to do, it is ending anyway."""
+
+
+def _ignore_signals() -> None:
+    """Ignore SIGINT and SIGTERM from now on (at the C level: also while Python finalises).
+
+    A signal caught just before the switch is run by Python just after it, when its handler
+    is SIG_IGN: Python then raises "Signal 2 ignored due to race condition" (OSError) at the
+    next check.  The switch is retried until it is done with nothing pending.
+    """
+    for _ in range(10):
+        try:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, signal.SIG_IGN)
+            _checkpoint()          # a call: where a pending signal is run, here, caught
+            return
+        except OSError:
+            continue
+
+
+def _checkpoint() -> None:
+    """Do nothing (a function call, at which Python runs the signal handlers due)."""
 
 
 def _end_now(code: int) -> None:
