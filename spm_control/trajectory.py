@@ -183,3 +183,30 @@ class ReferenceSampler:
             self._segment = None
             self._hold = Reference(ref.phi, ref.a, np.zeros(3), np.zeros(3))
         return ref
+
+    def sample_many(self, times) -> np.ndarray:
+        """Row k of the (4, n, 3) result is phi, a, phi_dot, a_dot of ``sample(times[k])``.
+
+        ``times`` [s] must not decrease.  The sampler ends in the state n calls of
+        :meth:`sample` leave it in; a piece on which the reference is constant (a hold,
+        before a task segment's t0) is computed once, so the rows are the same numbers.
+        """
+        times = np.asarray(times, dtype=float)
+        n = len(times)
+        if n > 1 and np.any(np.diff(times) < 0.0):
+            raise ValueError('times must not decrease')
+        out = np.empty((4, n, 3))
+        k = 0
+        while k < n:
+            seg = self._segment
+            ref = self.sample(float(times[k]))
+            if seg is None:                                # a hold: constant from here on
+                end = n
+            elif seg.space == 'task' and times[k] < seg.t0:     # start until t0
+                end = int(np.searchsorted(times, seg.t0, side='left'))
+            else:                                          # moving, or a joint segment's hint
+                end = k + 1
+            out[0, k:end], out[1, k:end] = ref.phi, ref.a
+            out[2, k:end], out[3, k:end] = ref.phi_dot, ref.a_dot
+            k = end
+        return out

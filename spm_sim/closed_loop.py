@@ -25,7 +25,7 @@ from spm_control.kinematics import (DPK_FOUND, DPK_MAX_STEP, dpk_select, mat_vec
                                     strokes_and_jacobian)
 from spm_control.metrics import step_metrics
 from spm_control.pid import pid_step_affine
-from spm_control.trajectory import ReferenceSampler, Segment
+from spm_control.trajectory import Reference, ReferenceSampler, Segment
 from spm_sim.plant import SpmPlant, substeps
 
 __all__ = ['CASES', 'STEP_TIME', 'Run', 'run_case', 'set_point']   # cases: config/cases.yaml
@@ -127,31 +127,43 @@ def loop_steps(k0, task, st, dt, h, nsub, gv_p, mv_p, fric, plant_limit, offsets
 class _Loop:
     """A controller and a plant stepped together, by the kernel or, where it stops, in Python."""
 
-    def __init__(self, ctrl, plant, refs, dt, rows, compiled=True):
-        self.ctrl, self.plant, self.refs, self.dt, self.rows = ctrl, plant, refs, dt, rows
+    def __init__(self, ctrl, plant, table, dt, rows, compiled=True):
+        self.ctrl, self.plant, self.dt, self.rows = ctrl, plant, dt, rows
         self.compiled = compiled
-        n = len(refs)
-        self.ref_phi = np.array([r.phi for r in refs])
-        self.ref_a = np.array([r.a for r in refs])
+        self.table = table                             # (4, n, 3): ReferenceSampler.sample_many
+        self.ref_phi, self.ref_a = table[0], table[1]
+        n = table.shape[1]
+        self.ff = np.zeros((n, 3))
         gravity_term = getattr(ctrl, 'gravity_term', None)
-        self.ff = np.array([gravity_term(None, r) for r in refs]) if gravity_term \
-            else np.zeros((n, 3))
+        if gravity_term and n:                 # a function of phi_D's bytes: once per value
+            bits = np.ascontiguousarray(self.ref_phi).view(np.int64)
+            new = np.flatnonzero(np.concatenate(
+                [[True], np.any(bits[1:] != bits[:-1], axis=1)]))
+            ends = np.append(new[1:], n)
+            for k0, k1 in zip(new, ends):
+                self.ff[k0:k1] = gravity_term(None, self.ref(k0))
         self.noise = np.zeros((n + 1, 3))              # encoder noise of each step's measurement
         self._tabulate_noise(0)
+
+    def ref(self, k: int) -> Reference:
+        """The reference of step k (a Reference of copies of the table's rows)."""
+        phi, a, phi_dot, a_dot = self.table[:, k].copy()
+        return Reference(phi, a, phi_dot, a_dot)
 
     def _tabulate_noise(self, base: int) -> None:
         """Fill the noise table from step ``base`` on, drawing from a copy of the plant's RNG."""
         plant = self.plant
         self.noise[base] = plant._noise
         self.rng_state, self.rng_base = plant._rng.bit_generator.state, base
-        if plant.encoder_noise > 0.0:
+        if plant.encoder_noise > 0.0 and base + 1 < len(self.noise):
+            # one draw of (m, 3) is the same stream as m draws of 3 (numpy's Generator)
             rng = np.random.Generator(type(plant._rng.bit_generator)())
             rng.bit_generator.state = self.rng_state
-            for k in range(base + 1, len(self.noise)):
-                self.noise[k] = rng.normal(0.0, plant.encoder_noise, 3)
+            self.noise[base + 1:] = rng.normal(0.0, plant.encoder_noise,
+                                               (len(self.noise) - base - 1, 3))
 
     def run(self) -> None:
-        k, n = 0, len(self.refs)
+        k, n = 0, self.rows.shape[0]
         while k < n:
             k = self._kernel(k) if self.compiled and not self.plant._resting else k
             if k < n:
@@ -187,7 +199,7 @@ class _Loop:
             pid.output_unsat, pid.output = last[_PIDV:_PIDV + 3], last[_PIDU:_PIDU + 3]
             pid.saturated = np.abs(pid.output - pid.output_unsat) \
                 > 1e-9 * (1.0 + np.abs(pid.output_unsat))
-            ref = self.refs[k - 1]
+            ref = self.ref(k - 1)
             phi_m = last[_PHIMEAS:_PHIMEAS + 3]
             unsat = last[_UNSAT:_UNSAT + 3]
             ctrl.last = ControlOutput(
@@ -203,12 +215,12 @@ class _Loop:
         plant = self.plant
         if plant.encoder_noise > 0.0:
             plant._rng.bit_generator.state = self.rng_state
-            for _ in range(k - self.rng_base):
-                plant._rng.normal(0.0, plant.encoder_noise, 3)
+            if k > self.rng_base:
+                plant._rng.normal(0.0, plant.encoder_noise, (k - self.rng_base, 3))
             plant._noise = self.noise[k].copy()
 
     def _python_step(self, k: int) -> None:
-        plant, ref = self.plant, self.refs[k]
+        plant, ref = self.plant, self.ref(k)
         t = plant.time
         a_meas, v_meas = plant.measured()
         out = self.ctrl.update(RobotState(a_meas, v_meas, t), ref, self.dt)
@@ -250,12 +262,12 @@ def run_case(case: str = 'A', controller: str = 'C1', duration: float = 3.0, dt:
     n = int(math.ceil(duration / dt - 1e-9))
     a_meas, v_meas = plant.measured()
     ctrl.reset(RobotState(a_meas, v_meas, 0.0), sampler.sample(0.0))
-    refs, t = [], plant.time
-    for _ in range(n):                   # the reference at each step's time (as plant.time)
-        refs.append(sampler.sample(t))
+    times, t = np.empty(n), plant.time
+    for k in range(n):                   # each step's time, summed as plant.time is
+        times[k] = t
         t += dt
     rows = np.zeros((n, _NCOL))
-    _Loop(ctrl, plant, refs, dt, rows, compiled).run()
+    _Loop(ctrl, plant, sampler.sample_many(times), dt, rows, compiled).run()
     return Run(controller=controller, case=case, phi_d=phi_d, t=rows[:, _T],
                a=rows[:, _A:_A + 3], phi=rows[:, _PHI:_PHI + 3], a_d=rows[:, _AD:_AD + 3],
                thrust=rows[:, _APPLIED:_APPLIED + 3], command=rows[:, _CMD:_CMD + 3],
