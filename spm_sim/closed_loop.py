@@ -146,7 +146,7 @@ class _Loop:
         self._tabulate_noise(0)
 
     def ref(self, k: int) -> Reference:
-        """The reference of step k (a Reference of copies of the table's rows)."""
+        """Return the reference of step k (copies of the table's rows)."""
         phi, a, phi_dot, a_dot = self.table[:, k].copy()
         return Reference(phi, a, phi_dot, a_dot)
 
