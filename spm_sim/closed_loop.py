@@ -22,7 +22,7 @@ from spm_control.controllers import (ControlOutput, RobotState, controller_from_
                                      damped_inverse_t)
 from spm_control.dynamics import RigidBodyModel, gravity_and_jacobian
 from spm_control.kinematics import (DPK_FOUND, DPK_MAX_STEP, dpk_select, mat_vec,
-                                    strokes_and_jacobian)
+                                    platform_rotation, strokes_of)
 from spm_control.metrics import step_metrics
 from spm_control.pid import pid_step_affine
 from spm_control.trajectory import Reference, ReferenceSampler, Segment
@@ -81,9 +81,10 @@ def loop_steps(k0, task, st, dt, h, nsub, gv_p, mv_p, fric, plant_limit, offsets
     not taken (``len(rows)`` when all were).
     """
     eye = np.eye(3)
+    no_phi = np.full(3, np.nan)
+    a_true = strokes_of(platform_rotation(st[0:3], gv_p), gv_p)     # eq. (3) at the state
     for k in range(k0, rows.shape[0]):
         phi, v, hint, integral, derivative = st[0:3], st[3:6], st[7:10], st[11:14], st[14:17]
-        a_true, ja_true = strokes_and_jacobian(phi, gv_p)
         a_meas = a_true + offsets + noise[k]
         if resolution > 0.0:
             a_meas = np.round(a_meas / resolution) * resolution
@@ -97,7 +98,7 @@ def loop_steps(k0, task, st, dt, h, nsub, gv_p, mv_p, fric, plant_limit, offsets
             x = e
             a_mat, b_vec, back = jinv_t, grav, np.ascontiguousarray(ja.T)
         else:                                          # C1, C2: PID(a_D - a) + f_g
-            phi_m, cond = np.full(3, np.nan), np.nan
+            phi_m, cond = no_phi, np.nan
             e = ref_a[k] - a_meas
             x = -a_meas if on_measurement else e
             a_mat, b_vec, back = eye, ff[k], eye
@@ -115,8 +116,9 @@ def loop_steps(k0, task, st, dt, h, nsub, gv_p, mv_p, fric, plant_limit, offsets
         st[11:14], st[14:17], st[17:20], st[20] = i_new, d_new, x, 1.0
         if task:
             st[7:10], st[10] = phi_m, 1.0
+        a_true = strokes_of(platform_rotation(phi_n, gv_p), gv_p)     # this row's, the next step's
         r = rows[k]
-        r[_T], r[_A:_A + 3], r[_PHI:_PHI + 3] = st[6], strokes_and_jacobian(phi_n, gv_p)[0], phi_n
+        r[_T], r[_A:_A + 3], r[_PHI:_PHI + 3] = st[6], a_true, phi_n
         r[_AD:_AD + 3], r[_APPLIED:_APPLIED + 3], r[_CMD:_CMD + 3] = ref_a[k], applied, thrust
         r[_GRAV:_GRAV + 3], r[_COND], r[_INT:_INT + 3] = mat_vec(a_mat, b_vec), cond, i_new
         r[_AMEAS:_AMEAS + 3], r[_PHIMEAS:_PHIMEAS + 3] = a_meas, phi_m
