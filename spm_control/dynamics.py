@@ -278,22 +278,45 @@ def acceleration(phi, v, thrust, gv, mv, fric):
     """
     mass, c, grav, ja = dynamics_terms(phi, v, gv, mv)
     adot = mat_vec(ja, v)
-    net = thrust - fric[0] * adot - fric[1] * np.tanh(adot / fric[2])
-    return solve_spd(mass, mat_vec(ja.T, net) - c - grav)
+    net = np.empty(3)                                  # per axis: no temporary arrays
+    for i in range(3):
+        net[i] = thrust[i] - fric[0] * adot[i] - fric[1] * np.tanh(adot[i] / fric[2])
+    rhs = mat_vec(ja.T, net)
+    for i in range(3):
+        rhs[i] = rhs[i] - c[i] - grav[i]
+    return solve_spd(mass, rhs)
 
 
 @kernel
 def rk4_step(phi, v, thrust, h, gv, mv, fric):
-    """One classical Runge-Kutta step of length h [s] with a zero-order-hold thrust."""
+    """One classical Runge-Kutta step of length h [s] with a zero-order-hold thrust.
+
+    Stages: k1 = a(phi, v); p2 = v + h/2 k1, k2 = a(phi + h/2 v, p2); p3 = v + h/2 k2,
+    k3 = a(phi + h/2 p2, p3); p4 = v + h k3, k4 = a(phi + h p3, p4); then
+    phi + h/6 (v + 2 p2 + 2 p3 + p4), v + h/6 (k1 + 2 k2 + 2 k3 + k4).  Written per axis
+    into preallocated arrays (the same operations in the same order as the vector form).
+    """
+    half = 0.5 * h
+    x, p2, p3, p4 = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     k1v = acceleration(phi, v, thrust, gv, mv, fric)
-    k2p = v + 0.5 * h * k1v
-    k2v = acceleration(phi + 0.5 * h * v, k2p, thrust, gv, mv, fric)
-    k3p = v + 0.5 * h * k2v
-    k3v = acceleration(phi + 0.5 * h * k2p, k3p, thrust, gv, mv, fric)
-    k4p = v + h * k3v
-    k4v = acceleration(phi + h * k3p, k4p, thrust, gv, mv, fric)
-    return (phi + h / 6.0 * (v + 2.0 * k2p + 2.0 * k3p + k4p),
-            v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v))
+    for i in range(3):
+        p2[i] = v[i] + half * k1v[i]
+        x[i] = phi[i] + half * v[i]
+    k2v = acceleration(x, p2, thrust, gv, mv, fric)
+    for i in range(3):
+        p3[i] = v[i] + half * k2v[i]
+        x[i] = phi[i] + half * p2[i]
+    k3v = acceleration(x, p3, thrust, gv, mv, fric)
+    for i in range(3):
+        p4[i] = v[i] + h * k3v[i]
+        x[i] = phi[i] + h * p3[i]
+    k4v = acceleration(x, p4, thrust, gv, mv, fric)
+    sixth = h / 6.0
+    phi_n, v_n = np.empty(3), np.empty(3)
+    for i in range(3):
+        phi_n[i] = phi[i] + sixth * (v[i] + 2.0 * p2[i] + 2.0 * p3[i] + p4[i])
+        v_n[i] = v[i] + sixth * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i])
+    return phi_n, v_n
 
 
 class RigidBodyModel:
