@@ -40,6 +40,15 @@ def substeps(phi, v, applied, h, n, gv, mv, fric):
     return phi, v, n, False
 
 
+@kernel
+def stop_margins_many(phis, gv):
+    """kinematics.stop_margins of every row of phis (n, 3): margins (n, 12), one call."""
+    out = np.empty((phis.shape[0], 12))
+    for k in range(phis.shape[0]):
+        out[k] = stop_margins(phis[k], gv)
+    return out
+
+
 class SpmPlant:
     """Simulated robot; state is the platform orientation, exposed as strokes a, a_dot [m, m/s].
 
@@ -207,6 +216,11 @@ class SpmPlant:
         phi = self.phi if phi is None else np.asarray(phi, dtype=float)
         return stop_margins(phi, self._gv)
 
+    def limit_values_many(self, phis) -> np.ndarray:
+        """Hard-stop margins (n, 12) of every orientation in phis (n, 3), as limit_values."""
+        phis = np.ascontiguousarray(phis, dtype=float).reshape(-1, 3)
+        return stop_margins_many(phis, self._gv)
+
     def _mass_matrix(self, phi):
         return mass_matrix_of(phi, self._gv, self._mv)
 
@@ -279,6 +293,7 @@ def _warm_kernels(plant: SpmPlant) -> None:
     phi = np.zeros(3)
     strokes_and_jacobian(phi, plant._gv)
     stop_margins(phi, plant._gv)
+    stop_margins_many(np.zeros((1, 3)), plant._gv)
     mass_matrix_of(phi, plant._gv, plant._mv)
     substeps(phi, phi.copy(), phi.copy(), 1e-4, 1, plant._gv, plant._mv, plant._fric)
     plant.model.kinetic_energy(phi, phi)

@@ -289,10 +289,8 @@ def first_stop_time(plant: SpmPlant, t, phi) -> float | None:
     Stops: strokes and prismatic strokes, link-1 rotations, U-joint spins (SpmPlant).  The
     plant projects a state that reaches a stop onto it, so a contact shows in the samples.
     """
-    for k in range(len(t)):
-        if plant.limit_values(phi[k]).max() > -1e-9:
-            return float(t[k])
-    return None
+    touching = np.flatnonzero(plant.limit_values_many(phi).max(axis=1) > -1e-9)
+    return float(t[touching[0]]) if touching.size else None
 
 
 def _angle_deg(phi, phi_d) -> float:
@@ -339,6 +337,11 @@ def run_one(spec: RunSpec) -> dict:
     except Exception as exc:          # a failing run is data: recorded, never raised
         row['reason'] = f'{type(exc).__name__}: {exc}'.replace('\n', ' ')
     return row
+
+
+def run_batch(specs) -> list[dict]:
+    """Run several specs in one task (fewer, longer Dask tasks): their rows, in order."""
+    return [run_one(spec) for spec in specs]
 
 
 def _measure(spec: RunSpec) -> dict:

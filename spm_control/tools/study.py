@@ -158,6 +158,15 @@ class Progress:
         self.stream.flush()
 
 
+#: runs per Dask task at most (a run is ~0.1-0.2 s: fewer round trips to the scheduler)
+BATCH = 4
+
+
+def batch_size(runs: int, cores: int) -> int:
+    """Return the runs per task: up to BATCH, at least 8 tasks per core (no idle tail)."""
+    return max(1, min(BATCH, runs // (8 * max(cores, 1))))
+
+
 def run_all(specs, scheduler=None, workers=1, progress=True):
     """Run every distinct spec once on Dask.
 
@@ -178,18 +187,22 @@ def run_all(specs, scheduler=None, workers=1, progress=True):
         timing['cluster_start_s'] = time.monotonic() - t0
         t1 = time.monotonic()
         token = uuid.uuid4().hex[:12]          # keys unique on a shared scheduler
-        keys = [f'spm-study-{token}-{i}' for i in range(len(reps))]
-        futures = client.map(core.run_one, reps, key=keys)
-        which = {f.key: s for f, s in zip(futures, reps)}
+        size = batch_size(len(reps), sum(client.nthreads().values()) or workers)
+        batches = [reps[i:i + size] for i in range(0, len(reps), size)]
+        keys = [f'spm-study-{token}-{i}' for i in range(len(batches))]
+        futures = client.map(core.run_batch, batches, key=keys)
+        which = {f.key: b for f, b in zip(futures, batches)}
         for fut in as_completed(futures):
-            spec = which[fut.key]
+            batch = which[fut.key]
             try:
-                row = fut.result()
-            except Exception as exc:       # the worker died: still a row, with the reason
-                row = _lost_row(spec, exc)
-            results[spec.identity()] = row
-            bar.update(row)
+                rows = fut.result()
+            except Exception as exc:       # the worker died: still rows, with the reason
+                rows = [_lost_row(spec, exc) for spec in batch]
+            for spec, row in zip(batch, rows):
+                results[spec.identity()] = row
+                bar.update(row)
             fut.release()
+        timing['runs_per_task'] = size
         timing['runs_wall_s'] = time.monotonic() - t1
     rows = []
     for s in specs:
@@ -368,6 +381,7 @@ def write_outputs(rows, ns, wall: float, run_timing: dict) -> dict:
     runs_wall = run_timing['runs_wall_s']
     timing = {'wall_s': round(wall, 2), 'cluster_start_s': round(run_timing['cluster_start_s'], 2),
               'runs_wall_s': round(runs_wall, 2), 'runs': len(rows), 'distinct_runs': distinct,
+              'runs_per_task': run_timing.get('runs_per_task'),
               'workers': workers, 'scheduler': ns.scheduler or 'embedded LocalCluster',
               'simulated_s': sim, 'sim_s_per_wall_s': round(sim / runs_wall, 2),
               'sim_s_per_wall_s_per_core':
