@@ -147,3 +147,29 @@ def test_controller_model_differs_from_the_plant_robot():
                         model=dyn.RigidBodyModel(heavy)).metrics()['final_error']
     blind = run_case('A', 'C2', duration=2.0, plant=SpmPlant(heavy)).metrics()['final_error']
     assert informed == pytest.approx(nominal, abs=2e-4) and blind > informed
+
+
+@pytest.mark.parametrize('profile,duration,space', [('step', 0.0, 'task'),
+                                                    ('quintic', 0.05, 'task'),
+                                                    ('trapezoid', 0.04, 'joint')])
+def test_sample_many_is_sample_at_every_time(profile, duration, space):
+    """sample_many (what run_case uses) gives, bit for bit, what sample() gives call by call."""
+    from spm_control.trajectory import Segment
+    home = np.zeros(3)
+    goal = np.radians([5.0, -3.0, 4.0])
+    if space == 'joint':
+        home, goal = kin.ipk(home), kin.ipk(goal)
+    times = 0.01 + 1e-3 * np.arange(120)
+    one, many = ReferenceSampler(), ReferenceSampler()
+    for s in (one, many):
+        s.hold(np.zeros(3))
+        s.set_segment(Segment(t0=0.05, duration=duration, start=home, goal=goal,
+                              space=space, profile=profile))
+    table = many.sample_many(times)
+    for k, t in enumerate(times):
+        ref = one.sample(float(t))
+        for row, value in zip(table[:, k], (ref.phi, ref.a, ref.phi_dot, ref.a_dot)):
+            assert row.tobytes() == np.asarray(value, dtype=float).tobytes(), (k, t)
+    assert (one.segment is None) == (many.segment is None)
+    with pytest.raises(ValueError):
+        ReferenceSampler().sample_many([0.2, 0.1])

@@ -146,3 +146,14 @@ def test_reset_refuses_out_of_workspace_strokes():
     plant = SpmPlant()
     with pytest.raises(kin.WorkspaceError, match='stroke a1'):
         plant.reset([0.2, 0.49, 0.49])
+
+
+def test_limit_values_many_is_limit_values_per_row():
+    """The study's one-call stop check gives every row's limit_values, a violated one too."""
+    plant = SpmPlant()
+    phis = np.radians([[0.0, 0.0, 0.0], [10.0, -5.0, 3.0], [70.0, 0.0, 0.0], [-20.0, 15.0, 30.0]])
+    many = plant.limit_values_many(phis)
+    assert many.shape == (4, 12)
+    for k, phi in enumerate(phis):
+        assert np.array_equal(many[k], plant.limit_values(phi))
+    assert many.max(axis=1)[2] > 0.0 >= many.max(axis=1)[0]
