@@ -73,6 +73,25 @@ class NodeProcess:
         return self.proc.returncode
 
 
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a running process [s] (0 once it is gone)."""
+    try:
+        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def wait_interpreters_started(nodes, cpu: float = 0.4, timeout: float = 60.0) -> None:
+    """Wait until every process has run ``cpu`` seconds of CPU: its interpreter is up and
+    the node's signal handlers are in place (a fixed wall-clock delay is not: on a loaded
+    machine an interpreter can take over a second of wall time to start)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and any(n.alive() and cpu_seconds(n.proc.pid) < cpu
+                                         for n in nodes):
+        time.sleep(0.02)
+
+
 @pytest.fixture
 def start_node(tmp_path):
     """Factory: ``start_node('kinematics', ['--ros-args', ...])``; all stopped at teardown."""

@@ -12,7 +12,7 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa:
 from rcl_interfaces.srv import SetParameters  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from conftest import EXE_DIR  # noqa: E402
+from conftest import EXE_DIR, wait_interpreters_started  # noqa: E402
 from spm_control.tools.case_study import bag_digest  # noqa: E402
 
 PHI_B = np.radians([15.0, 0.0, 0.0])
@@ -70,7 +70,8 @@ def test_composed_graph_ctrl_c_is_clean(start_node, graph_io, tmp_path):
                                     '--ros-args', '-p', f'mode:={mode}', '-p',
                                     f'feedback_reliable:={str(mode == "lockstep").lower()}',
                                     '-p', f'output:={tmp_path}/bag{round_}'])
-        graph_io.node.spin_until(lambda: False, rng.uniform(1.0, 4.0))
+        wait_interpreters_started([proc])
+        graph_io.node.spin_until(lambda: False, rng.uniform(0.0, 3.0))
         proc.proc.send_signal(signal.SIGINT)
         code = proc.stop(timeout=10.0)
         assert code == 0, (round_, code, proc.log()[-2000:])

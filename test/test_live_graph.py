@@ -20,6 +20,7 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from spm_control import kinematics as kin  # noqa: E402
+from conftest import wait_interpreters_started  # noqa: E402
 from spm_control.nodes.common import parse_command_label  # noqa: E402
 
 PHI_B = np.radians([15.0, 0.0, 0.0])
@@ -206,9 +207,10 @@ def test_ctrl_c_is_always_clean(start_node, graph_io, tmp_path, mode):
                  start_node('commander', []),
                  start_node('plant', ['--ros-args', '-p', f'mode:={mode}'])]
         # from during the start-up (imports, compiled kernels, discovery) to well into the
-        # run; not in the first tenths of a second, the interpreter's own start, which on a
-        # loaded machine can take most of a second before any code of ours runs
-        graph_io.node.spin_until(lambda: False, rng.uniform(1.0, 4.0))
+        # run; not during the interpreter's own start (before any code of ours runs), which
+        # on a loaded machine can take over a second: counted in CPU time, not wall time
+        wait_interpreters_started(procs)
+        graph_io.node.spin_until(lambda: False, rng.uniform(0.0, 3.0))
         for p in procs:
             p.proc.send_signal(signal.SIGINT)
         for p in procs:

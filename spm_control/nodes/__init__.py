@@ -15,13 +15,39 @@ def _request_stop(signum, _frame):
     STOP_REQUESTS.append(signum)
 
 
+def _ignore_signal(_signum, _frame) -> None:
+    """Handle a signal received during the teardown: nothing to do, it is ending anyway."""
+
+
+def _ignore_signals() -> None:
+    """Ignore SIGINT and SIGTERM from now on (at the C level: also while Python finalises).
+
+    A signal caught just before the switch is run by Python just after it, when its handler
+    is SIG_IGN: Python then raises "Signal 2 ignored due to race condition" (OSError) at the
+    next check.  The switch is retried until it is done with nothing pending.
+    """
+    for _ in range(10):
+        try:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, signal.SIG_IGN)
+            _checkpoint()          # a call: where a pending signal is run, here, caught
+            return
+        except OSError:
+            continue
+
+
+def _checkpoint() -> None:
+    """Do nothing (a function call, at which Python runs the signal handlers due)."""
+
+
 def launch(module: str) -> int:
     """Install the stop handlers, import ``spm_control.nodes.<module>`` and run its main()."""
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _request_stop)
     node_module = importlib.import_module(module)
-    if STOP_REQUESTS:
-        return 0                  # stopped while starting: nothing was running yet
+    if STOP_REQUESTS:             # stopped while starting: nothing was running yet; a second
+        _ignore_signals()         # signal must not kill the interpreter as it finalises
+        return 0
     return node_module.main()
 
 

@@ -155,7 +155,8 @@ def run_nodes(node_factories, args=None) -> int:
     a callback or a compiled kernel, the nodes are destroyed (and may still log) while their
     context is valid, and the process exits 0.  Returns the exit code.
     """
-    from spm_control.nodes import STOP_REQUESTS as stop_requests, _request_stop
+    from spm_control.nodes import (STOP_REQUESTS as stop_requests, _ignore_signal,
+                                   _ignore_signals, _request_stop)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _request_stop)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -210,31 +211,6 @@ def run_nodes(node_factories, args=None) -> int:
         guard.cancel()
         _ignore_signals()
     return code
-
-
-def _ignore_signal(_signum, _frame) -> None:
-    """Handle a signal received during the teardown: nothing to do, it is ending anyway."""
-
-
-def _ignore_signals() -> None:
-    """Ignore SIGINT and SIGTERM from now on (at the C level: also while Python finalises).
-
-    A signal caught just before the switch is run by Python just after it, when its handler
-    is SIG_IGN: Python then raises "Signal 2 ignored due to race condition" (OSError) at the
-    next check.  The switch is retried until it is done with nothing pending.
-    """
-    for _ in range(10):
-        try:
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                signal.signal(sig, signal.SIG_IGN)
-            _checkpoint()          # a call: where a pending signal is run, here, caught
-            return
-        except OSError:
-            continue
-
-
-def _checkpoint() -> None:
-    """Do nothing (a function call, at which Python runs the signal handlers due)."""
 
 
 def _end_now(code: int) -> None:
