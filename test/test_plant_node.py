@@ -89,16 +89,24 @@ def test_free_on_command_loss_lets_the_robot_fall(start_node, ros_node, plant_io
 
 def test_bad_commands_refused_last_good_kept_then_timeout(start_node, ros_node, plant_io):
     states, cmd = plant_io
-    proc = _start(start_node, ros_node, states, 'command_timeout:=0.3',
+    proc = _start(start_node, ros_node, states, 'command_timeout:=2.0',
                   'on_command_loss:=free')
+
+    # best effort, newest wins: each command is waited for (its effect or its refusal in the
+    # log) before the next, so that a busy machine cannot drop one unseen
+    def effort_is(values):
+        return bool(states) and np.allclose(states[-1].effort, values)
     cmd.publish(Float64MultiArray(data=HOLD.tolist()))
-    ros_node.spin_until(lambda: False, 0.1)
-    for bad in ([math.nan, 0.0, 0.0], [1.0, 2.0], [math.inf, 1.0, 1.0]):
-        cmd.publish(Float64MultiArray(data=bad))       # best effort, newest wins: space them
-        ros_node.spin_until(lambda: False, 0.03)
+    assert ros_node.spin_until(lambda: effort_is(HOLD), 10.0), states[-1].effort
+    for bad, refusal in (([math.nan, 0.0, 0.0], 'non-finite values'),
+                         ([1.0, 2.0], 'expected 3 values, got 2')):
+        cmd.publish(Float64MultiArray(data=bad))
+        assert ros_node.spin_until(lambda: refusal in proc.log(), 10.0), proc.log()
+    cmd.publish(Float64MultiArray(data=[math.inf, 1.0, 1.0]))
+    ros_node.spin_until(lambda: False, 0.05)
     np.testing.assert_allclose(states[-1].effort, HOLD)             # last good one kept
-    ros_node.spin_until(lambda: False, 0.6)
-    np.testing.assert_allclose(states[-1].effort, [0.0, 0.0, 0.0])  # timed out: zero thrust
+    # timed out (command_timeout 2 s: time for the refusals on a busy machine): zero thrust
+    assert ros_node.spin_until(lambda: effort_is([0.0, 0.0, 0.0]), 10.0), states[-1].effort
     log = proc.log()
     assert 'non-finite values' in log and 'expected 3 values, got 2' in log, log
     assert 'zero thrust (on_command_loss: free)' in log, log

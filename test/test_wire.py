@@ -79,3 +79,31 @@ def test_same_messages_as_rclpy():
         assert ser.deserialize_message(encode_float64_array(a.data, dims),
                                        Float64MultiArray) == a
         assert decode_float64_array(ser.serialize_message(a)) == (dims, 0, tuple(a.data))
+
+
+def test_the_loop_s_shapes_take_one_struct_call_and_give_the_same_bytes():
+    """encode/decode_*3 against the general codec: the same bytes, the same values."""
+    from spm_control.nodes.wire import (decode_float64_array3, decode_joint_state3,
+                                        encode_float64_array3, encode_joint_state3)
+    rnd = random.Random(11)
+    for k in range(2000):
+        frame = _text(rnd)
+        vals = [rnd.uniform(-5.0, 5.0) for _ in range(9)]
+        general = encode_joint_state(k, 7 * k, frame, ['a1', 'a2', 'a3'], vals[0:3], vals[3:6],
+                                     vals[6:9])
+        assert encode_joint_state3(k, 7 * k, frame, vals[0:3], vals[3:6], vals[6:9]) == general
+        assert decode_joint_state3(general) == (k, 7 * k, frame, tuple(vals))
+        label = _text(rnd) * rnd.randint(0, 4)
+        general = encode_float64_array(vals[:3], [(label, 3, 3)])
+        assert encode_float64_array3(vals[:3], label) == general
+        assert decode_float64_array3(general) == (label, tuple(vals[:3]))
+    # other shapes: not recognised (None), the general path reads them
+    other = encode_joint_state(1, 2, 'r', ['a2', 'a1', 'a3'], [0.1] * 3, [0.0] * 3, [1.0] * 3)
+    assert decode_joint_state3(other) is None
+    short = encode_joint_state(1, 2, 'r', ['a1', 'a2', 'a3'], [0.1] * 3, [], [])
+    assert decode_joint_state3(short) is None
+    assert decode_float64_array3(encode_float64_array([1.0, 2.0], [('x', 2, 2)])) is None
+    assert decode_float64_array3(encode_float64_array([1.0, 2.0, 3.0], [])) is None
+    good = encode_joint_state3(1, 2, 'run:x', [0.1] * 3, [0.0] * 3, [1.0] * 3)
+    for cut in range(len(good)):
+        assert decode_joint_state3(good[:cut]) is None

@@ -288,6 +288,14 @@ def read_joint_state(data: bytes, need_velocity: bool = True):
 
     Raises MessageError when the bytes, the names, the lengths or the values are wrong.
     """
+    fast = wire.decode_joint_state3(data)        # the plant's own shape, in one struct call
+    if fast is not None:
+        sec, nanosec, frame_id, values = fast
+        if not math.isfinite(sum(values[0:6])):
+            raise MessageError(f'non-finite joint state: position {list(values[0:3])}, '
+                               f'velocity {list(values[3:6])}')
+        return (sec * 1_000_000_000 + nanosec, frame_id, np.array(values[0:3]),
+                np.array(values[3:6]))
     try:
         sec, nanosec, frame_id, names, pos, vel, _ = wire.decode_joint_state(data)
     except wire.WireError as exc:
@@ -299,8 +307,7 @@ def read_joint_state(data: bytes, need_velocity: bool = True):
 def joint_state_bytes(stamp_ns: int, frame_id: str, position, velocity, effort) -> bytes:
     """Serialise a JointState of joints a1 a2 a3 (what :func:`read_joint_state` reads)."""
     sec, nanosec = divmod(stamp_ns, 1_000_000_000)
-    return wire.encode_joint_state(sec, nanosec, frame_id, JOINT_NAMES, position, velocity,
-                                   effort)
+    return wire.encode_joint_state3(sec, nanosec, frame_id, position, velocity, effort)
 
 
 def vector3_array(msg) -> np.ndarray:
@@ -331,12 +338,22 @@ def read_command(data: bytes) -> tuple[np.ndarray, int | None, str]:
 
     Raises MessageError when the bytes are not a Float64MultiArray of 3 finite values.
     """
-    try:
-        dims, _, values = wire.decode_float64_array(data)
-    except wire.WireError as exc:
-        raise MessageError(str(exc)) from None
-    stamp, sender = parse_label(dims[0][0] if dims else '')
+    fast = wire.decode_float64_array3(data)      # a controller's shape, in one struct call
+    if fast is not None:
+        label, values = fast
+    else:
+        try:
+            dims, _, values = wire.decode_float64_array(data)
+        except wire.WireError as exc:
+            raise MessageError(str(exc)) from None
+        label = dims[0][0] if dims else ''
+    stamp, sender = parse_label(label)
     return checked_array(values, 3), stamp, sender
+
+
+def command_bytes(thrust, label: str) -> bytes:
+    """Serialise a force_command: 3 thrusts [N] under ``label`` (:func:`command_label`)."""
+    return wire.encode_float64_array3([float(f) for f in thrust], label)
 
 
 def array_bytes(values, dims=None) -> bytes:

@@ -30,7 +30,7 @@ from spm_control.dynamics import default_model
 from spm_control.nodes.common import (LOCKSTEP_QOS, REFERENCE_QOS, RELIABLE_QOS, SENSOR_QOS,
                                       STATUS_QOS, STREAM_QOS, LowLatency,
                                       MessageError, NodeParameters, ReasonThrottle,
-                                      array_bytes, command_label, problem_kind,
+                                      array_bytes, command_bytes, command_label, problem_kind,
                                       read_joint_state, run_node, status_msg)
 from spm_control.trajectory import ReferenceSampler, Segment
 from spm_control.warmup import warm_up
@@ -64,6 +64,8 @@ class ControllerNode(Node):
         self.id = f'{self.get_name()}.{secrets.token_hex(3)}'
         self._low_latency = LowLatency(self.get_logger()) if p['low_latency'] else None
         self.model = default_model()
+        g = self.model.robot.geometry
+        self._a_lo, self._a_hi = g.a_min - STROKE_MARGIN, g.a_max + STROKE_MARGIN
         self.controller = controller_from_params(p, model=self.model)
         warm_up()               # the compiled kernels now, not at the first update (no stall)
         self.sampler = ReferenceSampler()
@@ -188,8 +190,8 @@ class ControllerNode(Node):
         except MessageError as exc:
             self._ignore(problem_kind(exc), f'joint_states ignored: {exc}')
             return
-        g = self.model.robot.geometry
-        if np.any(a < g.a_min - STROKE_MARGIN) or np.any(a > g.a_max + STROKE_MARGIN):
+        if a.min() < self._a_lo or a.max() > self._a_hi:
+            g = self.model.robot.geometry
             self._ignore('range', f'joint_states ignored: strokes {a.tolist()} m are beyond '
                          f'the travel [{g.a_min}, {g.a_max}] m by more than {STROKE_MARGIN} m')
             return
@@ -328,8 +330,8 @@ class ControllerNode(Node):
 
     def _publish_force(self, thrust, stamp_ns: int | None) -> None:
         limit = self.params.values['force_limit']             # a limit lowered meanwhile
-        self._pub_force.publish(array_bytes(np.clip(thrust, -limit, limit),
-                                            [(command_label(stamp_ns, self.id), 3)]))
+        self._pub_force.publish(command_bytes([min(max(f, -limit), limit) for f in thrust],
+                                              command_label(stamp_ns, self.id)))
 
     def publish_status(self) -> None:
         """controller_status: a snapshot (JSON) of what the controller is doing."""

@@ -18,7 +18,8 @@ from __future__ import annotations
 import struct
 
 __all__ = ['WireError', 'decode_joint_state', 'encode_joint_state', 'decode_float64_array',
-           'encode_float64_array']
+           'encode_float64_array', 'decode_joint_state3', 'encode_joint_state3',
+           'decode_float64_array3', 'encode_float64_array3']
 
 _HEADER = {1: b'\x00\x01\x00\x00', 0: b'\x00\x00\x00\x00'}
 #: longest string or sequence accepted when reading [elements]: a guard against a bad count
@@ -145,3 +146,78 @@ def decode_float64_array(data: bytes) -> tuple:
         return dims, r.uint(), r.doubles()
     except (struct.error, UnicodeDecodeError) as exc:
         raise WireError(f'Float64MultiArray: truncated or malformed ({exc})') from None
+
+
+# ---------------------------------------------------------------- the loop's own shapes
+# The same bytes as above for the two shapes the 1 kHz loop exchanges - three joints named in
+# the plant's order, three thrusts under one label - in one struct call each: at 1 kHz on a
+# small machine every Python operation of a cycle counts.  Anything else takes the general
+# path (tested: the same bytes and values either way).
+
+_NAMES3 = struct.pack('<I', 3) + b''.join(
+    struct.pack('<I', 3) + n + b'\x00\x00' for n in (b'a1', b'a2', b'a3'))
+#: three sequences of 3 doubles, by the parity of the first count's offset (from the body)
+_SEQ3 = {0: struct.Struct('<I4x3dI4x3dI4x3d'), 4: struct.Struct('<I3dI4x3dI4x3d')}
+_ARR3 = {0: struct.Struct('<IIII3d'), 4: struct.Struct('<IIII4x3d')}
+
+
+def encode_joint_state3(sec: int, nanosec: int, frame_id: str, position, velocity,
+                        effort) -> bytes:
+    """CDR of a JointState of joints a1 a2 a3 (3 positions, velocities, efforts)."""
+    raw = frame_id.encode('utf-8')
+    head = struct.pack('<iII', sec, nanosec, len(raw) + 1) + raw + b'\x00'
+    head += b'\x00' * (-len(head) % 4)
+    seq = _SEQ3[(len(head) + len(_NAMES3)) % 8]
+    return b''.join((_HEADER[1], head, _NAMES3,
+                     seq.pack(3, *position, 3, *velocity, 3, *effort)))
+
+
+def decode_joint_state3(data: bytes):
+    """(sec, nanosec, frame_id, 9 values: position, velocity, effort) or None if not that shape.
+
+    None: the bytes are not a little-endian JointState of a1 a2 a3 with 3 of each - the
+    general :func:`decode_joint_state` then reads (or refuses) them.
+    """
+    try:
+        if data[:4] != _HEADER[1]:
+            return None
+        sec, nanosec, n = struct.unpack_from('<iII', data, 4)
+        end = 16 + n
+        off = end + (-(end - 4) % 4)
+        if n == 0 or n > _MAX_COUNT or data[end - 1] != 0 or \
+                data[off:off + len(_NAMES3)] != _NAMES3:
+            return None
+        off += len(_NAMES3)
+        v = _SEQ3[(off - 4) % 8].unpack_from(data, off)
+        if v[0] != 3 or v[4] != 3 or v[8] != 3:
+            return None
+        return (sec, nanosec, bytes(data[16:end - 1]).decode('utf-8'),
+                v[1:4] + v[5:8] + v[9:12])
+    except (struct.error, UnicodeDecodeError, IndexError):
+        return None
+
+
+def encode_float64_array3(values, label: str) -> bytes:
+    """CDR of a Float64MultiArray of 3 values under one dimension (label, 3, 3)."""
+    raw = label.encode('utf-8')
+    head = struct.pack('<II', 1, len(raw) + 1) + raw + b'\x00'
+    head += b'\x00' * (-len(head) % 4)
+    return b''.join((_HEADER[1], head, _ARR3[len(head) % 8].pack(3, 3, 0, 3, *values)))
+
+
+def decode_float64_array3(data: bytes):
+    """(label, 3 values) of a Float64MultiArray of that shape, else None (general path)."""
+    try:
+        if data[:4] != _HEADER[1]:
+            return None
+        dims, n = struct.unpack_from('<II', data, 4)
+        end = 12 + n
+        if dims != 1 or n == 0 or n > _MAX_COUNT or data[end - 1] != 0:
+            return None
+        off = end + (-(end - 4) % 4)
+        v = _ARR3[(off - 4) % 8].unpack_from(data, off)
+        if v[3] != 3:
+            return None
+        return bytes(data[12:end - 1]).decode('utf-8'), v[4:7]
+    except (struct.error, UnicodeDecodeError, IndexError):
+        return None
