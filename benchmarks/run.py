@@ -190,6 +190,8 @@ class GraphProbe:
     plant's writes and for this machine's two cores: it is measured apart).
     """
 
+    made = 0
+
     def __init__(self, states: bool = True):
         import threading
 
@@ -201,7 +203,9 @@ class GraphProbe:
         self.rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
-        self.node = rclpy.create_node(f'spm_bench_{os.getpid()}', context=self.context)
+        GraphProbe.made += 1
+        self.node = rclpy.create_node(f'spm_bench_{os.getpid()}_{GraphProbe.made}',
+                                      context=self.context)
         self.states = 0
         self.status = {}
         if states:
