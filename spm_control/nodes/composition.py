@@ -37,8 +37,10 @@ def parse_nodes(text: str) -> list[str]:
         raise ValueError(f'--nodes: unknown {bad or "(empty)"}; choose from {", ".join(NODES)}')
     if len(set(names)) != len(names):
         raise ValueError(f'--nodes: a node named twice in {names}')
-    # the plant last: when it publishes its first state, every reader here exists
-    return sorted(names, key=lambda n: n == 'plant')
+    # the controller first (its reader is served first when a state comes: the loop's answer
+    # is not queued behind the others), the plant last (when it publishes its first state,
+    # every reader here exists)
+    return sorted(names, key=lambda n: (n != 'controller') + 2 * (n == 'plant'))
 
 
 def main(args=None) -> int:
