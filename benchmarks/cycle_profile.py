@@ -1,6 +1,6 @@
 """Where each microsecond of a 1 kHz cycle goes: plant and controller (C3) sampled by py-spy.
 
-    python benchmarks/cycle_profile.py [--seconds 8] [--exe-dir DIR]
+    python benchmarks/cycle_profile.py [--seconds 8] [--exe-dir DIR] [--composed]
 
 Runs plant (realtime) and controller (C3) as two processes, samples each with py-spy (active
 time only: a thread waiting in the kernel is not counted) and sorts the samples of each
@@ -50,8 +50,11 @@ def classify(stack: str) -> str:
     return 'wake-up'
 
 
-def profile(exe_dir: Path, seconds: float, rate: int = 2000) -> dict:
-    """Run plant + controller from ``exe_dir``; return us per cycle per category per node."""
+def profile(exe_dir: Path, seconds: float, rate: int = 2000, composed: bool = False) -> dict:
+    """Run plant + controller from ``exe_dir``; return us per cycle per category per node.
+
+    composed: both in one process (``graph --nodes plant,controller``), profiled as one.
+    """
     pyspy = shutil.which('py-spy') or str(Path(sys.executable).parent / 'py-spy')
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -64,6 +67,15 @@ def profile(exe_dir: Path, seconds: float, rate: int = 2000) -> dict:
                 start_new_session=True),
             'plant': subprocess.Popen(
                 [str(exe_dir / 'plant'), '--ros-args', '--params-file', str(PARAMS),
+                 '-p', f'stats_file:={stats}'], stdout=subprocess.DEVNULL,
+                stderr=subprocess.STDOUT, start_new_session=True)}
+        if composed:
+            for p in procs.values():
+                p.kill()
+                p.wait(10)
+            procs = {'graph': subprocess.Popen(
+                [str(exe_dir / 'graph'), '--nodes', 'plant,controller', '--ros-args',
+                 '--params-file', str(PARAMS), '-p', 'controller:=C3',
                  '-p', f'stats_file:={stats}'], stdout=subprocess.DEVNULL,
                 stderr=subprocess.STDOUT, start_new_session=True)}
         try:
@@ -83,8 +95,9 @@ def profile(exe_dir: Path, seconds: float, rate: int = 2000) -> dict:
             counts = collections.Counter()
             raw = tmp / f'{name}.raw'
             for line in raw.read_text().splitlines() if raw.exists() else []:
-                stack, n = line.rsplit(' ', 1)
-                counts[classify(stack)] += int(n)
+                stack, _, n = line.rpartition(' ')
+                if n.isdigit():                   # (a line cut short when py-spy stops: no)
+                    counts[classify(stack)] += int(n)
             out[name] = {cat: counts[cat] / rate / cycles * 1e6
                          for cat in ('take', 'compute', 'publish', 'wake-up')}
             out[name]['total'] = sum(out[name].values())
@@ -99,11 +112,13 @@ def main(argv=None) -> int:
     ap.add_argument('--seconds', type=float, default=8.0)
     ap.add_argument('--exe-dir', default=str(EXE))
     ap.add_argument('--out', default='')
+    ap.add_argument('--composed', action='store_true',
+                    help='plant and controller composed in one process (graph)')
     ns = ap.parse_args(argv)
-    res = profile(Path(ns.exe_dir), ns.seconds)
+    res = profile(Path(ns.exe_dir), ns.seconds, composed=ns.composed)
     print('| node | take | compute | publish | wake-up | total [us per cycle] |')
     print('|---|---|---|---|---|---|')
-    for name in ('plant', 'controller'):
+    for name in ('graph',) if ns.composed else ('plant', 'controller'):
         r = res[name]
         print(f"| {name} | {r['take']:.0f} | {r['compute']:.0f} | {r['publish']:.0f} | "
               f"{r['wake-up']:.0f} | {r['total']:.0f} |")
