@@ -96,7 +96,7 @@ class Controller:
 
     def saturate(self, f: np.ndarray) -> np.ndarray:
         """Actuator model: the thrust limit [N]."""
-        return np.clip(f, -self.force_limit, self.force_limit)
+        return np.minimum(np.maximum(f, -self.force_limit), self.force_limit)
 
     def set_pid_config(self, config: PidConfig) -> None:
         """Change gains or options, without a jump of the integral term."""

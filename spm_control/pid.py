@@ -46,6 +46,12 @@ import numpy as np
 from ._jit import kernel
 from .config import node_parameters
 
+
+def _finite3(v) -> bool:
+    """Return True when the 3 values of v are finite (cheaper than numpy on 3 values)."""
+    return math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])
+
+
 ANTIWINDUP_MODES = ('back_calculation', 'conditional', 'off')
 DERIVATIVE_MODES = ('error', 'measurement')
 
@@ -244,10 +250,10 @@ class Pid:
         """Return the checked (e, x, dt), or None when the sample must be skipped."""
         e = np.asarray(error, dtype=float)
         dt = _time_step(dt)
-        if dt is None or e.shape != (3,) or not np.all(np.isfinite(e)):
+        if dt is None or e.shape != (3,) or not _finite3(e):
             return None
         x = self._deriv_input(e, measurement)
-        if x.shape != (3,) or not np.all(np.isfinite(x)):
+        if x.shape != (3,) or not _finite3(x):
             return None
         if self._x_prev is None:
             self._x_prev = x

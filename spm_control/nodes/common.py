@@ -178,15 +178,22 @@ def run_nodes(node_factories, args=None) -> int:
         gc.collect()
         gc.freeze()
         timed = [n for n in nodes if hasattr(n, 'next_deadline')]
-        while not stop_requests and context.ok():
-            due = [(d, n) for n in timed if (d := n.next_deadline()) is not None]
-            if not due:
+        checked = 0.0                  # when the context was last seen valid [s, monotonic]
+        while not stop_requests:
+            now = time.monotonic()
+            if now - checked > IDLE_WAIT:            # (a lock and a call: not every event)
+                if not context.ok():
+                    break
+                checked = now
+            deadline, node = None, None
+            for n in timed:
+                d = n.next_deadline()
+                if d is not None and (deadline is None or d < deadline):
+                    deadline, node = d, n
+            if deadline is None:
                 executor.spin_once(timeout_sec=IDLE_WAIT)
-                continue
-            deadline, node = min(due, key=lambda item: item[0])
-            wait = deadline - time.monotonic()
-            if wait > 0.0:
-                executor.spin_once(timeout_sec=min(wait, IDLE_WAIT))
+            elif deadline > now:
+                executor.spin_once(timeout_sec=min(deadline - now, IDLE_WAIT))
             else:
                 node.on_deadline()
                 executor.spin_once(timeout_sec=0.0)    # behind schedule: callbacks still run
@@ -325,6 +332,9 @@ def float_array(msg, length: int | None = 3) -> np.ndarray:
 
 def checked_array(values, length: int | None = 3) -> np.ndarray:
     """Array of ``values``, checked for length and finiteness (MessageError)."""
+    if isinstance(values, tuple) and len(values) == length and \
+            all(map(math.isfinite, values)):
+        return np.array(values)              # a decoded message: the common case, cheaply
     arr = np.asarray(values, dtype=float)
     if length is not None and arr.size != length:
         raise MessageError(f'expected {length} values, got {arr.size}')

@@ -322,11 +322,11 @@ class ControllerNode(Node):
 
     def _safe(self, thrust) -> np.ndarray:
         thrust = np.asarray(thrust, dtype=float)
-        if thrust.shape != (3,) or not np.all(np.isfinite(thrust)):
+        if thrust.shape != (3,) or not all(map(math.isfinite, thrust)):
             self._problems.warn('nan', f'non-finite thrust {thrust}: holding the last one')
             thrust = self.last_thrust
         limit = self.params.values['force_limit']
-        return np.clip(thrust, -limit, limit)
+        return np.minimum(np.maximum(thrust, -limit), limit)
 
     def _publish_force(self, thrust, stamp_ns: int | None) -> None:
         limit = self.params.values['force_limit']             # a limit lowered meanwhile
