@@ -168,7 +168,8 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     # the nodes acknowledge with data, not prose: sequence numbers on their status topics
-    status = {'controller_status': {}, 'commander_status': {}, 'recorder_status': {}}
+    status = {'controller_status': {}, 'commander_status': {}, 'recorder_status': {},
+              'plant_status': {}}
     clock = {'t': -1.0}
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -182,6 +183,9 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
                                      on_status('commander_status'), latched),
             node.create_subscription(String, 'recorder_status',
                                      on_status('recorder_status'), latched),
+            # the plant's sim time, latched: /clock alone is not enough - on a busy machine our
+            # reader can match the plant's /clock after its last message (a run of 1 s sim)
+            node.create_subscription(String, 'plant_status', on_status('plant_status'), latched),
             node.create_subscription(Clock, '/clock', lambda m: clock.__setitem__(
                 't', m.clock.sec + m.clock.nanosec * 1e-9), 10)]
     pub = node.create_publisher(Vector3, 'setpoint', latched)     # a late recorder gets it
@@ -234,13 +238,16 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
             graph.start('plant', *params, **loop)
         t_wall = time.monotonic()
         last_print = 0.0
-        while clock['t'] < duration - 1e-9:
+
+        def sim_time():
+            return max(clock['t'], status['plant_status'].get('sim_time', -1.0))
+        while sim_time() < duration - 1e-9:
             spin_until(lambda: True, 1.0, 'progress')
             if time.monotonic() - t_wall > 120.0 + 20.0 * duration:
-                raise TimeoutError(f'sim time stuck at {clock["t"]:.3f} s')
+                raise TimeoutError(f'sim time stuck at {sim_time():.3f} s')
             if time.monotonic() - last_print > 1.0:
                 last_print = time.monotonic()
-                print(f'\r  case {case} {controller}: sim {max(clock["t"], 0):6.2f} / '
+                print(f'\r  case {case} {controller}: sim {max(sim_time(), 0):6.2f} / '
                       f'{duration:.2f} s, wall {last_print - t_wall:5.1f} s', end='', flush=True)
         wall = time.monotonic() - t_wall
         print(f'\r  case {case} {controller}: sim {duration:.2f} s in {wall:.1f} s wall'
