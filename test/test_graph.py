@@ -49,6 +49,13 @@ def test_set_point_by_topic_is_reached_and_recorded(start_node, ros_node, tmp_pa
     reached = ros_node.spin_until(
         lambda: np.abs(np.array(states[-1].position) - goal).max() < 5e-4, 30.0)
     assert reached, f'a = {states[-1].position}, goal {goal}'
+    # the recorder writes the 1 kHz stream as fast as it gets the CPU: on a busy machine it is
+    # behind; its own counts (recorder_status) say when 500 states are in the bag
+    recorded = {}
+    ros_node.create_subscription(String, 'recorder_status',
+                                 lambda m: recorded.update(json.loads(m.data)), LATCHED)
+    assert ros_node.spin_until(
+        lambda: recorded.get('counts', {}).get('/joint_states', 0) > 500, 60.0), recorded
     assert rec.stop() == 0
     sig = bagplot.read_bag(bag)
     assert sig.counts['/setpoint'] == 1 and sig.counts['/joint_states'] > 500
