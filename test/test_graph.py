@@ -74,8 +74,19 @@ def test_recorder_loses_no_message_at_the_plant_rate(start_node, ros_node, tmp_p
     clock = {'t': 0.0}
     ros_node.create_subscription(JointState, 'joint_states', lambda m: clock.__setitem__(
         't', m.header.stamp.sec + m.header.stamp.nanosec * 1e-9), BEST_EFFORT)
+    status = {'plant_status': {}, 'recorder_status': {}}
+    for topic in status:
+        ros_node.create_subscription(String, topic, lambda m, t=topic: status.__setitem__(
+            t, json.loads(m.data)), LATCHED)
     assert ros_node.spin_until(lambda: 'the plant is frozen' in plant.log(), 60.0), plant.log()
-    ros_node.spin_until(lambda: False, 0.5)          # frozen at stop_time: all delivered
+
+    def caught_up():                   # frozen at stop_time: the recorder has what was sent
+        plant_now = status['plant_status']
+        if plant_now.get('sim_time', 0.0) < 1.6 - 1e-9:       # a status of before the freeze
+            return False
+        counts = status['recorder_status'].get('counts', {})
+        return counts.get('/joint_states', 0) >= plant_now['published'] - 1
+    ros_node.spin_until(caught_up, 30.0)
     assert plant.stop() == 0
     assert rec.stop() == 0
     final = json.loads(stats.read_text())
