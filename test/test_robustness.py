@@ -38,10 +38,11 @@ def _graph(start_node, io):
 
 def test_plant_killed_then_restarted(start_node, ros_node, io):
     ctrl, plant = _graph(start_node, io)
+    before = len(ctrl.log())      # (a pause of the machine may have fired it once already)
     plant.stop()
     n = len(io.cmds)
     ros_node.spin_until(lambda: False, 0.5)
-    log = ctrl.log()
+    log = ctrl.log()[before:]
     assert log.count('no joint_states for') == 1, log           # fires once, logs once
     held = np.array(io.cmds[-1].data)
     assert len(io.cmds) > n                                      # keeps commanding the hold

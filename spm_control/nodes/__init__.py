@@ -11,8 +11,25 @@ import signal
 STOP_REQUESTS: list[int] = []
 
 
+#: from the first stop request to the end of the process at the most [s]: wherever a stop
+#: gets stuck (a middleware call during start-up, the interpreter's finalisation), it ends
+STOP_LIMIT = 8.0
+
+
 def _request_stop(signum, _frame):
+    if not STOP_REQUESTS:
+        import threading
+        guard = threading.Timer(STOP_LIMIT, _stop_now)
+        guard.daemon = True
+        guard.start()
     STOP_REQUESTS.append(signum)
+
+
+def _stop_now() -> None:
+    import os
+    import sys
+    print(f'stopping took over {STOP_LIMIT} s: exiting now', file=sys.stderr, flush=True)
+    os._exit(0)
 
 
 def _ignore_signal(_signum, _frame) -> None:
