@@ -266,42 +266,39 @@ def _realtime_graph(seconds: float, load: bool = False, chrt: bool = False,
     busy = [subprocess.Popen([sys.executable, '-c', 'while True: pass'],
                              start_new_session=True)
             for _ in range(os.cpu_count() or 2)] if load else []
-    with tempfile.TemporaryDirectory() as tmp:
-        stats = Path(tmp) / 'plant.json'
-        ll = ['-p', 'low_latency:=true'] if low_latency else []
-        extra = {'plant': ['-p', f'stats_file:={stats}', *ll],
-                 'controller': ['-p', 'controller:=C3', *ll],
-                 'graph': ['-p', f'stats_file:={stats}', '-p', 'controller:=C3', *ll]}
-        procs = [start(n, *extra.get(n, []), exe_dir=exe_dir) for n in names]
-        if chrt:             # opt-in: the loop's two processes at a real-time priority
-            for p in procs[::2]:
-                subprocess.run(['chrt', '-a', '-f', '-p', '20', str(p.pid)], check=True,
-                               capture_output=True)
-        probe = GraphProbe(states=False)
-        reader = None
-        try:
-            probe.wait(lambda: probe.status.get('brake') is False, 60.0)
-            time.sleep(3.0)                                # discovery, caches, first steps
-            # the graph alone: missed cycles, latency (the plant's window of the last 20 s)
-            s0, c0, t0 = probe.snapshot(), [cpu_seconds(p.pid) for p in procs], time.monotonic()
-            time.sleep(seconds)
-            s1, c1 = probe.snapshot(), [cpu_seconds(p.pid) for p in procs]
-            wall = time.monotonic() - t0
-            # then with a 1 kHz reader in another process (what ros2 topic hz is)
-            reader = GraphProbe()
-            reader.wait(lambda: reader.states > 100, 10.0)
-            s2, n2, t2 = probe.snapshot(), reader.states, time.monotonic()
-            time.sleep(seconds / 3)
-            s3, n3 = probe.snapshot(), reader.states
-            wall_r = time.monotonic() - t2
-        finally:
-            for p in (reader, probe):
-                if p is not None:
-                    p.close()
-            stop_processes(procs[::-1])
-            for p in busy:
-                p.kill()
-                p.wait(5)
+    ll = ['-p', 'low_latency:=true'] if low_latency else []
+    extra = {'plant': ll, 'controller': ['-p', 'controller:=C3', *ll],
+             'graph': ['-p', 'controller:=C3', *ll]}
+    procs = [start(n, *extra.get(n, []), exe_dir=exe_dir) for n in names]
+    if chrt:             # opt-in: the loop's two processes at a real-time priority
+        for p in procs[::2]:
+            subprocess.run(['chrt', '-a', '-f', '-p', '20', str(p.pid)], check=True,
+                           capture_output=True)
+    probe = GraphProbe(states=False)
+    reader = None
+    try:
+        probe.wait(lambda: probe.status.get('brake') is False, 60.0)
+        time.sleep(3.0)                                # discovery, caches, first steps
+        # the graph alone: missed cycles, latency (the plant's window of the last 20 s)
+        s0, c0, t0 = probe.snapshot(), [cpu_seconds(p.pid) for p in procs], time.monotonic()
+        time.sleep(seconds)
+        s1, c1 = probe.snapshot(), [cpu_seconds(p.pid) for p in procs]
+        wall = time.monotonic() - t0
+        # then with a 1 kHz reader in another process (what ros2 topic hz is)
+        reader = GraphProbe()
+        reader.wait(lambda: reader.states > 100, 10.0)
+        s2, n2, t2 = probe.snapshot(), reader.states, time.monotonic()
+        time.sleep(seconds / 3)
+        s3, n3 = probe.snapshot(), reader.states
+        wall_r = time.monotonic() - t2
+    finally:
+        for p in (reader, probe):
+            if p is not None:
+                p.close()
+        stop_processes(procs[::-1])
+        for p in busy:
+            p.kill()
+            p.wait(5)
     per = [(b - a) / wall for a, b in zip(c0, c1)]
     return {'missed': _missed(s0, s1), 'hz': (n3 - n2) / wall_r, 'cpu': sum(per),
             'cpu_per_node': dict(zip(names, per)), 'p50': s1.get('latency_ms_p50'),

@@ -35,8 +35,14 @@ def test_composed_graph_keeps_every_node_s_face(start_node, ros_node, graph_io):
     proc = start_node('graph', ['--ros-args', '-p', 'controller:=C2'])
     graph_io.wait(lambda: graph_io.status['plant_status'].get('brake') is False, 60.0,
                   lambda: f'the composed loop did not start: {proc.log()[-2000:]}')
-    names = {n for n, _ in ros_node.get_node_names_and_namespaces()}
-    assert {'spm_plant', 'spm_kinematics', 'spm_controller', 'spm_commander'} <= names
+    # node names travel on their own topic (ros_discovery_info), apart from the data: a
+    # busy machine can deliver plant_status first
+    want = {'spm_plant', 'spm_kinematics', 'spm_controller', 'spm_commander'}
+
+    def names():
+        return {n for n, _ in ros_node.get_node_names_and_namespaces()}
+    ros_node.spin_until(lambda: want <= names(), 30.0)
+    assert want <= names(), names()
     graph_io.send_set_point(PHI_B)
     graph_io.reach(PHI_B, timeout=30.0)
     # per node: the controller switches, the plant refuses what is not in its range

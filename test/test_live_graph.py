@@ -185,8 +185,9 @@ def test_status_topics_are_latched_json(start_node, graph_io):
     graph_io.wait(lambda: all(graph_io.status.values()), 30.0, lambda: graph_io.status)
     node = graph_io.node
     for topic in graph_io.status:
+        # the graph cache and the data come by different paths: wait for the cache too
+        graph_io.wait(lambda: node.get_publishers_info_by_topic(topic), 10.0, topic)
         infos = node.get_publishers_info_by_topic(topic)
-        assert infos, topic
         for info in infos:
             assert info.qos_profile.durability.name == 'TRANSIENT_LOCAL', topic
     text = json.dumps(graph_io.status)

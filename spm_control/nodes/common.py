@@ -284,10 +284,15 @@ def joint_arrays(names, position, velocity, need_velocity: bool = True):
             raise MessageError(f'joint names must be {list(JOINT_NAMES)}, got {names}')
         order = [names.index(n) for n in JOINT_NAMES]
         pos, vel = pos[order], vel[order]
-    if not math.isfinite(pos.sum() + vel.sum()):
-        raise MessageError(f'non-finite joint state: position {pos.tolist()}, '
-                           f'velocity {vel.tolist()}')
+    _check_finite_state(pos, vel)
     return pos, vel
+
+
+def _check_finite_state(position, velocity) -> None:
+    """Raise MessageError unless every position and velocity value is finite."""
+    if not math.isfinite(sum(position) + sum(velocity)):
+        raise MessageError(f'non-finite joint state: position {[float(x) for x in position]}, '
+                           f'velocity {[float(x) for x in velocity]}')
 
 
 def read_joint_state(data: bytes, need_velocity: bool = True):
@@ -298,9 +303,7 @@ def read_joint_state(data: bytes, need_velocity: bool = True):
     fast = wire.decode_joint_state3(data)        # the plant's own shape, in one struct call
     if fast is not None:
         sec, nanosec, frame_id, values = fast
-        if not math.isfinite(sum(values[0:6])):
-            raise MessageError(f'non-finite joint state: position {list(values[0:3])}, '
-                               f'velocity {list(values[3:6])}')
+        _check_finite_state(values[0:3], values[3:6])
         return (sec * 1_000_000_000 + nanosec, frame_id, np.array(values[0:3]),
                 np.array(values[3:6]))
     try:
