@@ -32,8 +32,8 @@ import numpy as np
 
 from ._jit import kernel
 from .config import RobotModel, default_robot
-from .kinematics import (SingularityError, _block, _E, _P0, _Q, cardan_matrix, cross,
-                         geometry_vector, mat_mul, mat_vec, rates_matrix)
+from .kinematics import (SingularityError, _block, _E, _Q, cross3, geometry_vector,
+                         joint_centres, mat_mul, mat_vec, platform_rotation, rates_matrix)
 
 _H = 1e-30                      # complex-step size [rad]
 # layout of the mass vector (mass_vector)
@@ -73,7 +73,7 @@ def _stack_mat_vec_numpy(a, x):
     return np.einsum('brk,k->br', a, x)
 
 
-@kernel(python=_stack_mat_vec_numpy)
+@kernel(python=_stack_mat_vec_numpy, inline=True)
 def stack_mat_vec(a, x):
     """Return the rows a_b @ x for a stack of matrices a (nb, 3, 3) and one vector x (3,)."""
     out = np.zeros((a.shape[0], 3))
@@ -83,7 +83,7 @@ def stack_mat_vec(a, x):
     return out
 
 
-@kernel(python=_gram_numpy)
+@kernel(python=_gram_numpy, inline=True)
 def gram(w, a):
     """Return sum_b w_b a_b^T a_b for a stack of matrices a (nb, 3, 3), weights w (nb,)."""
     out = np.full((3, 3), 0.0 * (w[0] * a[0, 0, 0]))
@@ -96,7 +96,7 @@ def gram(w, a):
     return out
 
 
-@kernel(python=_gram_apply_numpy)
+@kernel(python=_gram_apply_numpy, inline=True)
 def gram_apply(w, a, x):
     """Return sum_b w_b a_b^T x_b for matrices a (nb, 3, 3), vectors x (nb, 3), weights w."""
     out = np.full(3, 0.0 * (w[0] * a[0, 0, 0] * x[0, 0]))
@@ -108,13 +108,13 @@ def gram_apply(w, a, x):
     return out
 
 
-@kernel
+@kernel(inline=True)
 def _rates_of_point(jw, r):
     """Columns jw_k x r: d r / d phi for a point r fixed in the platform (omega = jw phi_dot)."""
     return _rates_into(np.empty((3, 3), r.dtype), jw, r)
 
 
-@kernel
+@kernel(inline=True)
 def _rates_into(out, jw, r):
     """Write the columns jw_k x r into ``out`` (3, 3) and return it."""
     for k in range(3):
@@ -134,43 +134,42 @@ def body_jacobians(phi, gv, mv):
     [slider, link 1, link 2][leg]; the platform CoG r_p.
     """
     q, e = _block(gv, _Q), _block(gv, _E)
-    rot = mat_mul(mat_mul(q, cardan_matrix(phi)), q.T)
+    rot = platform_rotation(phi, gv)
     jw = mat_mul(q, rates_matrix(phi))
-    p = mat_mul(rot, _block(gv, _P0))
+    p = joint_centres(rot, gv)
     dt = rot.dtype
     ja, j_th = np.zeros((3, 3), dt), np.zeros((3, 3), dt)
     j, pos = np.zeros((3, 3, 3, 3), dt), np.zeros((3, 3, 3), dt)
     r1, l2 = mv[_R1], mv[_L2]
     pj = np.empty((3, 3), dt)                          # d p_i / d phi, leg after leg
-    n = np.empty(3, dt)
     for i in range(3):
         e0, e1, e2 = e[0, i], e[1, i], e[2, i]
         _rates_into(pj, jw, p[:, i])
         x = e0 * p[0, i] + e1 * p[1, i] + e2 * p[2, i]
-        n[0], n[1], n[2] = p[0, i] - x * e0, p[1, i] - x * e1, p[2, i] - x * e2
-        b = np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
-        n[0], n[1], n[2] = n[0] / b, n[1] / b, n[2] / b
-        en0, en1, en2 = e1 * n[2] - e2 * n[1], e2 * n[0] - e0 * n[2], e0 * n[1] - e1 * n[0]
+        n0, n1, n2 = p[0, i] - x * e0, p[1, i] - x * e1, p[2, i] - x * e2
+        b = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+        n0, n1, n2 = n0 / b, n1 / b, n2 / b
+        en0, en1, en2 = cross3(e0, e1, e2, n0, n1, n2)
         for k in range(3):
             xj = e0 * pj[0, k] + e1 * pj[1, k] + e2 * pj[2, k]             # d a_i / d phi_k
             ja[i, k] = xj
             rj0, rj1, rj2 = pj[0, k] - e0 * xj, pj[1, k] - e1 * xj, pj[2, k] - e2 * xj
-            bj = n[0] * rj0 + n[1] * rj1 + n[2] * rj2
-            nj0, nj1, nj2 = (rj0 - n[0] * bj) / b, (rj1 - n[1] * bj) / b, (rj2 - n[2] * bj) / b
+            bj = n0 * rj0 + n1 * rj1 + n2 * rj2
+            nj0, nj1, nj2 = (rj0 - n0 * bj) / b, (rj1 - n1 * bj) / b, (rj2 - n2 * bj) / b
             j_th[i, k] = en0 * nj0 + en1 * nj1 + en2 * nj2
             for r, er, njr in ((0, e0, nj0), (1, e1, nj1), (2, e2, nj2)):
                 j[0, i, r, k] = er * xj
                 j[1, i, r, k] = er * xj + r1 * njr
                 j[2, i, r, k] = pj[r, k] - l2 * njr
-        for r, er in ((0, e0), (1, e1), (2, e2)):
+        for r, er, nr in ((0, e0, n0), (1, e1, n1), (2, e2, n2)):
             pos[0, i, r] = x * er
-            pos[1, i, r] = x * er + r1 * n[r]
-            pos[2, i, r] = p[r, i] - l2 * n[r]
+            pos[1, i, r] = x * er + r1 * nr
+            pos[2, i, r] = p[r, i] - l2 * nr
     r_p = mat_vec(rot, mv[_RP0:_RP0 + 3])
     return rot, jw, ja, j, j_th, _rates_of_point(jw, r_p), pos, r_p
 
 
-@kernel
+@kernel(inline=True)
 def _leg_weights(mv):
     """Masses of the nine leg bodies in the order of body_jacobians' stack (reshaped to 9)."""
     w = np.empty(9)
@@ -178,16 +177,26 @@ def _leg_weights(mv):
     return w
 
 
-@kernel
+@kernel(inline=True)
 def _platform_inertia(rot, mv):
     """Platform inertia about O in the base frame, R I_O R^T [kg m^2]."""
     return mat_mul(mat_mul(rot, _block(mv, _IO)), rot.T)
 
 
-@kernel
+@kernel(inline=True)
 def _kinetic_matrix(w, j, j_th, jw, i_w, il):
     """M = sum m J^T J + I_l J_th^T J_th + J_w^T I_w J_w: the kinetic energy's matrix."""
-    return gram(w, j) + il * mat_mul(j_th.T, j_th) + mat_mul(jw.T, mat_mul(i_w, jw))
+    out = gram(w, j)
+    iwj = mat_mul(i_w, jw)
+    th0, pl0 = 0.0 * (j_th[0, 0] * j_th[0, 0]), 0.0 * (jw[0, 0] * iwj[0, 0])
+    for k in range(3):                  # the two products summed as mat_mul sums them
+        for m in range(3):
+            th, pl = th0, pl0
+            for r in range(3):
+                th += j_th[r, k] * j_th[r, m]
+                pl += jw[r, k] * iwj[r, m]
+            out[k, m] = out[k, m] + il * th + pl
+    return out
 
 
 @kernel
@@ -211,14 +220,17 @@ def potential_of(phi, gv, mv):
     return v
 
 
-@kernel
+@kernel(inline=True)
 def _gravity_of(w, j, j_p, mv):
     """Generalised gravity G = -sum m J^T g [N m] from the real CoG Jacobians."""
     g = mv[_GRAV:_GRAV + 3]
-    rows = np.empty((9, 3))
-    for b in range(9):
-        rows[b] = g
-    return -(gram_apply(w, j, rows) + mv[_MP] * mat_vec(j_p.T, g))
+    out = gram_apply(w, j, np.broadcast_to(g, (9, 3)))
+    for i in range(3):                  # + m_p J_p^T g, summed as mat_vec sums it
+        acc = 0.0 * (j_p[0, 0] * g[0])
+        for r in range(3):
+            acc += j_p[r, i] * g[r]
+        out[i] = -(out[i] + mv[_MP] * acc)
+    return out
 
 
 @kernel
@@ -236,22 +248,39 @@ def dynamics_terms(phi, v, gv, mv):
         + J_w^T (I_w J_w_dot phi_dot + omega x I_w omega), J_dot phi_dot from
     Im(J(phi + i h phi_dot)) / h;  G = -sum m J^T g.
     """
-    rot_c, jw_c, ja_c, j_c, j_th_c, j_p_c, _, _ = body_jacobians(phi + 1j * _H * v, gv, mv)
+    z = np.empty(3, np.complex128)
+    for i in range(3):
+        z[i] = phi[i] + 1j * _H * v[i]
+    rot_c, jw_c, ja_c, j_c, j_th_c, j_p_c, _, _ = body_jacobians(z, gv, mv)
     rot, jw, ja, j_th = rot_c.real, jw_c.real, ja_c.real, j_th_c.real
-    j = np.ascontiguousarray(j_c.real).reshape((9, 3, 3))
-    jdv = stack_mat_vec(np.ascontiguousarray(j_c.imag).reshape((9, 3, 3)), v / _H)
+    stack = j_c.reshape((9, 3, 3))                     # views: no copies of the parts
+    j = stack.real
+    jdv = stack_mat_vec(stack.imag, v / _H)
     w = _leg_weights(mv)
     i_w = _platform_inertia(rot, mv)
     mass = _kinetic_matrix(w, j, j_th, jw, i_w, mv[_IL])
-    grav = _gravity_of(w, j, np.ascontiguousarray(j_p_c.real), mv)
+    grav = _gravity_of(w, j, j_p_c.real, mv)
     omega = mat_vec(jw, v)
-    c = gram_apply(w, j, jdv) + mv[_IL] * mat_vec(j_th.T, mat_vec(j_th_c.imag, v) / _H) \
-        + mat_vec(jw.T, mat_vec(i_w, mat_vec(jw_c.imag, v) / _H)
-                  + cross(omega, mat_vec(i_w, omega)))
+    th_dot, w_dot = mat_vec(j_th_c.imag, v), mat_vec(jw_c.imag, v)
+    for i in range(3):
+        th_dot[i], w_dot[i] = th_dot[i] / _H, w_dot[i] / _H
+    iw_om = mat_vec(i_w, omega)
+    torque = mat_vec(i_w, w_dot)                       # I_w J_w_dot phi_dot + omega x I_w omega
+    gyro = cross3(omega[0], omega[1], omega[2], iw_om[0], iw_om[1], iw_om[2])
+    for i in range(3):
+        torque[i] = torque[i] + gyro[i]
+    c = gram_apply(w, j, jdv)
+    for i in range(3):                  # + I_l J_th^T (..) + J_w^T (..), as mat_vec sums them
+        a = 0.0 * (j_th[0, 0] * th_dot[0])
+        b = 0.0 * (jw[0, 0] * torque[0])
+        for r in range(3):
+            a += j_th[r, i] * th_dot[r]
+            b += jw[r, i] * torque[r]
+        c[i] = c[i] + mv[_IL] * a + b
     return mass, c, grav, ja
 
 
-@kernel(python=np.linalg.solve)
+@kernel(python=np.linalg.solve, inline=True)
 def solve_spd(m, r):
     """Solve the symmetric positive definite 3 x 3 system m x = r by Cholesky."""
     l00 = np.sqrt(m[0, 0])
@@ -277,10 +306,9 @@ def acceleration(phi, v, thrust, gv, mv, fric):
     M phi_ddot = J_A^T (f - b a_dot - F_c tanh(a_dot / v_eps)) - c - G.
     """
     mass, c, grav, ja = dynamics_terms(phi, v, gv, mv)
-    adot = mat_vec(ja, v)
-    net = np.empty(3)                                  # per axis: no temporary arrays
+    net = mat_vec(ja, v)                               # a_dot, then the net thrust in place
     for i in range(3):
-        net[i] = thrust[i] - fric[0] * adot[i] - fric[1] * np.tanh(adot[i] / fric[2])
+        net[i] = thrust[i] - fric[0] * net[i] - fric[1] * np.tanh(net[i] / fric[2])
     rhs = mat_vec(ja.T, net)
     for i in range(3):
         rhs[i] = rhs[i] - c[i] - grav[i]

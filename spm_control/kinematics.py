@@ -63,7 +63,7 @@ class SingularityError(ValueError):
 # linear-algebra primitives (loops for numba, numpy without it)
 # ---------------------------------------------------------------------------------------
 
-@kernel(python=np.matmul)
+@kernel(python=np.matmul, inline=True)
 def mat_mul(a, b):
     """Return a @ b for small dense matrices (numba's @ calls BLAS: slow for 3 x 3)."""
     n, k = a.shape
@@ -78,7 +78,7 @@ def mat_mul(a, b):
     return out
 
 
-@kernel(python=np.matmul)
+@kernel(python=np.matmul, inline=True)
 def mat_vec(a, x):
     """Return a @ x for a small matrix and vector."""
     n, k = a.shape
@@ -91,11 +91,16 @@ def mat_vec(a, x):
     return out
 
 
-@kernel
+@kernel(inline=True)
+def cross3(a0, a1, a2, b0, b1, b2):
+    """Return the cross product a x b of two 3-vectors given by components, as a tuple."""
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@kernel(inline=True)
 def cross(a, b):
     """Return the cross product a x b of two 3-vectors."""
-    return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]))
+    return np.array(cross3(a[0], a[1], a[2], b[0], b[1], b[2]))
 
 
 @kernel
@@ -106,7 +111,7 @@ def det3(m):
             + m[0, 2] * (m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]))
 
 
-@kernel
+@kernel(inline=True)
 def _block(gv, offset):
     return gv[offset:offset + 9].reshape((3, 3))
 
@@ -171,7 +176,7 @@ _HOME.setflags(write=False)
 # kernels: rotations, eq. (3), Jacobians, joint angles, limits
 # ---------------------------------------------------------------------------------------
 
-@kernel
+@kernel(inline=True)
 def cardan_matrix(phi):
     """Rx(phi_x) Ry(phi_y) Rz(phi_z), eqs. (2) and (9); phi [rad], real or complex (3,)."""
     sa, ca = np.sin(phi[0]), np.cos(phi[0])
@@ -184,7 +189,7 @@ def cardan_matrix(phi):
     return r
 
 
-@kernel
+@kernel(inline=True)
 def rates_matrix(phi):
     """T(phi) of eq. (5): omega* = T phi_dot in the fixed user frame O*; phi real or complex."""
     sa, ca = np.sin(phi[0]), np.cos(phi[0])
@@ -196,7 +201,7 @@ def rates_matrix(phi):
     return t
 
 
-@kernel
+@kernel(inline=True)
 def platform_rotation(phi, gv):
     """O_P R = Q R*(phi) Q^T, eq. (8): platform rotation in the base frame."""
     q = _block(gv, _Q)
@@ -231,7 +236,7 @@ def rotation_vector_exp(w):
     return np.eye(3) + s * k + c * mat_mul(k, k)
 
 
-@kernel
+@kernel(inline=True)
 def joint_centres(rot, gv):
     """U-joint centres p_i = R p_i0 [m] in the base frame, as columns (eq. 3)."""
     return mat_mul(rot, _block(gv, _P0))
@@ -290,18 +295,19 @@ def passive_angles(rot, gv):
     m = mat_mul(rot, f)
     gr = mat_mul(rot, _block(gv, _G0))
     theta, psi = np.empty(3), np.empty(3)
-    for i in range(3):
-        ei, fi, mi, gi = e[:, i], f[:, i], m[:, i], gr[:, i]
-        fm = cross(fi, mi)
-        ef = ei[0] * fi[0] + ei[1] * fi[1] + ei[2] * fi[2]
-        em = ei[0] * mi[0] + ei[1] * mi[1] + ei[2] * mi[2]
-        theta[i] = np.arctan2(ei[0] * fm[0] + ei[1] * fm[1] + ei[2] * fm[2],
-                              fi[0] * mi[0] + fi[1] * mi[1] + fi[2] * mi[2] - ef * em)
-        h = cross(ei, mi)
-        hn = h / np.sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2])
-        x = cross(hn, gi)
-        psi[i] = np.arctan2(mi[0] * x[0] + mi[1] * x[1] + mi[2] * x[2],
-                            hn[0] * gi[0] + hn[1] * gi[1] + hn[2] * gi[2])
+    for i in range(3):                          # components as scalars: no temporaries
+        e0, e1, e2, f0, f1, f2 = e[0, i], e[1, i], e[2, i], f[0, i], f[1, i], f[2, i]
+        m0, m1, m2, g0, g1, g2 = m[0, i], m[1, i], m[2, i], gr[0, i], gr[1, i], gr[2, i]
+        fm0, fm1, fm2 = cross3(f0, f1, f2, m0, m1, m2)
+        ef = e0 * f0 + e1 * f1 + e2 * f2
+        em = e0 * m0 + e1 * m1 + e2 * m2
+        theta[i] = np.arctan2(e0 * fm0 + e1 * fm1 + e2 * fm2,
+                              f0 * m0 + f1 * m1 + f2 * m2 - ef * em)
+        h0, h1, h2 = cross3(e0, e1, e2, m0, m1, m2)
+        nh = np.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+        h0, h1, h2 = h0 / nh, h1 / nh, h2 / nh
+        x0, x1, x2 = cross3(h0, h1, h2, g0, g1, g2)
+        psi[i] = np.arctan2(m0 * x0 + m1 * x1 + m2 * x2, h0 * g0 + h1 * g1 + h2 * g2)
     return theta, psi
 
 
