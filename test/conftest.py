@@ -194,7 +194,7 @@ class GraphIo:
 
     def commands_ok(self, cmds=None):
         """Every controller command seen was 3 finite thrusts within the limit."""
-        from spm_control.nodes.common import parse_command_label
+        from spm_control.nodes.command_label import parse_command_label
         for c in self.cmds if cmds is None else cmds:
             if not parse_command_label(c)[1]:
                 continue             # not a controller's (a test's own garbage)

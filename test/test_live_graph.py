@@ -21,7 +21,7 @@ from std_srvs.srv import Trigger  # noqa: E402
 
 from spm_control import kinematics as kin  # noqa: E402
 from conftest import wait_interpreters_started  # noqa: E402
-from spm_control.nodes.common import parse_command_label  # noqa: E402
+from spm_control.nodes.command_label import parse_command_label  # noqa: E402
 
 PHI_B = np.radians([15.0, 0.0, 0.0])
 HOME = np.full(3, 0.49)

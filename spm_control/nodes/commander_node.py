@@ -12,9 +12,11 @@ from std_msgs.msg import Float64MultiArray, String
 from spm_control import kinematics as kin
 from spm_control.config import default_robot
 from spm_control.dynamics import default_model
-from spm_control.nodes.common import (REFERENCE_QOS, RELIABLE_QOS, STATUS_QOS, MessageError,
-                                      NodeParameters, array_msg, float_array, run_node,
-                                      status_msg, vector3_array)
+from spm_control.nodes.messages import (MessageError, array_msg, float_array, status_msg,
+                                        vector3_array)
+from spm_control.nodes.parameter_binding import NodeParameters
+from spm_control.nodes.process import run_node
+from spm_control.nodes.qos import REFERENCE_QOS, RELIABLE_QOS, STATUS_QOS
 from spm_control.trajectory import FIELDS, Segment, minimum_duration
 from spm_control.warmup import warm_up
 

@@ -27,11 +27,15 @@ from spm_control.config import default_robot
 from spm_control.controllers import (CONTROLLER_NAMES, RobotState, controller_from_params,
                                      pid_config_from_params)
 from spm_control.dynamics import default_model
-from spm_control.nodes.common import (LOCKSTEP_QOS, REFERENCE_QOS, RELIABLE_QOS, SENSOR_QOS,
-                                      STATUS_QOS, STREAM_QOS, LowLatency,
-                                      MessageError, NodeParameters, ReasonThrottle,
-                                      array_bytes, command_bytes, command_label, problem_kind,
-                                      read_joint_state, run_node, status_msg)
+from spm_control.nodes.command_label import command_label
+from spm_control.nodes.latency import LowLatency
+from spm_control.nodes.messages import (MessageError, array_bytes, command_bytes, read_joint_state,
+                                        status_msg)
+from spm_control.nodes.parameter_binding import NodeParameters
+from spm_control.nodes.process import run_node
+from spm_control.nodes.qos import (LOCKSTEP_QOS, REFERENCE_QOS, RELIABLE_QOS, SENSOR_QOS,
+                                   STATUS_QOS, STREAM_QOS)
+from spm_control.nodes.throttle import ReasonThrottle, problem_kind
 from spm_control.trajectory import ReferenceSampler, Segment
 from spm_control.warmup import warm_up
 

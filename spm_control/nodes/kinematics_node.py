@@ -8,11 +8,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
 from spm_control import kinematics as kin
-from spm_control.nodes.common import (LOCKSTEP_QOS, RELIABLE_QOS, SENSOR_QOS, STATUS_QOS,
-                                      STREAM_QOS,
-                                      MessageError, NodeParameters, array_msg, float_array,
-                                      raw_stamp_ns, read_joint_state, run_node, status_msg,
-                                      vector3_array)
+from spm_control.nodes.messages import (MessageError, array_msg, float_array, raw_stamp_ns,
+                                        read_joint_state, status_msg, vector3_array)
+from spm_control.nodes.parameter_binding import NodeParameters
+from spm_control.nodes.process import run_node
+from spm_control.nodes.qos import LOCKSTEP_QOS, RELIABLE_QOS, SENSOR_QOS, STATUS_QOS, STREAM_QOS
 from spm_control.warmup import warm_up
 
 

@@ -18,7 +18,10 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from std_msgs.msg import String
 from rosbags.typesys import Stores, get_typestore
 
-from spm_control.nodes.common import STATUS_QOS, NodeParameters, run_node, status_msg
+from spm_control.nodes.messages import status_msg
+from spm_control.nodes.parameter_binding import NodeParameters
+from spm_control.nodes.process import run_node
+from spm_control.nodes.qos import STATUS_QOS
 
 
 def message_class(type_name: str):

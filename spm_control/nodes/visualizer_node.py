@@ -18,9 +18,10 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from spm_control import kinematics as kin
 from spm_control import visual
-from spm_control.nodes.common import (REFERENCE_QOS, RELIABLE_QOS, SENSOR_QOS, MessageError,
-                                      NodeParameters, joint_state_arrays, run_node,
-                                      vector3_array)
+from spm_control.nodes.messages import MessageError, joint_state_arrays, vector3_array
+from spm_control.nodes.parameter_binding import NodeParameters
+from spm_control.nodes.process import run_node
+from spm_control.nodes.qos import REFERENCE_QOS, RELIABLE_QOS, SENSOR_QOS
 from spm_control.trajectory import Segment
 from spm_control.warmup import warm_up
 

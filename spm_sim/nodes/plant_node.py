@@ -26,11 +26,13 @@ from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from spm_control import kinematics as kin
-from spm_control.nodes.common import (LOCKSTEP_QOS, RUN_PREFIX, SENSOR_QOS,
-                                      STATUS_QOS, STREAM_QOS, LowLatency,
-                                      MessageError, NodeParameters, ReasonThrottle,
-                                      joint_state_bytes, problem_kind, read_command,
-                                      run_node, status_msg)
+from spm_control.nodes.latency import LowLatency
+from spm_control.nodes.messages import (RUN_PREFIX, MessageError, joint_state_bytes, read_command,
+                                        status_msg)
+from spm_control.nodes.parameter_binding import NodeParameters
+from spm_control.nodes.process import run_node
+from spm_control.nodes.qos import LOCKSTEP_QOS, SENSOR_QOS, STATUS_QOS, STREAM_QOS
+from spm_control.nodes.throttle import ReasonThrottle, problem_kind
 from spm_sim.plant import SpmPlant
 
 #: latency statistics over the last this many commands (a fixed ring buffer: no growth)

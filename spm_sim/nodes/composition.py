@@ -13,17 +13,47 @@ process no ``name=``: it would rename every node in it.
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 
-#: node -> (module, class) of every node that can be composed
+
+def _plant():
+    from spm_sim.nodes.plant_node import PlantNode
+    return PlantNode
+
+
+def _kinematics():
+    from spm_control.nodes.kinematics_node import KinematicsNode
+    return KinematicsNode
+
+
+def _controller():
+    from spm_control.nodes.controller_node import ControllerNode
+    return ControllerNode
+
+
+def _commander():
+    from spm_control.nodes.commander_node import CommanderNode
+    return CommanderNode
+
+
+def _recorder():
+    from spm_control.nodes.recorder_node import RecorderNode
+    return RecorderNode
+
+
+def _visualizer():
+    from spm_control.nodes.visualizer_node import VisualizerNode
+    return VisualizerNode
+
+
+#: node -> its class (imported when asked for: only the nodes composed are loaded)
 NODES = {
-    'plant': ('spm_sim.nodes.plant_node', 'PlantNode'),
-    'kinematics': ('spm_control.nodes.kinematics_node', 'KinematicsNode'),
-    'controller': ('spm_control.nodes.controller_node', 'ControllerNode'),
-    'commander': ('spm_control.nodes.commander_node', 'CommanderNode'),
-    'record': ('spm_control.nodes.recorder_node', 'RecorderNode'),
-    'visualizer': ('spm_control.nodes.visualizer_node', 'VisualizerNode'),
+    'plant': _plant,
+    'kinematics': _kinematics,
+    'controller': _controller,
+    'commander': _commander,
+    'record': _recorder,
+    'visualizer': _visualizer,
 }
 #: what ``graph`` runs without --nodes: the loop and its companions
 DEFAULT_NODES = ('plant', 'kinematics', 'controller', 'commander')
@@ -47,7 +77,7 @@ def main(args=None) -> int:
     """Entry point of ``ros2 run spm_control graph [--nodes a,b,...] [--ros-args ...]``."""
     from rclpy.utilities import remove_ros_args
 
-    from spm_control.nodes.common import run_nodes
+    from spm_control.nodes.process import run_nodes
     argv = list(sys.argv if args is None else args)
     ap = argparse.ArgumentParser(prog='graph', description=__doc__.split('\n\n')[0])
     ap.add_argument('--nodes', default=','.join(DEFAULT_NODES),
@@ -58,7 +88,7 @@ def main(args=None) -> int:
         names = parse_nodes(ns.nodes)
     except ValueError as exc:
         ap.error(str(exc))
-    classes = [getattr(importlib.import_module(NODES[n][0]), NODES[n][1]) for n in names]
+    classes = [NODES[n]() for n in names]
     return run_nodes(classes, argv)
 
 

@@ -1,0 +1,182 @@
+"""Message <-> array conversion at the nodes' boundary, checked (MessageError says what is wrong).
+
+The 1 kHz messages go as bytes (:mod:`spm_control.nodes.wire`); the others as rclpy messages.
+"""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+
+from spm_control.nodes import wire
+from spm_control.nodes.command_label import parse_label
+
+JOINT_NAMES = ('a1', 'a2', 'a3')
+#: joint_states ``header.frame_id`` of a plant run: 'run:<id>', new at every start and reset
+RUN_PREFIX = 'run:'
+
+
+class MessageError(ValueError):
+    """A received message is malformed (the text says what is wrong)."""
+
+
+def status_msg(**fields) -> String:
+    """Build a status message: JSON of plain numbers, strings, lists (never numpy reprs)."""
+    return String(data=json.dumps(fields, default=_json_plain, sort_keys=True))
+
+
+def _json_plain(value):
+    if hasattr(value, 'tolist'):
+        return value.tolist()
+    raise TypeError(f'{type(value).__name__} is not JSON serialisable')
+
+
+def joint_state_arrays(msg, need_velocity: bool = True):
+    """(position, velocity) (3,) each from a JointState with names a1 a2 a3 (any order).
+
+    Raises MessageError with the reason when names, lengths or values are wrong.
+    """
+    return joint_arrays(msg.name, msg.position, msg.velocity, need_velocity)
+
+
+def joint_arrays(names, position, velocity, need_velocity: bool = True):
+    """(position, velocity) (3,) each from a JointState's fields (:func:`joint_state_arrays`)."""
+    if len(position) != 3:
+        raise MessageError(f'position must have 3 values, got {len(position)}')
+    if need_velocity and len(velocity) != 3:
+        raise MessageError(f'velocity must have 3 values, got {len(velocity)}')
+    pos = np.array(position, dtype=float)
+    vel = np.array(velocity, dtype=float) if len(velocity) == 3 else np.zeros(3)
+    if list(names) != list(JOINT_NAMES):               # the plant's order: no reordering
+        names = list(names)
+        if sorted(names) != sorted(JOINT_NAMES) or len(names) != 3:
+            raise MessageError(f'joint names must be {list(JOINT_NAMES)}, got {names}')
+        order = [names.index(n) for n in JOINT_NAMES]
+        pos, vel = pos[order], vel[order]
+    _check_finite_state(pos, vel)
+    return pos, vel
+
+
+def _check_finite_state(position, velocity) -> None:
+    """Raise MessageError unless every position and velocity value is finite."""
+    if not math.isfinite(sum(position) + sum(velocity)):
+        raise MessageError(f'non-finite joint state: position {[float(x) for x in position]}, '
+                           f'velocity {[float(x) for x in velocity]}')
+
+
+def read_joint_state(data: bytes, need_velocity: bool = True):
+    """(stamp [ns], frame_id, position, velocity) of a serialised JointState (a raw take).
+
+    Raises MessageError when the bytes, the names, the lengths or the values are wrong.
+    """
+    fast = wire.decode_joint_state3(data)        # the plant's own shape, in one struct call
+    if fast is not None:
+        sec, nanosec, frame_id, values = fast
+        _check_finite_state(values[0:3], values[3:6])
+        return (sec * 1_000_000_000 + nanosec, frame_id, np.array(values[0:3]),
+                np.array(values[3:6]))
+    try:
+        sec, nanosec, frame_id, names, pos, vel, _ = wire.decode_joint_state(data)
+    except wire.WireError as exc:
+        raise MessageError(str(exc)) from None
+    a, v = joint_arrays(names, pos, vel, need_velocity)
+    return sec * 1_000_000_000 + nanosec, frame_id, a, v
+
+
+def joint_state_bytes(stamp_ns: int, frame_id: str, position, velocity, effort) -> bytes:
+    """Serialise a JointState of joints a1 a2 a3 (what :func:`read_joint_state` reads)."""
+    sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+    return wire.encode_joint_state3(sec, nanosec, frame_id, position, velocity, effort)
+
+
+def vector3_array(msg) -> np.ndarray:
+    """(3,) array from a geometry_msgs/Vector3; MessageError when not finite."""
+    arr = np.array([msg.x, msg.y, msg.z], dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise MessageError(f'non-finite vector {arr.tolist()}')
+    return arr
+
+
+def float_array(msg, length: int | None = 3) -> np.ndarray:
+    """Array from a Float64MultiArray, checked for length and finiteness."""
+    return checked_array(msg.data, length)
+
+
+def checked_array(values, length: int | None = 3) -> np.ndarray:
+    """Array of ``values``, checked for length and finiteness (MessageError)."""
+    if isinstance(values, tuple) and len(values) == length and \
+            all(map(math.isfinite, values)):
+        return np.array(values)              # a decoded message: the common case, cheaply
+    arr = np.asarray(values, dtype=float)
+    if length is not None and arr.size != length:
+        raise MessageError(f'expected {length} values, got {arr.size}')
+    if not np.all(np.isfinite(arr)):
+        raise MessageError(f'non-finite values {arr.tolist()}')
+    return arr
+
+
+def read_command(data: bytes) -> tuple[np.ndarray, int | None, str]:
+    """(thrust (3,), stamp [ns] answered or None, sender) of a serialised force_command.
+
+    Raises MessageError when the bytes are not a Float64MultiArray of 3 finite values.
+    """
+    fast = wire.decode_float64_array3(data)      # a controller's shape, in one struct call
+    if fast is not None:
+        label, values = fast
+    else:
+        try:
+            dims, _, values = wire.decode_float64_array(data)
+        except wire.WireError as exc:
+            raise MessageError(str(exc)) from None
+        label = dims[0][0] if dims else ''
+    stamp, sender = parse_label(label)
+    return checked_array(values, 3), stamp, sender
+
+
+def command_bytes(thrust, label: str) -> bytes:
+    """Serialise a force_command: 3 thrusts [N] under ``label`` (:func:`command_label`)."""
+    return wire.encode_float64_array3([float(f) for f in thrust], label)
+
+
+def array_bytes(values, dims=None) -> bytes:
+    """Serialise a Float64MultiArray (as :func:`array_msg` builds it)."""
+    flat = np.asarray(values, dtype=float).reshape(-1)
+    layout, stride = [], int(flat.size)
+    for label, size in dims or ():
+        layout.append((label, int(size), stride))
+        stride = stride // max(int(size), 1)
+    return wire.encode_float64_array(flat.tolist(), layout)
+
+
+def array_msg(values, dims=None) -> Float64MultiArray:
+    """Float64MultiArray with optional layout dims [(label, size), ...] (row-major)."""
+    msg = Float64MultiArray()
+    flat = np.asarray(values, dtype=float).reshape(-1)
+    msg.data = flat.tolist()
+    if dims:
+        stride = int(flat.size)
+        for label, size in dims:
+            msg.layout.dim.append(MultiArrayDimension(label=label, size=int(size),
+                                                      stride=int(stride)))
+            stride = stride // max(int(size), 1)
+    return msg
+
+
+def stamp_seconds(stamp) -> float:
+    """builtin_interfaces/Time -> float seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def seconds_stamp(t: float):
+    """Convert float seconds to (sec, nanosec), rounding to the nanosecond."""
+    ns = int(round(t * 1e9))
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+def raw_stamp_ns(data: bytes) -> int:
+    """header.stamp [ns] of a serialised (CDR, little-endian) message that starts with a Header."""
+    sec = int.from_bytes(data[4:8], 'little', signed=True)
+    nsec = int.from_bytes(data[8:12], 'little', signed=False)
+    return sec * 1_000_000_000 + nsec

@@ -1,0 +1,115 @@
+"""The process loop of the nodes: init, construct, spin, tear down (the Jazzy form).
+
+One context, one EventsExecutor, one thread for every node of the process; the realtime
+plant's deadlines are kept by the loop itself; a stop request (:mod:`spm_control.nodes.signals`)
+ends it cleanly, and the teardown is bounded.
+"""
+from __future__ import annotations
+
+import gc
+import os
+import sys
+import threading
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.signals import SignalHandlerOptions
+
+from spm_control.nodes.signals import (STOP_REQUESTS, hold_signals_for_teardown, ignore_signals,
+                                       install_stop_handlers)
+
+#: longest wait of the node loop [s]: how soon a stop request is seen
+IDLE_WAIT = 0.05
+#: longest teardown of a node [s] before the process ends regardless
+TEARDOWN_LIMIT = 5.0
+
+
+def run_node(node_factory, args=None) -> int:
+    """Init, construct, spin and tear down one node: :func:`run_nodes` of one factory."""
+    return run_nodes([node_factory], args)
+
+
+def run_nodes(node_factories, args=None) -> int:
+    """Init, construct, spin and tear down nodes in this process (the Jazzy form).
+
+    Several factories compose the nodes in one process, on one thread: each keeps its name,
+    parameters, services and topics, and the messages between them go through the
+    middleware's intra-process path - no thread of another process to wake up per message.
+
+    The executor is rclpy's EventsExecutor: it waits in C++ and wakes only for work (the
+    default SingleThreadedExecutor rebuilds its wait set in Python at every wake-up and misses
+    a fifth of a 1 kHz loop's cycles).  A node that must act at wall-clock instants (the
+    realtime plant) defines ``next_deadline()`` (monotonic seconds, or None) and
+    ``on_deadline()``: the loop waits for events only until the earliest deadline, so the
+    instants are absolute and never drift, whatever the executor's timers do.
+
+    SIGINT and SIGTERM only ask the loop to stop: no KeyboardInterrupt is ever raised inside
+    a callback or a compiled kernel, the nodes are destroyed (and may still log) while their
+    context is valid, and the process exits 0.  Returns the exit code.
+    """
+    install_stop_handlers()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    context = rclpy.get_default_context()
+    nodes, executor = [], None
+    code = 0
+    try:
+        for factory in node_factories:
+            try:
+                nodes.append(factory())
+            except (ValueError, FileExistsError) as exc:      # refused start-up parameters
+                print(f'[{factory.__name__}] cannot start: {exc}', file=sys.stderr)
+                return 2
+        executor = EventsExecutor(context=context)
+        for node in nodes:
+            executor.add_node(node)
+        # what start-up made (modules, kernels, tables) is never garbage: out of the
+        # collector's reach, a collection in the loop has only the loop's own objects to scan
+        gc.collect()
+        gc.freeze()
+        timed = [n for n in nodes if hasattr(n, 'next_deadline')]
+        checked = 0.0                  # when the context was last seen valid [s, monotonic]
+        while not STOP_REQUESTS:
+            now = time.monotonic()
+            if now - checked > IDLE_WAIT:            # (a lock and a call: not every event)
+                if not context.ok():
+                    break
+                checked = now
+            deadline, node = None, None
+            for n in timed:
+                d = n.next_deadline()
+                if d is not None and (deadline is None or d < deadline):
+                    deadline, node = d, n
+            if deadline is None:
+                executor.spin_once(timeout_sec=IDLE_WAIT)
+            elif deadline > now:
+                executor.spin_once(timeout_sec=min(deadline - now, IDLE_WAIT))
+            else:
+                node.on_deadline()
+                executor.spin_once(timeout_sec=0.0)    # behind schedule: callbacks still run
+    except ExternalShutdownException:
+        pass
+    finally:
+        # the teardown is short and bounded: a second Ctrl-C must not cut it (a Python
+        # handler that does nothing: a signal caught at any moment of the teardown is
+        # harmless), nor kill the interpreter while it finalises (then SIG_IGN, at the end)
+        hold_signals_for_teardown()
+        # bounded: should rclpy's teardown ever hang (it once did, 1 exit in many tries, with
+        # the EventsExecutor shut down first), the process still ends
+        guard = threading.Timer(TEARDOWN_LIMIT, _end_now, args=(code,))
+        guard.daemon = True
+        guard.start()
+        for node in reversed(nodes):
+            node.destroy_node()
+        if executor is not None:
+            executor.shutdown()
+        rclpy.try_shutdown(context=context)
+        guard.cancel()
+        ignore_signals()
+    return code
+
+
+def _end_now(code: int) -> None:
+    print(f'teardown took over {TEARDOWN_LIMIT} s: exiting now', file=sys.stderr, flush=True)
+    os._exit(code)

@@ -1,0 +1,117 @@
+"""Which package may import which (docs/architecture.md): every import statement checked."""
+import ast
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ('spm_control', 'spm_sim')
+#: the only modules that may import by a string (of what: the recorder's ROS message classes)
+IMPORT_BY_STRING = {'spm_control.nodes.recorder_node'}
+
+
+def allowed_imports() -> dict:
+    """Package -> the packages it may import, read from the table of docs/architecture.md."""
+    text = (ROOT / 'docs' / 'architecture.md').read_text()
+    table = {}
+    for row in re.finditer(r'^\| `([\w.]+)` \| [^|]* \| ((?:`[\w.]+`(?:, )?)+) \|$', text, re.M):
+        table[row.group(1)] = set(re.findall(r'`([\w.]+)`', row.group(2)))
+    return table
+
+
+def layer_of(module: str, layers) -> str | None:
+    """The package (row of the table) a module belongs to: the longest matching name."""
+    hits = [p for p in layers if module == p or module.startswith(p + '.')]
+    return max(hits, key=len) if hits else None
+
+
+def module_name(path: Path) -> str:
+    """Dotted module name of a source file."""
+    parts = path.relative_to(ROOT).with_suffix('').parts
+    return '.'.join(parts[:-1] if parts[-1] == '__init__' else parts)
+
+
+def imports_of(path: Path):
+    """(line, imported module) of every import statement of a file, in functions too."""
+    tree = ast.parse(path.read_text())
+    package = module_name(path).split('.')
+    if path.name != '__init__.py':
+        package = package[:-1]
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                yield node.lineno, alias.name
+        elif isinstance(node, ast.ImportFrom):
+            if node.level == 0:
+                yield node.lineno, node.module
+            else:                                   # relative: resolved from the package
+                base = package[:len(package) - node.level + 1]
+                yield node.lineno, '.'.join(base + ([node.module] if node.module else []))
+
+
+def sources():
+    """Every Python file of our packages."""
+    for pkg in PACKAGES:
+        yield from sorted((ROOT / pkg).rglob('*.py'))
+
+
+def test_the_table_names_every_package():
+    layers = allowed_imports()
+    assert set(layers) == {'spm_control', 'spm_sim', 'spm_control.nodes', 'spm_sim.nodes',
+                           'spm_control.tools'}, layers
+    for pkg, may in layers.items():
+        assert pkg in may and may <= set(layers), (pkg, may)
+
+
+def test_the_table_has_no_cycle():
+    layers = allowed_imports()
+    done, stack = set(), []
+
+    def visit(pkg):
+        assert pkg not in stack, f'cycle: {stack + [pkg]}'
+        if pkg not in done:
+            stack.append(pkg)
+            for dep in layers[pkg] - {pkg}:
+                visit(dep)
+            stack.pop()
+            done.add(pkg)
+    for pkg in layers:
+        visit(pkg)
+
+
+def test_every_import_follows_the_table():
+    layers = allowed_imports()
+    bad = []
+    for path in sources():
+        here = layer_of(module_name(path), layers)
+        assert here is not None, path
+        for line, target in imports_of(path):
+            there = layer_of(target, layers)
+            if there is not None and there not in layers[here]:
+                bad.append(f'{path.relative_to(ROOT)}:{line}: {here} imports {target}')
+    assert not bad, '\n'.join(bad)
+
+
+def test_no_import_by_string_between_our_packages():
+    bad = []
+    for path in sources():
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if not isinstance(node, ast.Call):
+                continue
+            name = getattr(node.func, 'attr', getattr(node.func, 'id', ''))
+            if name not in ('import_module', '__import__'):
+                continue
+            arg = ast.unparse(node.args[0]) if node.args else ''
+            if module_name(path) not in IMPORT_BY_STRING or 'spm_' in arg:
+                bad.append(f'{path.relative_to(ROOT)}:{node.lineno}: {name}({arg})')
+    assert not bad, '\n'.join(bad)
+
+
+def test_the_checker_sees_a_forbidden_import(tmp_path):
+    """The check can fail: a core module importing the ROS layer is caught."""
+    layers = allowed_imports()
+    here = layer_of('spm_control.kinematics', layers)
+    target = layer_of('spm_control.nodes.process', layers)
+    assert (here, target) == ('spm_control', 'spm_control.nodes')
+    assert target not in layers[here]
+    assert layer_of('spm_sim.nodes.plant_node', layers) not in layers['spm_control.nodes']
