@@ -33,10 +33,10 @@ CATEGORIES = [
                  'encode_')),
     ('compute', ('update', 'step', 'dpk', 'statics', 'gravity', 'Pid', 'measured', '_advance',
                  '_pose', '_safe', 'sample', 'hold', 'saturate', 'clip')),
-    ('take', ('joint_state_arrays', 'float_array', 'parse_command_label', 'command_stamp',
-              'on_joint_states', 'on_force_command', '_record_latency', 'stamp_seconds',
+    ('take', ('joint_state_arrays', 'float_array', 'parse_command_label', 'parse_label',
+              'on_joint_states', 'on_force_command', '_record_latency', 'raw_stamp_ns',
               'take', 'deserialize', 'read_joint_state', 'read_command', 'joint_arrays',
-              'checked_array', 'parse_label', 'decode_')),
+              'checked_array', 'decode_')),
 ]
 
 

@@ -195,11 +195,15 @@ class Pid:
     """Three independent PID axes (eq. 12 / 14) with the filtered derivative of eq. (15)."""
 
     def __init__(self, config: PidConfig):
-        self._set_constants(config)
+        self.set_config(config)
         self._saturate = None                # the last actuator model update() was given
         self.reset()
 
-    def _set_constants(self, config: PidConfig) -> None:
+    def set_config(self, config: PidConfig) -> None:
+        """Change gains or options; the integral and derivative terms carry over (no jump).
+
+        ValueError for anything but a PidConfig; the old configuration is then kept.
+        """
         if not isinstance(config, PidConfig):
             raise ValueError(f'config must be a PidConfig, got {config!r}')
         g = config.gains
@@ -208,13 +212,6 @@ class Pid:
         self.config = config                 # only once everything is computed
         self.kp, self.ti, self.td, self.tf, self.tt = kp, ti, td, td / g.n, tt
         self._mode = ANTIWINDUP_MODES.index(config.antiwindup)
-
-    def set_config(self, config: PidConfig) -> None:
-        """Change gains or options; the integral and derivative terms carry over (no jump).
-
-        ValueError for anything but a PidConfig; the old configuration is then kept.
-        """
-        self._set_constants(config)
 
     def reset(self, error=None, measurement=None, integral=None, saturate=None) -> None:
         """Clear the state and the output; seed the derivative so the next step has no kick.

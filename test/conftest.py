@@ -13,6 +13,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+from spm_control.config import default_robot  # noqa: E402
 
 # DDS on loopback and a domain of this test session's own, before any rclpy.
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -136,7 +137,8 @@ def ros_node():
 class GraphIo:
     """Test-side view of a running graph: states, commands, set points, the status topics."""
 
-    LIMIT = 184.0
+    #: the motors' thrust limit [N] (robot.yaml)
+    LIMIT = default_robot().motors.force_limit
 
     def __init__(self, node):
         import json

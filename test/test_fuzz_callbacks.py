@@ -3,6 +3,7 @@
 Whatever arrives: no exception escapes a callback, and nothing published is NaN or beyond
 the thrust limit.
 """
+import itertools
 import math
 
 import numpy as np
@@ -17,6 +18,8 @@ from rclpy.serialization import deserialize_message, serialize_message  # noqa: 
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
+from spm_control.config import default_robot  # noqa: E402
+from spm_control.nodes.command_label import parse_command_label  # noqa: E402
 from spm_control.nodes.commander_node import CommanderNode  # noqa: E402
 from spm_control.nodes.controller_node import ControllerNode  # noqa: E402
 from spm_control.nodes.kinematics_node import KinematicsNode  # noqa: E402
@@ -27,7 +30,7 @@ ARRAYS = st.lists(st.one_of(FLOATS, st.sampled_from([0.49, 0.5, 0.0, 1e-9])), ma
 NAMES = st.lists(st.sampled_from(['a1', 'a2', 'a3', 'x', '']), max_size=4)
 SETTINGS = settings(max_examples=150, deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])
-LIMIT = 184.0
+LIMIT = default_robot().motors.force_limit          # [N] robot.yaml
 
 
 @pytest.fixture(scope='module')
@@ -46,16 +49,25 @@ def nodes():
     rclpy.try_shutdown()
 
 
+#: stamps [s] of the good states, each newer than any before (an older one is ignored)
+FRESH = itertools.count(100)
+
+
 def _good_state(sec, nsec=0):
     msg = JointState(name=['a1', 'a2', 'a3'], position=[0.49, 0.5, 0.48], velocity=[0.0] * 3)
     msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
     return serialize_message(msg)          # the 1 kHz subscriptions are raw
 
 
-def _check_force(msgs):
+def _check_force(msgs, answers_sec, answers_nsec=0):
+    """Every command is 3 finite thrusts within the limit; one answers the good state."""
+    answered = set()
     for m in msgs:
-        f = np.asarray(deserialize_message(m, Float64MultiArray).data)
+        msg = deserialize_message(m, Float64MultiArray)
+        f = np.asarray(msg.data)
         assert f.shape == (3,) and np.all(np.isfinite(f)) and np.abs(f).max() <= LIMIT, f
+        answered.add(parse_command_label(msg)[0])
+    assert answers_sec * 1_000_000_000 + answers_nsec in answered, (answers_sec, answered)
     msgs.clear()
 
 
@@ -67,8 +79,9 @@ def test_controller_joint_states(nodes, names, pos, vel, sec, nsec):
     msg = JointState(name=names, position=pos, velocity=vel)
     msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
     made['controller'].on_joint_states(serialize_message(msg))
-    made['controller'].on_joint_states(_good_state(sec + 10, nsec))
-    _check_force(sent['controller'])
+    fresh = next(FRESH)
+    made['controller'].on_joint_states(_good_state(fresh, nsec))
+    _check_force(sent['controller'], fresh, nsec)
 
 
 @SETTINGS
@@ -77,9 +90,10 @@ def test_controller_joint_states_bytes(nodes, data, cut):
     """Garbage, and good states cut short: refused with a reason, never a crash."""
     made, sent = nodes
     made['controller'].on_joint_states(data)
-    made['controller'].on_joint_states(_good_state(50)[:cut])
-    made['controller'].on_joint_states(_good_state(60))
-    _check_force(sent['controller'])
+    made['controller'].on_joint_states(_good_state(next(FRESH))[:cut])
+    fresh = next(FRESH)
+    made['controller'].on_joint_states(_good_state(fresh))
+    _check_force(sent['controller'], fresh)
 
 
 @SETTINGS
@@ -87,8 +101,9 @@ def test_controller_joint_states_bytes(nodes, data, cut):
 def test_controller_reference(nodes, data):
     made, sent = nodes
     made['controller'].on_reference(Float64MultiArray(data=data))
-    made['controller'].on_joint_states(_good_state(100))
-    _check_force(sent['controller'])
+    fresh = next(FRESH)
+    made['controller'].on_joint_states(_good_state(fresh))
+    _check_force(sent['controller'], fresh)
 
 
 @SETTINGS
@@ -152,3 +167,22 @@ def test_kinematics_requests(nodes, x, y, z, data):
     for m in responses:
         assert all(math.isfinite(v) for v in m.data)  # a solution, or empty when refused
     responses.clear()
+
+
+def test_kinematics_keeps_no_stamp_of_bytes_it_could_not_read(nodes):
+    """A state cut short after its stamp is refused whole: it decides no decimation."""
+    made, _ = nodes
+    kinematics = made['kinematics']
+    published = []
+    kinematics._pub_orientation.publish = published.append
+    try:
+        kinematics.on_joint_states(_good_state(200, 0))
+        assert len(published) == 1
+        # 200.0105 s: the stamp is readable, the rest is not (cut after the header)
+        kinematics.on_joint_states(_good_state(200, 10_500_000)[:24])
+        assert kinematics._last_stamp == 200 * 1_000_000_000
+        # the first good state of the period [200.01, 200.02) s is the one published
+        kinematics.on_joint_states(_good_state(200, 11_000_000))
+        assert len(published) == 2
+    finally:
+        del kinematics._pub_orientation.publish

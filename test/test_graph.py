@@ -128,6 +128,7 @@ def test_lockstep_case_study_is_deterministic_on_a_busy_machine(tmp_path, busy_m
         assert (tmp_path / 'one' / 'caseB_C3' / png).stat().st_size > 10000
 
 
+@pytest.mark.skipif(not (EXE_DIR / 'case_study').exists(), reason='not built')
 def test_plot_tool_on_a_bag(tmp_path):
     """The plot executable draws the same figures from any bag given on the command line."""
     out = tmp_path / 'cs'

@@ -13,10 +13,11 @@ from std_srvs.srv import Trigger  # noqa: E402
 
 from spm_control import dynamics as dyn  # noqa: E402
 from spm_control import kinematics as kin  # noqa: E402
+from spm_control.config import default_robot  # noqa: E402
 from spm_control.nodes.command_label import parse_command_label  # noqa: E402
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-LIMIT = 184.0
+LIMIT = default_robot().motors.force_limit          # [N] robot.yaml
 PHI_B = np.radians([15.0, 0.0, 0.0])
 
 

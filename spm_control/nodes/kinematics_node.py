@@ -54,9 +54,9 @@ class KinematicsNode(Node):
     def on_joint_states(self, data: bytes) -> None:
         try:
             t = raw_stamp_ns(data)
-        except (ValueError, IndexError):
+        except MessageError:
             return
-        last, self._last_stamp = self._last_stamp, t
+        last = self._last_stamp             # of the last state read whole (never of garbage)
         if last is not None and t < last:
             self._phi = None                # time went back (plant reset): track afresh
         elif last is not None and self._period_ns and t // self._period_ns == \
@@ -64,6 +64,7 @@ class KinematicsNode(Node):
             return                          # not the first state of this period
         try:
             _, _, a, _ = read_joint_state(data, need_velocity=False)
+            self._last_stamp = t
             self._phi = kin.dpk(a, hint=self._phi)
         except ValueError as exc:
             self._phi = None

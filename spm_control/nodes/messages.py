@@ -164,19 +164,13 @@ def array_msg(values, dims=None) -> Float64MultiArray:
     return msg
 
 
-def stamp_seconds(stamp) -> float:
-    """builtin_interfaces/Time -> float seconds."""
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
-def seconds_stamp(t: float):
-    """Convert float seconds to (sec, nanosec), rounding to the nanosecond."""
-    ns = int(round(t * 1e9))
-    return ns // 1_000_000_000, ns % 1_000_000_000
-
-
 def raw_stamp_ns(data: bytes) -> int:
-    """header.stamp [ns] of a serialised (CDR, little-endian) message that starts with a Header."""
-    sec = int.from_bytes(data[4:8], 'little', signed=True)
-    nsec = int.from_bytes(data[8:12], 'little', signed=False)
-    return sec * 1_000_000_000 + nsec
+    """header.stamp [ns] of a serialised message (CDR, either byte order) starting with a Header.
+
+    Raises MessageError when the bytes are not CDR or too short for a stamp.
+    """
+    try:
+        sec, nanosec = wire.decode_stamp(data)
+    except wire.WireError as exc:
+        raise MessageError(str(exc)) from None
+    return sec * 1_000_000_000 + nanosec

@@ -60,7 +60,8 @@ def run_nodes(node_factories, args=None) -> int:
                 nodes.append(factory())
             except (ValueError, FileExistsError) as exc:      # refused start-up parameters
                 print(f'[{factory.__name__}] cannot start: {exc}', file=sys.stderr)
-                return 2
+                code = 2                 # what the process exits with, the guard's too
+                return code
         executor = EventsExecutor(context=context)
         for node in nodes:
             executor.add_node(node)

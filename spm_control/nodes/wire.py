@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import struct
 
-__all__ = ['WireError', 'decode_joint_state', 'encode_joint_state', 'decode_float64_array',
-           'encode_float64_array', 'decode_joint_state3', 'encode_joint_state3',
-           'decode_float64_array3', 'encode_float64_array3']
+__all__ = ['WireError', 'decode_stamp', 'decode_joint_state', 'encode_joint_state',
+           'decode_float64_array', 'encode_float64_array', 'decode_joint_state3',
+           'encode_joint_state3', 'decode_float64_array3', 'encode_float64_array3']
 
 _HEADER = {1: b'\x00\x01\x00\x00', 0: b'\x00\x00\x00\x00'}
 #: longest string or sequence accepted when reading [elements]: a guard against a bad count
@@ -136,6 +136,15 @@ def decode_joint_state(data: bytes) -> tuple:
         return sec, nanosec, frame_id, name, r.doubles(), r.doubles(), r.doubles()
     except (struct.error, UnicodeDecodeError) as exc:
         raise WireError(f'JointState: truncated or malformed ({exc})') from None
+
+
+def decode_stamp(data: bytes) -> tuple:
+    """(sec, nanosec) of the std_msgs/Header that starts a message's bytes (JointState, ...)."""
+    try:
+        r = _Reader(data, 'Header')
+        return r.int(), r.uint()
+    except struct.error as exc:
+        raise WireError(f'Header: truncated ({exc})') from None
 
 
 def decode_float64_array(data: bytes) -> tuple:

@@ -1,0 +1,58 @@
+"""The process loop (spm_control.nodes.process) and the message codecs at its edge."""
+import struct
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+from rclpy.serialization import serialize_message  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+from spm_control.nodes.messages import MessageError, raw_stamp_ns  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: a node whose start-up is refused, then a teardown that never ends (rclpy's shutdown hangs)
+REFUSED_THEN_HUNG = '''
+import time
+import rclpy
+from spm_control.nodes import process
+process.TEARDOWN_LIMIT = 0.5
+rclpy.try_shutdown = lambda **kw: time.sleep(3600)
+def refused():
+    raise ValueError('force_limit must be at most 184 N, got 500')
+raise SystemExit(process.run_nodes([refused], []))
+'''
+
+
+def test_a_refused_start_exits_2_even_when_the_teardown_hangs():
+    res = subprocess.run([sys.executable, '-c', REFUSED_THEN_HUNG], cwd=ROOT,
+                         capture_output=True, text=True, timeout=60)
+    assert 'cannot start' in res.stderr and 'teardown took over' in res.stderr, res.stderr
+    assert res.returncode == 2, res.stderr
+
+
+def _state_bytes(sec, nanosec):
+    msg = JointState(name=['a1', 'a2', 'a3'], position=[0.49] * 3, velocity=[0.0] * 3)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    return serialize_message(msg)
+
+
+def test_raw_stamp_of_a_little_endian_message():
+    assert raw_stamp_ns(_state_bytes(12, 345)) == 12_000_000_345
+    assert raw_stamp_ns(_state_bytes(-3, 5)) == -3_000_000_000 + 5
+
+
+def test_raw_stamp_honours_the_big_endian_header():
+    """CDR big-endian (encapsulation 0x0000): the stamp read as wire.py reads it."""
+    data = b'\x00\x00\x00\x00' + struct.pack('>iI', 12, 345) + b'\x00' * 8
+    assert raw_stamp_ns(data) == 12_000_000_345
+
+
+@pytest.mark.parametrize('data', [b'', b'\x00\x01\x00\x00\x05', _state_bytes(1, 2)[:11],
+                                  b'\x07\x01\x00\x00' + bytes(8)])
+def test_raw_stamp_refuses_what_is_no_header(data):
+    with pytest.raises(MessageError, match='Header|CDR'):
+        raw_stamp_ns(data)
