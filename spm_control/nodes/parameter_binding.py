@@ -4,6 +4,7 @@ from __future__ import annotations
 import array
 
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.parameter import Parameter
 
 from spm_control.nodes.parameters import TABLES, coerce, defaults
 
@@ -17,6 +18,11 @@ class NodeParameters:
     refused with the reason, the running values kept; once accepted it is applied in the
     post-set callback (``apply(names)``), never while it is being validated.
     ``values`` holds the applied values, as plain Python numbers, strings and lists.
+
+    The parameters are declared with dynamic typing (so that ``-p rate_hz:=1000`` is the
+    1000.0 it means), yet a double stays a double: an integer given for one - on the
+    command line, in a params file, or by ``ros2 param set /spm_controller force_limit 150``
+    - is stored as the double it stands for (150.0), ``ros2 param describe`` says double.
     """
 
     def __init__(self, node, table_name: str, check=None, apply=None):
@@ -33,12 +39,21 @@ class NodeParameters:
                 desc.additional_constraints = 'one of ' + ', '.join(spec.choices)
             elif spec.lo is not None:
                 desc.additional_constraints = f'in [{spec.lo:g}, {spec.hi:g}]'
-            node.declare_parameter(name, value, desc)
+            ignore_override = False
+            if spec.kind in DOUBLE_KINDS:
+                # what the command line or a params file gives, as its double: rclpy has no
+                # public view of the overrides, so a first declaration reads it
+                given = node.declare_parameter(name, value, ParameterDescriptor(
+                    dynamic_typing=True))
+                node.undeclare_parameter(name)
+                value, ignore_override = as_declared_type(spec, given).value, True
+            node.declare_parameter(name, value, desc, ignore_override)
             values[name] = coerce(spec, _plain(node.get_parameter(name).value))
         reason = self._check(values)
         if reason:
             raise ValueError(f'invalid parameters: {reason}')
         self.values = values
+        node.add_pre_set_parameters_callback(self._on_pre_set)
         node.add_on_set_parameters_callback(self._on_set)
         node.add_post_set_parameters_callback(self._on_applied)
 
@@ -48,6 +63,10 @@ class NodeParameters:
             if p.name in self._specs:
                 cand[p.name] = coerce(self._specs[p.name], _plain(p.value))
         return cand
+
+    def _on_pre_set(self, params) -> list:
+        return [as_declared_type(self._specs[p.name], p) if p.name in self._specs else p
+                for p in params]
 
     def _on_set(self, params) -> SetParametersResult:
         try:
@@ -64,6 +83,20 @@ class NodeParameters:
         names = [p.name for p in params if p.name in self._specs]
         if self._apply and names:
             self._apply(names)
+
+
+#: the table's double kinds and the parameter type each is stored as
+DOUBLE_KINDS = {'double': Parameter.Type.DOUBLE, 'double[3]': Parameter.Type.DOUBLE_ARRAY}
+
+
+def as_declared_type(spec, param: Parameter) -> Parameter:
+    """Return ``param``, an integer (array) given for a double kind as the double(s) it means."""
+    if spec.kind == 'double' and param.type_ == Parameter.Type.INTEGER:
+        return Parameter(param.name, Parameter.Type.DOUBLE, float(param.value))
+    if spec.kind == 'double[3]' and param.type_ == Parameter.Type.INTEGER_ARRAY:
+        return Parameter(param.name, Parameter.Type.DOUBLE_ARRAY,
+                         [float(v) for v in param.value])
+    return param
 
 
 def _plain(value):
