@@ -22,6 +22,7 @@ spm_plant:
     encoder_noise: 0.0          # [m] standard deviation
     seed: 0
     low_latency: false          # true: CPUs kept out of deep idle while running (root; power)
+    thread_priority: 50         # SCHED_FIFO priority of the loop's thread; 0 = off
     stats_file: ''              # write the final counters (JSON) here at exit
     stop_time: 0.0              # [s of sim time] freeze the plant then; 0 = never
     start_after_subscribers: 0  # lockstep start gate: joint_states subscribers to wait for
@@ -64,6 +65,7 @@ spm_controller:
     state_rate_hz: 100.0        # controller_state decimation [Hz of sim time]
     feedback_reliable: false    # true in lockstep graphs: joint_states over reliable QoS
     low_latency: false          # true: CPUs kept out of deep idle while running (root; power)
+    thread_priority: 50         # SCHED_FIFO priority of the loop's thread; 0 = off
 
 spm_commander:
   ros__parameters:

@@ -12,6 +12,7 @@ so it never uses sim time itself.
 """
 import os
 
+import yaml
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
@@ -27,10 +28,11 @@ def generate_launch_description():
     mode = LaunchConfiguration('mode')
     use_sim_time = LaunchConfiguration('use_sim_time')
     lockstep = PythonExpression(["'", mode, "' == 'lockstep'"])
-    # opt-in: the 1 kHz loop's two processes at a real-time priority (needs CAP_SYS_NICE)
+    # the 1 kHz loop's thread at a real-time priority: thread_priority of plant and
+    # controller (default: spm.yaml's); not permitted, they warn once and run as before
+    with open(params) as f:
+        loop_priority = yaml.safe_load(f)['spm_controller']['ros__parameters']['thread_priority']
     priority = LaunchConfiguration('rt_priority')
-    rt_prefix = PythonExpression(["'chrt -f ", priority, "' if int('", priority,
-                                  "') > 0 else ''"])
     composed = LaunchConfiguration('composed')
     apart = UnlessCondition(composed)
     # lockstep has no deadline: a pause of the machine is not a lost plant
@@ -43,10 +45,11 @@ def generate_launch_description():
         DeclareLaunchArgument('record', default_value='false',
                               description='also start spm_recorder (rosbag2 MCAP)'),
         DeclareLaunchArgument('bag', default_value='spm_bag', description='bag directory'),
-        DeclareLaunchArgument('rt_priority', default_value='0',
-                              description='> 0: run plant and controller under chrt -f at this '
-                                          'priority (a loaded machine misses far fewer 1 kHz '
-                                          'cycles; needs CAP_SYS_NICE)'),
+        DeclareLaunchArgument('rt_priority', default_value=str(loop_priority),
+                              description='SCHED_FIFO priority of the thread that runs the 1 kHz '
+                                          'loop (thread_priority of plant and controller; 0 = '
+                                          'off; a loaded machine misses far fewer cycles; '
+                                          'needs CAP_SYS_NICE or an rtprio limit)'),
         DeclareLaunchArgument('composed', default_value='true',
                               description='plant, kinematics, controller, commander in one '
                                           'process (false: one process per node)'),
@@ -54,21 +57,23 @@ def generate_launch_description():
                               description='also start spm_visualizer (robot_markers for RViz2 '
                                           '/ Foxglove)'),
         # composed: every override reaches every node in the process that declares it
-        Node(package='spm_control', executable='graph', prefix=rt_prefix,
+        Node(package='spm_control', executable='graph',
              arguments=['--nodes', 'plant,kinematics,controller,commander'],
              parameters=[params, {'mode': mode, 'controller': controller,
+                                  'thread_priority': priority,
                                   'use_sim_time': use_sim_time, 'feedback_reliable': lockstep,
                                   'watchdog_timeout': watchdog}],
              output='screen', condition=IfCondition(composed)),
-        Node(package='spm_control', executable='plant', name='spm_plant', prefix=rt_prefix,
-             parameters=[params, {'mode': mode}], output='screen', condition=apart),
+        Node(package='spm_control', executable='plant', name='spm_plant',
+             parameters=[params, {'mode': mode, 'thread_priority': priority}], output='screen',
+             condition=apart),
         Node(package='spm_control', executable='kinematics', name='spm_kinematics',
              parameters=[params, {'use_sim_time': use_sim_time,
                                   'feedback_reliable': lockstep}], output='screen',
              condition=apart),
         Node(package='spm_control', executable='controller', name='spm_controller',
-             prefix=rt_prefix,
              parameters=[params, {'controller': controller, 'use_sim_time': use_sim_time,
+                                  'thread_priority': priority,
                                   'feedback_reliable': lockstep,
                                   'watchdog_timeout': watchdog}],
              output='screen', condition=apart),

@@ -31,7 +31,7 @@ if REQUIRE_ROS:
 class NodeProcess:
     """One executable of the package in its own process, stopped by PID within a bound."""
 
-    def __init__(self, exe: str, args=(), log_dir: Path | None = None, env=None):
+    def __init__(self, exe: str, args=(), log_dir: Path | None = None, env=None, prefix=()):
         path = EXE_DIR / exe
         if not path.exists():
             if REQUIRE_ROS:
@@ -43,7 +43,7 @@ class NodeProcess:
         env = dict(env or os.environ)
         env.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')   # logs reach the file at once
         env.setdefault('PYTHONUNBUFFERED', '1')
-        self.proc = subprocess.Popen([str(path), *args], stdout=self._log,
+        self.proc = subprocess.Popen([*prefix, str(path), *args], stdout=self._log,
                                      stderr=subprocess.STDOUT, env=env, start_new_session=True)
 
     def alive(self) -> bool:
@@ -98,8 +98,8 @@ def start_node(tmp_path):
     """Factory: ``start_node('kinematics', ['--ros-args', ...])``; all stopped at teardown."""
     started: list[NodeProcess] = []
 
-    def _start(exe, args=(), env=None):
-        node = NodeProcess(exe, args, tmp_path, env)
+    def _start(exe, args=(), env=None, prefix=()):
+        node = NodeProcess(exe, args, tmp_path, env, prefix)
         started.append(node)
         return node
 

@@ -56,7 +56,7 @@ def test_launch_file_builds_description(monkeypatch):
             if type(e).__name__ == 'DeclareLaunchArgument'}
     assert args == {'controller': 'C1', 'mode': 'realtime', 'use_sim_time': 'false',
                     'record': 'false', 'bag': 'spm_bag', 'visualize': 'true',
-                    'rt_priority': '0', 'composed': 'true'}
+                    'rt_priority': '50', 'composed': 'true'}
     nodes = {e.kwargs['executable']: e.kwargs for e in desc if type(e).__name__ == 'Node'}
     assert set(nodes) == {'graph', 'plant', 'kinematics', 'controller', 'commander', 'record',
                           'visualizer'}
@@ -70,6 +70,10 @@ def test_launch_file_builds_description(monkeypatch):
     condition = nodes['visualizer']['condition']          # visualize:=false drops it
     assert condition.args[0].args[0] == 'visualize'
     assert nodes['controller']['name'] == 'spm_controller'
+    # rt_priority is the loop nodes' thread_priority (default: spm.yaml's), no chrt prefix
+    for exe in ('graph', 'plant', 'controller'):
+        assert nodes[exe]['parameters'][1]['thread_priority'].args[0] == 'rt_priority', exe
+        assert 'prefix' not in nodes[exe], exe
     params_file = nodes['plant']['parameters'][0]
     assert params_file.endswith('share/spm_control/config/spm.yaml')
 

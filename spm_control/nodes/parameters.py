@@ -20,6 +20,13 @@ from spm_control.config import default_robot, node_parameters
 CONTROLLERS = ('C1', 'C2', 'C3')
 
 
+#: the thread_priority parameter of the nodes of the 1 kHz loop
+LOOP_PRIORITY = ('SCHED_FIFO priority of the thread that runs the 1 kHz loop, set at '
+                 'start-up (0 = off); composed, the process takes the highest its nodes ask '
+                 'for. Not permitted (no CAP_SYS_NICE, no rtprio limit): one warning, normal '
+                 'scheduling')
+
+
 @dataclasses.dataclass(frozen=True)
 class Param:
     """One parameter: ``kind`` is double, int, bool, string, double[3] or string[]."""
@@ -93,6 +100,7 @@ TABLES: dict[str, list[Param]] = {
               "'' = none", read_only=True),
         Param('stop_time', 'double', 'freeze the plant at this sim time [s]; 0 = never',
               0.0, 1e9, read_only=True),
+        Param('thread_priority', 'int', LOOP_PRIORITY, 0, 99, read_only=True),
         Param('start_after_subscribers', 'int', 'start (sim time 0, the first state) only once '
               'joint_states has this many subscribers and every other plant topic one, so '
               'that a recorder misses nothing',
@@ -129,6 +137,7 @@ TABLES: dict[str, list[Param]] = {
         Param('low_latency', 'bool', 'hold /dev/cpu_dma_latency at 0 while running: idle CPUs '
               'poll instead of halting, so a 1 kHz message wakes its reader in microseconds '
               '(opt-in: costs power, needs root)', read_only=True),
+        Param('thread_priority', 'int', LOOP_PRIORITY, 0, 99, read_only=True),
     ],
     'spm_commander': [
         Param('profile', 'string', 'reference profile of the next set point',

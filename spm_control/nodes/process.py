@@ -17,6 +17,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from spm_control.nodes.scheduling import raise_loop_thread
 from spm_control.nodes.signals import (STOP_REQUESTS, hold_signals_for_teardown, ignore_signals,
                                        install_stop_handlers)
 
@@ -69,6 +70,11 @@ def run_nodes(node_factories, args=None) -> int:
         # collector's reach, a collection in the loop has only the loop's own objects to scan
         gc.collect()
         gc.freeze()
+        # this thread, the loop's, at the real-time priority asked for, once the threads of
+        # the DDS participant and of the executor (its first spin starts its timers' thread)
+        # exist: they keep the normal policy, the loop's thread alone is raised
+        executor.spin_once(timeout_sec=0.0)
+        raise_loop_thread(nodes)
         timed = [n for n in nodes if hasattr(n, 'next_deadline')]
         checked = 0.0                  # when the context was last seen valid [s, monotonic]
         while not STOP_REQUESTS:
