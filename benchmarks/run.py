@@ -24,8 +24,9 @@ from _common import EXE, PARAMS, ROOT, isolate, stop_processes
 isolate('SPM_BENCH_ROS_DOMAIN_ID', 37)
 
 from spm_control import kinematics as kin  # noqa: E402
-from spm_control.config import node_parameters  # noqa: E402
-from spm_control.controllers import RobotState, controller_from_params  # noqa: E402
+from spm_control.config import controller_parameters  # noqa: E402
+from spm_control.controllers import (CONTROLLER_NAMES, RobotState,  # noqa: E402
+                                     controller_from_params)
 from spm_control.trajectory import ReferenceSampler, Segment  # noqa: E402
 from spm_sim.plant import SpmPlant  # noqa: E402
 
@@ -108,10 +109,10 @@ def bench_dpk_batch(out: dict) -> None:
 
 
 def bench_controllers(out: dict) -> None:
-    params = node_parameters('spm_controller')
+    params = controller_parameters()
     phi = np.radians([-14.0, -15.5, -14.5])
     state = RobotState(kin.ipk(phi), np.zeros(3), 0.0)
-    for name in ('C1', 'C2', 'C3'):
+    for name in CONTROLLER_NAMES:
         ref = ReferenceSampler().hold(np.radians([-15.0] * 3))
         ctrl = controller_from_params(params, name)
         ctrl.reset(state, ref)
@@ -161,7 +162,7 @@ def bench_study(out: dict) -> None:
     """ROS-free closed loop (spm_sim.closed_loop.run_case, what the study runs), one core."""
     from spm_sim.closed_loop import run_case
     run_case('A', 'C3', duration=0.1)                # compile / load the kernels
-    runs = [(case, name) for case in 'AB' for name in ('C1', 'C2', 'C3')]
+    runs = [(case, name) for case in 'AB' for name in CONTROLLER_NAMES]
     t0, c0 = time.perf_counter(), time.process_time()
     for case, name in runs:
         run_case(case, name, duration=3.0)

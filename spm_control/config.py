@@ -289,6 +289,15 @@ def node_parameters(node: str) -> dict:
         raise ConfigError(f'spm.yaml has no ros__parameters for {node!r}') from exc
 
 
+def controller_parameters() -> dict:
+    """Return every default of spm_controller: spm.yaml's settings, robot.yaml's thrust limit.
+
+    What the ROS-free edges (``spm_sim.closed_loop.run_case``, the warm-up, the benchmarks)
+    merge their values over, once; the core's functions take complete parameters.
+    """
+    return {**node_parameters('spm_controller'), 'force_limit': default_robot().motors.force_limit}
+
+
 @functools.lru_cache(maxsize=None)
 def case_studies() -> tuple[dict, float]:
     """Return (cases {name: phi_D [deg] (3,)}, step time [s]) of ``config/cases.yaml``."""

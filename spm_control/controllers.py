@@ -27,7 +27,7 @@ import numpy as np
 
 from . import kinematics as kin
 from ._jit import kernel
-from .config import Geometry, default_robot, node_parameters
+from .config import Geometry
 from .dynamics import RigidBodyModel, default_model
 from .pid import Pid, PidConfig, PidGains
 from .trajectory import Reference
@@ -233,14 +233,15 @@ def pid_config_from_params(params: dict, name: str) -> PidConfig:
 
     ``params`` holds nested ``{name: {kp, ti, td}}`` or flat ``'C1.kp'`` keys, plus
     ``derivative_filter_n``, ``antiwindup``, ``tracking_time`` (0: automatic) and
-    ``derivative_on``.  ValueError with the reason when a value makes no sense.
+    ``derivative_on``: every one given (the defaults are merged at the edges, e.g.
+    ``config.controller_parameters()``).  ValueError with the reason when a value makes no
+    sense, KeyError when one is missing.
     """
     def get(key):
         if f'{name}.{key}' in params:
             return params[f'{name}.{key}']
         return params[name][key]
 
-    params = _with_defaults(params)
     gains = PidGains(kp=get('kp'), ti=get('ti'), td=get('td'), n=params['derivative_filter_n'])
     tt = float(params['tracking_time'])
     if not math.isfinite(tt) or tt < 0.0:
@@ -249,16 +250,12 @@ def pid_config_from_params(params: dict, name: str) -> PidConfig:
                      tracking_time=tt if tt > 0.0 else None, derivative=params['derivative_on'])
 
 
-def _with_defaults(params: dict) -> dict:
-    """``params`` completed by the spm_controller defaults (spm.yaml; the limit: robot.yaml)."""
-    return {'force_limit': default_robot().motors.force_limit,
-            **node_parameters('spm_controller'), **params}
-
-
 def controller_from_params(params: dict, name: str | None = None,
                            model: RigidBodyModel | None = None) -> Controller:
-    """Build the controller ``name`` (default ``params['controller']``) from parameters."""
-    params = _with_defaults(params)
+    """Build the controller ``name`` (default ``params['controller']``) from parameters.
+
+    ``params``: complete, as :func:`pid_config_from_params` takes them, plus ``force_limit``.
+    """
     name = params['controller'] if name is None else name
     return make_controller(name, pid_config_from_params(params, name),
                            float(params['force_limit']), model)

@@ -17,7 +17,31 @@ All lengths in metres, angles in radians.  ``phi`` is always the user-frame Card
 
 Every equation is a scalar kernel (``_jit.kernel``: compiled by numba when it is there); the
 public functions check their input and call the kernels.  A geometry is handed to the kernels
-as one float vector (:func:`geometry_vector`, cached per Geometry).
+as one float vector (:func:`geometry_vector`, cached per Geometry).  The file is in sections
+by subject - primitives, the geometry vector, rotations, position and differential
+kinematics, workspace, DPK - each with its kernels first, then the public functions on them:
+
+============================  ==================================  ===================
+public (checks, geometry)     kernel                              eq.
+============================  ==================================  ===================
+cardan_rotation               cardan_matrix                       (2), (9)
+cardan_angles                 cardan_of                           (9) inverted
+base_rotation                 platform_rotation                   (8)
+rate_matrix                   rates_matrix                        (5)
+universal_joint_centres       joint_centres                       p_i = R p_i0
+ipk, strokes_from_rotation    strokes_of (_map_strokes: a stack)  (3)
+prismatic_strokes             prismatic_of                        b_i
+joint_angles                  passive_angles                      theta_i, psi_i
+base_geometric_jacobian       base_jacobian                       (7)
+geometric_jacobian            base_jacobian                       (6)-(7)
+analytic_jacobian             strokes_and_jacobian                (4)
+dpk_branch_rotations          dpk_candidates (_map_candidates)    closed form
+polish_rotations              polish (_map_polish)                Newton on SO(3)
+dpk_all, dpk_solutions        dpk_branches                        all 8 branches
+dpk                           dpk_select (dpk_track, branches)    tracked branch
+============================  ==================================  ===================
+
+``stop_margins`` and ``branch_feasible`` (workspace kernels) serve the plant and the DPK.
 
 Direct kinematics of the nominal structure is solved in closed form: with ``u, v, w`` the
 columns of ``O_P R``, eq. (3) fixes ``v_x = k1``, ``w_y = k2``, ``u_z = k3`` (``k = (c - a)/d``)
@@ -173,7 +197,7 @@ _HOME.setflags(write=False)
 
 
 # ---------------------------------------------------------------------------------------
-# kernels: rotations, eq. (3), Jacobians, joint angles, limits
+# rotations, eqs. (2), (5), (8), (9): kernels, then the public functions
 # ---------------------------------------------------------------------------------------
 
 @kernel(inline=True)
@@ -236,6 +260,50 @@ def rotation_vector_exp(w):
     return np.eye(3) + s * k + c * mat_mul(k, k)
 
 
+def cardan_rotation(phi) -> np.ndarray:
+    """Rotation matrix Rx(phi_x) Ry(phi_y) Rz(phi_z), eqs. (2) and (9) (phi [rad])."""
+    phi = np.asarray(phi)
+    return cardan_matrix(phi if np.iscomplexobj(phi) else phi.astype(float))
+
+
+def cardan_angles(rot) -> np.ndarray:
+    """Cardan angles phi [rad] of a rotation R = Rx Ry Rz, inverse of eq. (9), |phi_y| <= pi/2.
+
+    Accepts one matrix (3, 3) or a stack (..., 3, 3).
+    """
+    r = np.asarray(rot, dtype=float)
+    flat = r.reshape(-1, 3, 3)
+    return np.array([cardan_of(m) for m in flat]).reshape(r.shape[:-2] + (3,))
+
+
+def base_rotation(phi, geom: Geometry | None = None) -> np.ndarray:
+    """Platform rotation O_P R in the base frame from the user-frame angles, eq. (8)."""
+    return platform_rotation(np.asarray(phi, dtype=float), _gv(geom))
+
+
+def user_rotation(rot, geom: Geometry | None = None) -> np.ndarray:
+    """User-frame rotation O*_P* R = Q^T O_P R Q, eq. (8); accepts a stack (..., 3, 3)."""
+    q = _geom(geom).user_frame
+    return q.T @ np.asarray(rot) @ q
+
+
+def rotation_angle(rot) -> np.ndarray:
+    """Angle [rad] of a rotation matrix (geodesic distance from the identity); (..., 3, 3)."""
+    r = np.asarray(rot)
+    cos = (np.trace(r, axis1=-2, axis2=-1) - 1.0) / 2.0
+    return np.arccos(np.clip(cos, -1.0, 1.0))
+
+
+def rate_matrix(phi) -> np.ndarray:
+    """T(phi) of eq. (5): omega* = T phi_dot, angular velocity in the fixed user frame O*."""
+    phi = np.asarray(phi)
+    return rates_matrix(phi if np.iscomplexobj(phi) else phi.astype(float))
+
+
+# ---------------------------------------------------------------------------------------
+# position and differential kinematics, eqs. (3)-(7): kernels, then the public functions
+# ---------------------------------------------------------------------------------------
+
 @kernel(inline=True)
 def joint_centres(rot, gv):
     """U-joint centres p_i = R p_i0 [m] in the base frame, as columns (eq. 3)."""
@@ -251,6 +319,14 @@ def strokes_of(rot, gv):
     for i in range(3):
         a[i] = gv[_C] + e[0, i] * p[0, i] + e[1, i] * p[1, i] + e[2, i] * p[2, i]
     return a
+
+
+@kernel
+def _map_strokes(rots, gv):
+    out = np.empty((rots.shape[0], 3))
+    for n in range(rots.shape[0]):
+        out[n] = strokes_of(rots[n], gv)
+    return out
 
 
 @kernel
@@ -311,6 +387,71 @@ def passive_angles(rot, gv):
     return theta, psi
 
 
+def universal_joint_centres(rot, geom: Geometry | None = None) -> np.ndarray:
+    """Rows p_i = O_P R p_i0 [m]: the U-joint centres in the base frame."""
+    return joint_centres(np.asarray(rot, dtype=float), _gv(geom)).T
+
+
+def strokes_from_rotation(rot, geom: Geometry | None = None) -> np.ndarray:
+    """Actuator strokes a_i = c + e_i . R p_i0 [m], eq. (3); accepts (..., 3, 3)."""
+    r = np.asarray(rot, dtype=float)
+    return _map_strokes(np.ascontiguousarray(r.reshape(-1, 3, 3)),
+                        _gv(geom)).reshape(r.shape[:-2] + (3,))
+
+
+def ipk(phi, geom: Geometry | None = None) -> np.ndarray:
+    """Inverse position kinematics: strokes a [m] at angles phi [rad], eqs. (2), (3), (8).
+
+    The one solution of eq. (3) for the rotation of eq. (8).
+    """
+    gv = _gv(geom)
+    return strokes_of(platform_rotation(np.asarray(phi, dtype=float), gv), gv)
+
+
+def prismatic_strokes(a, geom: Geometry | None = None) -> np.ndarray:
+    """Prismatic strokes b_i = sqrt(|p_i0|^2 - (a_i - c)^2) [m] (distance of p_i from axis i)."""
+    return prismatic_of(np.asarray(a, dtype=float), _gv(geom))
+
+
+def joint_angles(rot, geom: Geometry | None = None):
+    """Passive joint angles [rad] of the three legs: (theta, psi), each (3,), 0 at home."""
+    return passive_angles(np.asarray(rot, dtype=float), _gv(geom))
+
+
+def base_geometric_jacobian(rot, geom: Geometry | None = None) -> np.ndarray:
+    """Jacobian d a / d omega, omega in the base frame [m/rad]: rows (p_i x e_i)^T, eq. (7)."""
+    return base_jacobian(np.asarray(rot, dtype=float), _gv(geom))
+
+
+def geometric_jacobian(phi, geom: Geometry | None = None) -> np.ndarray:
+    """Geometric Jacobian J_G = d a / d omega*, omega* in the user frame [m/rad], eqs. (6)-(7)."""
+    gv = _gv(geom)
+    rot = platform_rotation(np.asarray(phi, dtype=float), gv)
+    return mat_mul(base_jacobian(rot, gv), _geom(geom).user_frame)
+
+
+def analytic_jacobian(phi, geom: Geometry | None = None) -> np.ndarray:
+    """Analytic Jacobian J_A = d a / d phi [m/rad], eq. (4) in the user frame: J_A = J_G T."""
+    return strokes_and_jacobian(np.asarray(phi, dtype=float), _gv(geom))[1]
+
+
+def singularity_measure(phi, geom: Geometry | None = None) -> float:
+    """Condition number of J_A (1 is isotropic, inf is singular)."""
+    jac = analytic_jacobian(phi, geom)
+    if not np.all(np.isfinite(jac)):
+        return math.inf
+    return float(np.linalg.cond(jac))
+
+
+def home_assembly_sign(geom: Geometry | None = None) -> float:
+    """Sign of det(d a / d omega) at home: the assembly mode of the real robot."""
+    return float(_gv(geom)[_SIGN])
+
+
+# ---------------------------------------------------------------------------------------
+# workspace: kernels, then the public functions
+# ---------------------------------------------------------------------------------------
+
 @kernel
 def stop_margins(phi, gv):
     """Hard-stop margins (12,) [m, rad], positive when violated.
@@ -339,8 +480,70 @@ def branch_feasible(rot, gv):
     return det3(base_jacobian(rot, gv)) * gv[_SIGN] > 0.0
 
 
+def stroke_violations(a, geom: Geometry | None = None) -> list[str]:
+    """Human-readable list of the stroke and prismatic-stroke limits that ``a`` [m] violates."""
+    g = _geom(geom)
+    a = np.asarray(a, dtype=float)
+    out = []
+    for i, ai in enumerate(a):
+        if not g.a_min <= ai <= g.a_max:
+            out.append(f'stroke a{i + 1} = {ai * 1e3:.2f} mm outside '
+                       f'[{g.a_min * 1e3:.1f}, {g.a_max * 1e3:.1f}] mm')
+    b = prismatic_strokes(a, g)
+    for i, bi in enumerate(b):
+        if not g.b_min <= bi <= g.b_max + 1e-12:
+            out.append(f'prismatic stroke b{i + 1} = {bi * 1e3:.2f} mm outside '
+                       f'[{g.b_min * 1e3:.1f}, {g.b_max * 1e3:.1f}] mm')
+    return out
+
+
+def check_strokes(a, geom: Geometry | None = None) -> np.ndarray:
+    """Return ``a`` as a (3,) array, or raise WorkspaceError naming the violated limit."""
+    a = as_vector3(a, 'strokes a')
+    bad = stroke_violations(a, geom)
+    if bad:
+        raise WorkspaceError('; '.join(bad))
+    return a
+
+
+def rotation_violations(rot, geom: Geometry | None = None) -> list[str]:
+    """Joint-mobility and assembly-mode limits (robot.yaml) that a rotation O_P R violates."""
+    g = _geom(geom)
+    rot = np.asarray(rot, dtype=float)
+    out = []
+    theta, psi = joint_angles(rot, g)
+    for i in range(3):
+        if abs(theta[i]) > g.theta_max:
+            out.append(f'link-1 rotation theta{i + 1} = {math.degrees(theta[i]):.1f} deg '
+                       f'beyond +-{math.degrees(g.theta_max):.1f} deg')
+        if abs(psi[i]) > g.psi_max:
+            out.append(f'U-joint spin psi{i + 1} = {math.degrees(psi[i]):.1f} deg '
+                       f'beyond +-{math.degrees(g.psi_max):.1f} deg')
+    det = det3(base_geometric_jacobian(rot, g))
+    if det * home_assembly_sign(g) <= 0.0:
+        out.append(f'other assembly mode (det J = {det:.3e} m^3, sign differs from home)')
+    return out
+
+
+def workspace_violations(phi, geom: Geometry | None = None) -> list[str]:
+    """Every limit (strokes, prismatic strokes, joint mobility, assembly mode) phi violates."""
+    g = _geom(geom)
+    phi = as_vector3(phi, 'phi')
+    out = [f'phi_{n} = {v:.6g} rad outside [-{lim:.4f}, {lim:.4f}] (principal Cardan range)'
+           for n, v, lim in zip('xyz', phi, (math.pi, math.pi / 2, math.pi)) if abs(v) > lim]
+    if out:
+        return out
+    rot = base_rotation(phi, g)
+    return stroke_violations(strokes_from_rotation(rot, g), g) + rotation_violations(rot, g)
+
+
+def in_workspace(phi, geom: Geometry | None = None) -> bool:
+    """Tell whether phi [rad] respects every limit of :func:`workspace_violations`."""
+    return not workspace_violations(phi, geom)
+
+
 # ---------------------------------------------------------------------------------------
-# kernels: direct position kinematics
+# direct position kinematics: kernels, then the public functions
 # ---------------------------------------------------------------------------------------
 
 @kernel
@@ -486,14 +689,6 @@ def dpk_select(a, hint, has_hint, gv, max_step):
 
 
 @kernel
-def _map_strokes(rots, gv):
-    out = np.empty((rots.shape[0], 3))
-    for n in range(rots.shape[0]):
-        out[n] = strokes_of(rots[n], gv)
-    return out
-
-
-@kernel
 def _map_candidates(a, gv):
     rots = np.empty((a.shape[0], 8, 3, 3))
     real = np.empty((a.shape[0], 8), np.bool_)
@@ -509,185 +704,6 @@ def _map_polish(rots, a, gv, iterations):
         out[n] = polish(rots[n], a[n], gv, iterations)
     return out
 
-
-# ---------------------------------------------------------------------------------------
-# public functions: rotations
-# ---------------------------------------------------------------------------------------
-
-def cardan_rotation(phi) -> np.ndarray:
-    """Rotation matrix Rx(phi_x) Ry(phi_y) Rz(phi_z), eqs. (2) and (9) (phi [rad])."""
-    phi = np.asarray(phi)
-    return cardan_matrix(phi if np.iscomplexobj(phi) else phi.astype(float))
-
-
-def cardan_angles(rot) -> np.ndarray:
-    """Cardan angles phi [rad] of a rotation R = Rx Ry Rz, inverse of eq. (9), |phi_y| <= pi/2.
-
-    Accepts one matrix (3, 3) or a stack (..., 3, 3).
-    """
-    r = np.asarray(rot, dtype=float)
-    flat = r.reshape(-1, 3, 3)
-    return np.array([cardan_of(m) for m in flat]).reshape(r.shape[:-2] + (3,))
-
-
-def base_rotation(phi, geom: Geometry | None = None) -> np.ndarray:
-    """Platform rotation O_P R in the base frame from the user-frame angles, eq. (8)."""
-    return platform_rotation(np.asarray(phi, dtype=float), _gv(geom))
-
-
-def user_rotation(rot, geom: Geometry | None = None) -> np.ndarray:
-    """User-frame rotation O*_P* R = Q^T O_P R Q, eq. (8); accepts a stack (..., 3, 3)."""
-    q = _geom(geom).user_frame
-    return q.T @ np.asarray(rot) @ q
-
-
-def rotation_angle(rot) -> np.ndarray:
-    """Angle [rad] of a rotation matrix (geodesic distance from the identity); (..., 3, 3)."""
-    r = np.asarray(rot)
-    cos = (np.trace(r, axis1=-2, axis2=-1) - 1.0) / 2.0
-    return np.arccos(np.clip(cos, -1.0, 1.0))
-
-
-# ---------------------------------------------------------------------------------------
-# public functions: position and differential kinematics
-# ---------------------------------------------------------------------------------------
-
-def universal_joint_centres(rot, geom: Geometry | None = None) -> np.ndarray:
-    """Rows p_i = O_P R p_i0 [m]: the U-joint centres in the base frame."""
-    return joint_centres(np.asarray(rot, dtype=float), _gv(geom)).T
-
-
-def strokes_from_rotation(rot, geom: Geometry | None = None) -> np.ndarray:
-    """Actuator strokes a_i = c + e_i . R p_i0 [m], eq. (3); accepts (..., 3, 3)."""
-    r = np.asarray(rot, dtype=float)
-    return _map_strokes(np.ascontiguousarray(r.reshape(-1, 3, 3)),
-                        _gv(geom)).reshape(r.shape[:-2] + (3,))
-
-
-def ipk(phi, geom: Geometry | None = None) -> np.ndarray:
-    """Inverse position kinematics: strokes a [m] at angles phi [rad], eqs. (2), (3), (8).
-
-    The one solution of eq. (3) for the rotation of eq. (8).
-    """
-    gv = _gv(geom)
-    return strokes_of(platform_rotation(np.asarray(phi, dtype=float), gv), gv)
-
-
-def prismatic_strokes(a, geom: Geometry | None = None) -> np.ndarray:
-    """Prismatic strokes b_i = sqrt(|p_i0|^2 - (a_i - c)^2) [m] (distance of p_i from axis i)."""
-    return prismatic_of(np.asarray(a, dtype=float), _gv(geom))
-
-
-def joint_angles(rot, geom: Geometry | None = None):
-    """Passive joint angles [rad] of the three legs: (theta, psi), each (3,), 0 at home."""
-    return passive_angles(np.asarray(rot, dtype=float), _gv(geom))
-
-
-def rate_matrix(phi) -> np.ndarray:
-    """T(phi) of eq. (5): omega* = T phi_dot, angular velocity in the fixed user frame O*."""
-    phi = np.asarray(phi)
-    return rates_matrix(phi if np.iscomplexobj(phi) else phi.astype(float))
-
-
-def base_geometric_jacobian(rot, geom: Geometry | None = None) -> np.ndarray:
-    """Jacobian d a / d omega, omega in the base frame [m/rad]: rows (p_i x e_i)^T, eq. (7)."""
-    return base_jacobian(np.asarray(rot, dtype=float), _gv(geom))
-
-
-def geometric_jacobian(phi, geom: Geometry | None = None) -> np.ndarray:
-    """Geometric Jacobian J_G = d a / d omega*, omega* in the user frame [m/rad], eqs. (6)-(7)."""
-    gv = _gv(geom)
-    rot = platform_rotation(np.asarray(phi, dtype=float), gv)
-    return mat_mul(base_jacobian(rot, gv), _geom(geom).user_frame)
-
-
-def analytic_jacobian(phi, geom: Geometry | None = None) -> np.ndarray:
-    """Analytic Jacobian J_A = d a / d phi [m/rad], eq. (4) in the user frame: J_A = J_G T."""
-    return strokes_and_jacobian(np.asarray(phi, dtype=float), _gv(geom))[1]
-
-
-def singularity_measure(phi, geom: Geometry | None = None) -> float:
-    """Condition number of J_A (1 is isotropic, inf is singular)."""
-    jac = analytic_jacobian(phi, geom)
-    if not np.all(np.isfinite(jac)):
-        return math.inf
-    return float(np.linalg.cond(jac))
-
-
-def home_assembly_sign(geom: Geometry | None = None) -> float:
-    """Sign of det(d a / d omega) at home: the assembly mode of the real robot."""
-    return float(_gv(geom)[_SIGN])
-
-
-# ---------------------------------------------------------------------------------------
-# workspace
-# ---------------------------------------------------------------------------------------
-
-def stroke_violations(a, geom: Geometry | None = None) -> list[str]:
-    """Human-readable list of the stroke and prismatic-stroke limits that ``a`` [m] violates."""
-    g = _geom(geom)
-    a = np.asarray(a, dtype=float)
-    out = []
-    for i, ai in enumerate(a):
-        if not g.a_min <= ai <= g.a_max:
-            out.append(f'stroke a{i + 1} = {ai * 1e3:.2f} mm outside '
-                       f'[{g.a_min * 1e3:.1f}, {g.a_max * 1e3:.1f}] mm')
-    b = prismatic_strokes(a, g)
-    for i, bi in enumerate(b):
-        if not g.b_min <= bi <= g.b_max + 1e-12:
-            out.append(f'prismatic stroke b{i + 1} = {bi * 1e3:.2f} mm outside '
-                       f'[{g.b_min * 1e3:.1f}, {g.b_max * 1e3:.1f}] mm')
-    return out
-
-
-def check_strokes(a, geom: Geometry | None = None) -> np.ndarray:
-    """Return ``a`` as a (3,) array, or raise WorkspaceError naming the violated limit."""
-    a = as_vector3(a, 'strokes a')
-    bad = stroke_violations(a, geom)
-    if bad:
-        raise WorkspaceError('; '.join(bad))
-    return a
-
-
-def rotation_violations(rot, geom: Geometry | None = None) -> list[str]:
-    """Joint-mobility and assembly-mode limits (robot.yaml) that a rotation O_P R violates."""
-    g = _geom(geom)
-    rot = np.asarray(rot, dtype=float)
-    out = []
-    theta, psi = joint_angles(rot, g)
-    for i in range(3):
-        if abs(theta[i]) > g.theta_max:
-            out.append(f'link-1 rotation theta{i + 1} = {math.degrees(theta[i]):.1f} deg '
-                       f'beyond +-{math.degrees(g.theta_max):.1f} deg')
-        if abs(psi[i]) > g.psi_max:
-            out.append(f'U-joint spin psi{i + 1} = {math.degrees(psi[i]):.1f} deg '
-                       f'beyond +-{math.degrees(g.psi_max):.1f} deg')
-    det = det3(base_geometric_jacobian(rot, g))
-    if det * home_assembly_sign(g) <= 0.0:
-        out.append(f'other assembly mode (det J = {det:.3e} m^3, sign differs from home)')
-    return out
-
-
-def workspace_violations(phi, geom: Geometry | None = None) -> list[str]:
-    """Every limit (strokes, prismatic strokes, joint mobility, assembly mode) phi violates."""
-    g = _geom(geom)
-    phi = as_vector3(phi, 'phi')
-    out = [f'phi_{n} = {v:.6g} rad outside [-{lim:.4f}, {lim:.4f}] (principal Cardan range)'
-           for n, v, lim in zip('xyz', phi, (math.pi, math.pi / 2, math.pi)) if abs(v) > lim]
-    if out:
-        return out
-    rot = base_rotation(phi, g)
-    return stroke_violations(strokes_from_rotation(rot, g), g) + rotation_violations(rot, g)
-
-
-def in_workspace(phi, geom: Geometry | None = None) -> bool:
-    """Tell whether phi [rad] respects every limit of :func:`workspace_violations`."""
-    return not workspace_violations(phi, geom)
-
-
-# ---------------------------------------------------------------------------------------
-# direct position kinematics
-# ---------------------------------------------------------------------------------------
 
 def dpk_branch_rotations(a, geom: Geometry | None = None):
     """Return the 8 closed-form candidate rotations for strokes ``a`` (..., 3) [m], unpolished.

@@ -44,7 +44,6 @@ import math
 import numpy as np
 
 from ._jit import kernel
-from .config import node_parameters
 
 
 def _finite3(v) -> bool:
@@ -72,13 +71,13 @@ def _triple(name: str, value) -> tuple:
 class PidGains:
     """Gains of eq. (12) per axis: K_P [N/m or N m/rad], T_I [s] (inf: no integral), T_D [s].
 
-    n: derivative filter N of eq. (15); None takes ``derivative_filter_n`` of spm.yaml.
+    n: derivative filter N of eq. (15) (spm.yaml's ``derivative_filter_n`` at the edges).
     """
 
     kp: tuple
     ti: tuple
     td: tuple
-    n: float | None = None
+    n: float
 
     def __post_init__(self):
         kp, ti, td = _triple('kp', self.kp), _triple('ti', self.ti), _triple('td', self.td)
@@ -89,8 +88,10 @@ class PidGains:
                 raise ValueError(f'ti[{i}] must be > 0 s (inf for none), got {ti[i]}')
             if not (math.isfinite(td[i]) and td[i] >= 0.0):
                 raise ValueError(f'td[{i}] must be finite and >= 0 s, got {td[i]}')
-        n = float(node_parameters('spm_controller')['derivative_filter_n'] if self.n is None
-                  else self.n)
+        try:
+            n = float(self.n)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f'derivative filter N must be a number, got {self.n!r}') from exc
         if not (math.isfinite(n) and n > 0.0):
             raise ValueError(f'derivative filter N must be finite and > 0, got {n}')
         object.__setattr__(self, 'kp', kp)
@@ -212,6 +213,20 @@ class Pid:
         self.config = config                 # only once everything is computed
         self.kp, self.ti, self.td, self.tf, self.tt = kp, ti, td, td / g.n, tt
         self._mode = ANTIWINDUP_MODES.index(config.antiwindup)
+
+    @property
+    def antiwindup_index(self) -> int:
+        """Index of the anti-windup mode in ANTIWINDUP_MODES (what the kernels take)."""
+        return self._mode
+
+    @property
+    def derivative_input(self):
+        """(3,) signal the derivative acted on at the last sample; None before the first."""
+        return self._x_prev
+
+    @derivative_input.setter
+    def derivative_input(self, x) -> None:
+        self._x_prev = None if x is None else np.array(x, dtype=float)
 
     def reset(self, error=None, measurement=None, integral=None, saturate=None) -> None:
         """Clear the state and the output; seed the derivative so the next step has no kick.

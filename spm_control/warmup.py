@@ -14,8 +14,8 @@ from ._jit import ENABLED
 def warm_up() -> bool:
     """Run every core kernel once; returns False when numba is off (plain Python)."""
     from . import kinematics as kin
-    from .config import node_parameters
-    from .controllers import RobotState, controller_from_params
+    from .config import controller_parameters
+    from .controllers import CONTROLLER_NAMES, RobotState, controller_from_params
     from .dynamics import default_model
     from .trajectory import ReferenceSampler
     if not ENABLED:
@@ -36,10 +36,10 @@ def warm_up() -> bool:
     model.mass_matrix(phi)
     model.potential_energy(phi)
     model.gravity_forces(phi)
-    params = node_parameters('spm_controller')
+    params = controller_parameters()
     state = RobotState(a, np.zeros(3), 0.0)
     ref = ReferenceSampler().hold(np.zeros(3))
-    for name in ('C1', 'C2', 'C3'):
+    for name in CONTROLLER_NAMES:
         ctrl = controller_from_params(params, name)
         ctrl.reset(state, ref)
         ctrl.update(state, ref, 1e-3)

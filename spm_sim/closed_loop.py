@@ -17,9 +17,9 @@ import math
 import numpy as np
 
 from spm_control._jit import kernel
-from spm_control.config import CASES, STEP_TIME, case_set_point, default_robot, node_parameters
-from spm_control.controllers import (ControlOutput, RobotState, controller_from_params,
-                                     damped_inverse_t)
+from spm_control.config import CASES, STEP_TIME, case_set_point, controller_parameters
+from spm_control.controllers import (CONTROLLER_NAMES, ControlOutput, RobotState,
+                                     controller_from_params, damped_inverse_t)
 from spm_control.dynamics import RigidBodyModel, gravity_and_jacobian
 from spm_control.kinematics import (DPK_FOUND, DPK_MAX_STEP, dpk_select, mat_vec,
                                     platform_rotation, strokes_of)
@@ -155,11 +155,11 @@ class _Loop:
     def _tabulate_noise(self, base: int) -> None:
         """Fill the noise table from step ``base`` on, drawing from a copy of the plant's RNG."""
         plant = self.plant
-        self.noise[base] = plant._noise
-        self.rng_state, self.rng_base = plant._rng.bit_generator.state, base
+        self.noise[base] = plant.encoder_error
+        self.rng_state, self.rng_base = plant.noise_generator.bit_generator.state, base
         if plant.encoder_noise > 0.0 and base + 1 < len(self.noise):
             # one draw of (m, 3) is the same stream as m draws of 3 (numpy's Generator)
-            rng = np.random.Generator(type(plant._rng.bit_generator)())
+            rng = np.random.Generator(type(plant.noise_generator.bit_generator)())
             rng.bit_generator.state = self.rng_state
             self.noise[base + 1:] = rng.normal(0.0, plant.encoder_noise,
                                                (len(self.noise) - base - 1, 3))
@@ -167,7 +167,7 @@ class _Loop:
     def run(self) -> None:
         k, n = 0, self.rows.shape[0]
         while k < n:
-            k = self._kernel(k) if self.compiled and not self.plant._resting else k
+            k = self._kernel(k) if self.compiled and not self.plant.resting else k
             if k < n:
                 self._python_step(k)
                 k += 1
@@ -178,16 +178,18 @@ class _Loop:
         st = np.concatenate([plant.phi, plant.phi_dot, [plant.time],
                              np.zeros(3) if hint is None else hint, [hint is not None],
                              pid.integral, pid.derivative,
-                             np.zeros(3) if pid._x_prev is None else pid._x_prev,
-                             [pid._x_prev is not None]]).astype(float)
+                             np.zeros(3) if pid.derivative_input is None
+                             else pid.derivative_input, [pid.derivative_input is not None]]
+                            ).astype(float)
         dt = self.dt
         nsub = 1 if dt <= plant.max_substep else int(math.ceil(dt / plant.max_substep - 1e-9))
         task = ctrl.name == 'C3'
-        k = loop_steps(k0, task, st, dt, dt / nsub, nsub, plant._gv, plant._mv, plant._fric,
+        gv_p, mv_p, fric = plant.kernel_arrays
+        k = loop_steps(k0, task, st, dt, dt / nsub, nsub, gv_p, mv_p, fric,
                        plant.force_limit, plant.stroke_offsets, plant.encoder_resolution,
                        self.noise, self.ref_phi, self.ref_a, self.ff, ctrl.model.gv,
                        ctrl.model.mv, getattr(ctrl, 'sigma0', 1.0), ctrl.force_limit,
-                       pid.kp, pid.ti, pid.td, pid.tf, pid.tt, pid._mode,
+                       pid.kp, pid.ti, pid.td, pid.tf, pid.tt, pid.antiwindup_index,
                        pid.config.derivative == 'measurement', self.rows)
         if k > k0:                                     # hand the state back to the objects
             last = self.rows[k - 1]
@@ -197,7 +199,7 @@ class _Loop:
             if task:
                 ctrl.phi = st[7:10].copy() if st[10] else None
             pid.integral, pid.derivative = st[11:14].copy(), st[14:17].copy()
-            pid._x_prev = st[17:20].copy() if st[20] else None
+            pid.derivative_input = st[17:20] if st[20] else None
             pid.output_unsat, pid.output = last[_PIDV:_PIDV + 3], last[_PIDU:_PIDU + 3]
             pid.saturated = np.abs(pid.output - pid.output_unsat) \
                 > 1e-9 * (1.0 + np.abs(pid.output_unsat))
@@ -216,10 +218,10 @@ class _Loop:
         """Leave the plant's noise and generator where k steps of SpmPlant.step leave them."""
         plant = self.plant
         if plant.encoder_noise > 0.0:
-            plant._rng.bit_generator.state = self.rng_state
+            plant.noise_generator.bit_generator.state = self.rng_state
             if k > self.rng_base:
-                plant._rng.normal(0.0, plant.encoder_noise, (k - self.rng_base, 3))
-            plant._noise = self.noise[k].copy()
+                plant.noise_generator.normal(0.0, plant.encoder_noise, (k - self.rng_base, 3))
+            plant.encoder_error = self.noise[k]
 
     def _python_step(self, k: int) -> None:
         plant, ref = self.plant, self.ref(k)
@@ -249,9 +251,7 @@ def run_case(case: str = 'A', controller: str = 'C1', duration: float = 3.0, dt:
     robot (default the nominal one of robot.yaml), which may differ from the plant's;
     compiled=False takes every step through the Python objects (the kernel's fallback).
     """
-    p = dict(node_parameters('spm_controller'))
-    p.setdefault('force_limit', default_robot().motors.force_limit)   # physics: robot.yaml
-    p.update(params or {})
+    p = {**controller_parameters(), **(params or {})}     # the closed loop's edge: once
     ctrl = controller_from_params(p, controller, model)
     plant = plant or SpmPlant(force_limit=p['force_limit'])
     plant.reset()
@@ -287,7 +287,7 @@ def main(argv=None) -> int:
     print(f'{"case":4} {"ctrl":4} {"settle[s]":>9} {"overshoot":>9} {"peakF[N]":>8} '
           f'{"final[deg]":>10} {"impulse[Ns]":>11}')
     for case in CASES:
-        for name in ('C1', 'C2', 'C3'):
+        for name in CONTROLLER_NAMES:
             m = run_case(case, name, duration=ns.duration).metrics()
             print(f'{case:4} {name:4} {m["settling_time"]:9.3f} {m["overshoot"]:9.3f} '
                   f'{m["peak_force"]:8.1f} {math.degrees(m["final_error"]):10.3f} '

@@ -133,6 +133,30 @@ class SpmPlant:
         return self.model.kinetic_energy(self.phi, self.phi_dot) \
             + self.model.potential_energy(self.phi)
 
+    @property
+    def kernel_arrays(self) -> tuple:
+        """(geometry, masses, friction) vectors of the robot, as the compiled kernels take them."""
+        return self._gv, self._mv, self._fric
+
+    @property
+    def resting(self) -> bool:
+        """True when the last step ended at rest on an end stop."""
+        return self._resting
+
+    @property
+    def noise_generator(self) -> np.random.Generator:
+        """The random generator of the encoder noise (the plant's own: drawing advances it)."""
+        return self._rng
+
+    @property
+    def encoder_error(self) -> np.ndarray:
+        """(3,) noise on the current measurement [m] (what :meth:`measured` adds)."""
+        return self._noise
+
+    @encoder_error.setter
+    def encoder_error(self, value) -> None:
+        self._noise = np.array(value, dtype=float)
+
     def reset(self, a=None, a_dot=None) -> None:
         """Place the robot at strokes ``a`` [m] (home when None) moving at ``a_dot`` [m/s].
 

@@ -32,11 +32,11 @@ import numpy as np
 
 from spm_control import kinematics as kin
 from spm_control.config import RobotModel, default_robot, node_parameters
+from spm_control.controllers import CONTROLLER_NAMES
 from spm_control.dynamics import RigidBodyModel
 from spm_sim.closed_loop import CASES, STEP_TIME, run_case, set_point
 from spm_sim.plant import SpmPlant
 
-CONTROLLERS = ('C1', 'C2', 'C3')
 #: a run is stable when, over its last STEADY_WINDOW [s], every axis moves by less than
 #: STEADY_FRACTION of the largest step (the settling band of spm_control.metrics is 2 %)
 STEADY_WINDOW = 0.5
@@ -253,8 +253,8 @@ def plan(factors, levels, draws: int, cases, controllers, duration: float = 4.0,
         if case not in CASES:
             raise StudyError(f'unknown case {case!r}; known: {", ".join(sorted(CASES))}')
     for ctrl in controllers:
-        if ctrl not in CONTROLLERS:
-            raise StudyError(f'unknown controller {ctrl!r}; known: {", ".join(CONTROLLERS)}')
+        if ctrl not in CONTROLLER_NAMES:
+            raise StudyError(f'unknown controller {ctrl!r}; known: {", ".join(CONTROLLER_NAMES)}')
     levels = [float(v) for v in levels]
     for v in levels:
         if not (math.isfinite(v) and 0.0 <= v <= 10.0):

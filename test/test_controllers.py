@@ -6,7 +6,7 @@ import pytest
 
 from spm_control import dynamics as dyn
 from spm_control import kinematics as kin
-from spm_control.config import default_robot, node_parameters
+from spm_control.config import controller_parameters, default_robot
 from spm_control.controllers import (RobotState, controller_from_params,
                                      damped_inverse_transpose, make_controller)
 from spm_control.pid import PidConfig, PidGains
@@ -14,7 +14,7 @@ from spm_control.trajectory import ReferenceSampler
 from spm_sim.closed_loop import run_case
 from spm_sim.plant import SpmPlant
 
-PARAMS = node_parameters('spm_controller')
+PARAMS = controller_parameters()                    # spm.yaml and robot.yaml, once
 LIMIT = default_robot().motors.force_limit          # physics: robot.yaml
 
 
@@ -104,9 +104,9 @@ def test_c3_holds_output_when_dpk_fails():
 
 def test_unknown_controller_refused():
     with pytest.raises(ValueError, match="controller must be one of"):
-        make_controller('C4', PidConfig(PidGains(1, 1, 1)), 184.0)
+        make_controller('C4', PidConfig(PidGains(1, 1, 1, 10)), 184.0)
     with pytest.raises(ValueError, match='force_limit'):
-        make_controller('C1', PidConfig(PidGains(1, 1, 1)), -1.0)
+        make_controller('C1', PidConfig(PidGains(1, 1, 1, 10)), -1.0)
 
 
 @pytest.mark.parametrize('name', ['C1', 'C3'])
@@ -173,3 +173,26 @@ def test_sample_many_is_sample_at_every_time(profile, duration, space):
     assert (one.segment is None) == (many.segment is None)
     with pytest.raises(ValueError):
         ReferenceSampler().sample_many([0.2, 0.1])
+
+
+def test_the_core_merges_no_default_again():
+    """The parameters are complete at the edge: a missing one is an error, not spm.yaml's."""
+    params = dict(PARAMS)
+    del params['force_limit']
+    with pytest.raises(KeyError, match='force_limit'):
+        controller_from_params(params, 'C1')
+    params = dict(PARAMS)
+    del params['derivative_filter_n']
+    with pytest.raises(KeyError, match='derivative_filter_n'):
+        controller_from_params(params, 'C1')
+
+
+def test_one_tuple_names_the_controllers():
+    from spm_control.controllers import CONTROLLER_CLASSES, CONTROLLER_NAMES
+    from spm_control.nodes import parameters
+    from spm_sim import study
+    assert tuple(CONTROLLER_CLASSES) == CONTROLLER_NAMES
+    assert parameters.CONTROLLER_NAMES is CONTROLLER_NAMES
+    assert study.CONTROLLER_NAMES is CONTROLLER_NAMES
+    assert {p.choices for p in parameters.TABLES['spm_controller']
+            if p.name == 'controller'} == {CONTROLLER_NAMES}

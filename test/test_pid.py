@@ -112,12 +112,12 @@ def test_gain_change_makes_no_jump_of_the_integral_term():
     for _ in range(500):
         pid.update([0.1] * 3, DT)
     i_before, u_before = pid.integral.copy(), pid.output.copy()
-    pid.set_config(PidConfig(PidGains(kp=2.0, ti=50.0, td=0.3)))
+    pid.set_config(PidConfig(PidGains(kp=2.0, ti=50.0, td=0.3, n=10.0)))
     np.testing.assert_array_equal(pid.integral, i_before)
     u = pid.update([0.1] * 3, DT)
     # the only change is the new (tiny) integral step: kp dt / ti e = 2e-3/50*0.1
     np.testing.assert_allclose(u - u_before, 2 * DT / 50.0 * 0.1, atol=1e-12)
-    pid.set_config(PidConfig(PidGains(kp=8.0, ti=50.0, td=0.3)))
+    pid.set_config(PidConfig(PidGains(kp=8.0, ti=50.0, td=0.3, n=10.0)))
     np.testing.assert_array_equal(pid.integral, pid.integral)      # kept as a force
     assert pid.integral[0] == pytest.approx(i_before[0] + 2 * DT / 50 * 0.1)
 
@@ -151,7 +151,7 @@ def test_derivative_on_measurement_has_no_setpoint_kick():
     ({'n': 0.0}, 'derivative filter N'),
 ])
 def test_invalid_gains_refused(kwargs, match):
-    base = {'kp': 1.0, 'ti': 1.0, 'td': 0.1}
+    base = {'kp': 1.0, 'ti': 1.0, 'td': 0.1, 'n': 10.0}
     base.update(kwargs)
     with pytest.raises(ValueError, match=match):
         PidGains(**base)
@@ -164,7 +164,7 @@ def test_invalid_gains_refused(kwargs, match):
 ])
 def test_invalid_options_refused(kwargs, match):
     with pytest.raises(ValueError, match=match):
-        PidConfig(PidGains(1.0, 1.0, 0.1), **kwargs)
+        PidConfig(PidGains(1.0, 1.0, 0.1, 10.0), **kwargs)
 
 
 @pytest.mark.parametrize('dt', [np.float32(DT), np.float64(DT), np.int64(1), np.array(DT)])
@@ -221,7 +221,7 @@ def test_update_returns_a_copy():
     assert np.abs(pid.output).max() < 1.0
 
 
-@pytest.mark.parametrize('bad', ['C1', None, PidGains(1.0, 1.0, 0.1)])
+@pytest.mark.parametrize('bad', ['C1', None, PidGains(1.0, 1.0, 0.1, 10.0)])
 def test_set_config_refuses_and_keeps_the_old_config(bad):
     pid = make(kp=2.0, ti=0.5)
     old = pid.config
@@ -236,7 +236,10 @@ def test_gains_refused_in_a_config():
         PidConfig(gains={'kp': 1.0})
 
 
-def test_filter_n_default_is_the_configured_one():
-    from spm_control.config import node_parameters
-    n = node_parameters('spm_controller')['derivative_filter_n']
-    assert PidGains(1.0, 1.0, 0.1).n == n
+def test_filter_n_is_given_explicitly():
+    """The core takes explicit values: no default of spm.yaml merged again in here."""
+    with pytest.raises(TypeError):
+        PidGains(1.0, 1.0, 0.1)
+    with pytest.raises(ValueError, match='derivative filter N must be a number'):
+        PidGains(1.0, 1.0, 0.1, None)
+    assert PidGains(1.0, 1.0, 0.1, 7).n == 7.0

@@ -15,9 +15,7 @@ import dataclasses
 import math
 
 from spm_control.config import default_robot, node_parameters
-
-#: the three controllers' names (kept in step with spm_control.controllers.CONTROLLER_NAMES)
-CONTROLLERS = ('C1', 'C2', 'C3')
+from spm_control.controllers import CONTROLLER_NAMES
 
 
 #: the thread_priority parameter of the nodes of the 1 kHz loop
@@ -44,7 +42,7 @@ class Param:
 def _gains() -> list[Param]:
     units = {'C1': 'N/m', 'C2': 'N/m', 'C3': 'N m/rad'}
     out = []
-    for c in CONTROLLERS:
+    for c in CONTROLLER_NAMES:
         out += [Param(f'{c}.kp', 'double[3]', f'{c} proportional gain per axis '
                       f'[{units[c]}], eq. (12)/(14); Table 1', 0.0, 1e7),
                 Param(f'{c}.ti', 'double[3]', f'{c} integral time per axis [s] (.inf: none)',
@@ -112,7 +110,7 @@ TABLES: dict[str, list[Param]] = {
     'spm_controller': [
         Param('controller', 'string', 'C1 joint PID | C2 joint PID + gravity compensation | '
               'C3 task-space PID + gravity compensation; switchable at run time',
-              choices=CONTROLLERS),
+              choices=CONTROLLER_NAMES),
         *_gains(),
         Param('derivative_filter_n', 'double', 'N of eq. (15)', 1e-3, 1e6),
         Param('force_limit', 'double', 'thrust limit [N], at most the motor limit', 1e-3,
