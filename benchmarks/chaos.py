@@ -249,28 +249,47 @@ def busy_processes(n: int) -> list[subprocess.Popen]:
 
 
 def lockstep_determinism(runs: int, out: Path, duration: float = 1.0) -> dict:
-    """The lockstep case study ``runs`` times: metrics and bags must be identical."""
+    """The lockstep case study ``runs`` times, paused at random: metrics and bags identical.
+
+    Run 0 of each layout (composed, ``--processes``) is undisturbed; every other run is paused
+    at random moments (benchmarks/pauses.py), every process of the run together or the runner
+    alone, in turn; every fourth run is one process per node.
+    """
+    import pauses
     from spm_control.tools.case_study import bag_digest
-    first = None
+    first: dict[str, dict] = {}
     differences = []
     for k in range(runs):
+        layout = 'processes' if k % 4 == 3 else 'composed'
         run_dir = out / f'lockstep{k}'
-        res = subprocess.run([str(EXE / 'case_study'), '--case', 'B', '--controller', 'C3',
-                              '--duration', str(duration), '--out', str(run_dir)],
-                             capture_output=True, text=True, timeout=600)
-        if res.returncode != 0:
-            differences.append(f'run {k}: exit {res.returncode}: {res.stderr[-500:]}')
+        cmd = [str(EXE / 'case_study'), '--case', 'B', '--controller', 'C3',
+               '--duration', str(duration), '--out', str(run_dir)]
+        cmd += ['--processes'] if layout == 'processes' else []
+        run_dir.mkdir(parents=True, exist_ok=True)
+        with open(run_dir / 'case_study.log', 'w') as log:
+            if layout not in first:
+                made = []
+                code = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                      timeout=600).returncode
+            else:
+                code, made = pauses.run_paused(cmd, seed=k, which=('all', 'runner')[k % 2],
+                                               timeout=600, stdout=log,
+                                               stderr=subprocess.STDOUT)
+        if code != 0:
+            tail = (run_dir / 'case_study.log').read_text()[-500:]
+            differences.append(f'run {k} ({layout}): exit {code}: {tail}')
             continue
         metrics = json.loads((run_dir / 'caseB_C3' / 'metrics.json').read_text())
         this = {'metrics': {k2: metrics[k2] for k2 in ('settling_time', 'final_error',
                                                        'overshoot', 'peak_force',
                                                        'early_impulse')},
                 'bag': bag_digest(run_dir / 'caseB_C3' / 'bag')}
-        if first is None:
-            first = this
-        elif this != first:
-            differences.append(f'run {k} differs: {this} vs {first}')
-    return {'runs': runs, 'identical': not differences and first is not None,
+        if layout not in first:
+            first[layout] = this
+        elif this != first[layout]:
+            differences.append(f'run {k} ({layout}, {len(made)} pauses {made}) differs: '
+                               f'{this} vs {first[layout]}')
+    return {'runs': runs, 'identical': not differences and bool(first),
             'differences': differences, 'first': first}
 
 

@@ -33,8 +33,6 @@ def generate_launch_description():
                                   "') > 0 else ''"])
     composed = LaunchConfiguration('composed')
     apart = UnlessCondition(composed)
-    # lockstep has no deadline: a pause of the machine is not a lost plant
-    watchdog = PythonExpression(['10.0 if ', lockstep, ' else 0.05'])
     return LaunchDescription([
         DeclareLaunchArgument('controller', default_value='C1', description='C1 | C2 | C3'),
         DeclareLaunchArgument('mode', default_value='realtime', description='realtime | lockstep'),
@@ -57,8 +55,7 @@ def generate_launch_description():
         Node(package='spm_control', executable='graph', prefix=rt_prefix,
              arguments=['--nodes', 'plant,kinematics,controller,commander'],
              parameters=[params, {'mode': mode, 'controller': controller,
-                                  'use_sim_time': use_sim_time, 'feedback_reliable': lockstep,
-                                  'watchdog_timeout': watchdog}],
+                                  'use_sim_time': use_sim_time, 'feedback_reliable': lockstep}],
              output='screen', condition=IfCondition(composed)),
         Node(package='spm_control', executable='plant', name='spm_plant', prefix=rt_prefix,
              parameters=[params, {'mode': mode}], output='screen', condition=apart),
@@ -69,8 +66,7 @@ def generate_launch_description():
         Node(package='spm_control', executable='controller', name='spm_controller',
              prefix=rt_prefix,
              parameters=[params, {'controller': controller, 'use_sim_time': use_sim_time,
-                                  'feedback_reliable': lockstep,
-                                  'watchdog_timeout': watchdog}],
+                                  'feedback_reliable': lockstep}],
              output='screen', condition=apart),
         Node(package='spm_control', executable='commander', name='spm_commander',
              parameters=[params, {'use_sim_time': use_sim_time}], output='screen',

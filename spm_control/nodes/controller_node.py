@@ -93,7 +93,9 @@ class ControllerNode(Node):
         self._problems = ReasonThrottle(self.get_logger())
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         feedback_qos = reliable if p['feedback_reliable'] else SENSOR_QOS
-        lockstep = p['feedback_reliable']
+        lockstep = self.lockstep = p['feedback_reliable']
+        self.silences = 0               # lockstep: silences longer than watchdog_timeout
+        self._silence_since = None
         self._pub_force = self.create_publisher(Float64MultiArray, 'force_command',
                                                 LOCKSTEP_QOS if lockstep else STREAM_QOS)
         self._pub_state = self.create_publisher(Float64MultiArray, 'controller_state',
@@ -252,6 +254,18 @@ class ControllerNode(Node):
         timeout = self.params.values['watchdog_timeout']
         if silent <= timeout:
             return
+        if self.lockstep:
+            # lockstep has no deadline: the plant steps only on our answers, so a silence is a
+            # slow or paused machine, never a robot to hold.  Said (once per silence), and the
+            # control path stays what sim time and message order make it.
+            if self._silence_since != self.last_wall:
+                self._silence_since = self.last_wall
+                self.silences += 1
+                self._event = (f'lockstep: no joint_states for {silent:.3f} s (> {timeout} s): '
+                               'waiting for the plant, nothing held')
+                self.get_logger().warning(self._event)
+                self.publish_status()
+            return
         if not self.in_watchdog:
             self.in_watchdog = True
             hold = self._hold_thrust(self.last_state.a if self.last_state else None)
@@ -340,7 +354,7 @@ class ControllerNode(Node):
             controller=self.controller.name, id=self.id, reference_seq=self.reference_seq,
             goal=None if seg is None else [float(v) for v in seg.goal],
             run=self.run, watchdog=self.in_watchdog, invalid_messages=self.invalid,
-            event=self._event))
+            silences=self.silences, event=self._event))
 
     def _maybe_publish_state(self, t, a, ref, out, thrust) -> None:
         rate = self.params.values['state_rate_hz']

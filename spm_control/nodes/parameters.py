@@ -121,7 +121,9 @@ TABLES: dict[str, list[Param]] = {
         Param('rate_hz', 'double', 'nominal update rate [Hz]: dt of the first update of a '
               'plant run', 1.0, 1e4, read_only=True),
         Param('watchdog_timeout', 'double', 'no joint_states for this long [s of wall '
-              'time] -> hold the gravity thrust', 1e-3, 10.0, read_only=True),
+              'time] -> hold the gravity thrust (lockstep, feedback_reliable: only said on '
+              'controller_status and the log - the plant waits for us, nothing to hold)',
+              1e-3, 10.0, read_only=True),
         Param('state_rate_hz', 'double', 'controller_state rate [Hz of sim time]; 0 = '
               'every update', 0.0, 1e4),
         Param('feedback_reliable', 'bool', 'joint_states and force_command over reliable QoS '

@@ -93,6 +93,10 @@ def bag_digest(bag) -> dict:
             for topic, keys in sorted(seen.items())}
 
 
+class IncompleteRun(RuntimeError):
+    """A run ended, but its bag misses messages the plant published (lockstep: a failure)."""
+
+
 class Graph:
     """The node processes of one run; stopped by PID, bounded in time, in reverse order."""
 
@@ -146,9 +150,7 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
     settings = {
         'spm_recorder': {'output': str(bag), 'stats_file': str(out / 'counts.json')},
         'spm_kinematics': {'feedback_reliable': lockstep},
-        # lockstep has no deadline: a pause of the machine is not a lost plant
         'spm_controller': {'controller': controller, 'feedback_reliable': lockstep,
-                           'watchdog_timeout': 10.0 if lockstep else 0.05,
                            'low_latency': low_latency},
         'spm_commander': {'start_time': STEP_TIME, 'profile': profile},
         # the loop starts once controller, kinematics and recorder listen to joint_states
@@ -215,16 +217,12 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
                    and all(s.get_publisher_count() > 0 for s in subs[:2]), 60.0,
                    'the commander and the controller')
         phi = [math.radians(v) for v in CASES[case]]
-        # a subscription matched on our side may not yet have matched us on its side: send
-        # again until the commander has it (only until then: it keeps start_time once)
-        for _ in range(120):
-            pub.publish(Vector3(x=phi[0], y=phi[1], z=phi[2]))
-            try:
-                spin_until(lambda: status['commander_status'].get('seq', 0) >= 1, 0.5,
-                           'the commander')
-                break
-            except TimeoutError:
-                continue
+        # once: the commander takes every set point it receives as a new one, and only the
+        # first one starts at start_time (a second would start "now"). Reliable delivery once
+        # our writer has matched its reader; how long it takes may decide only when to give up.
+        pub.publish(Vector3(x=phi[0], y=phi[1], z=phi[2]))
+        spin_until(lambda: status['commander_status'].get('seq', 0) >= 1, 60.0,
+                   'the commander to accept the set point')
         spin_until(lambda: status['controller_status'].get('reference_seq', 0) >= 1, 60.0,
                    'the controller to accept the reference')
         if composed:                 # the set point is in: let the plant start
@@ -285,6 +283,11 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
     if counts_file.exists():
         metrics['recorder_counts'] = json.loads(counts_file.read_text())
     (out / 'metrics.json').write_text(json.dumps(metrics, indent=2))
+    recorded = sig.counts.get('/joint_states', 0)
+    if lockstep and recorded != metrics.get('plant_published', recorded):
+        raise IncompleteRun(f'{bag}: the plant published {metrics["plant_published"]} states, '
+                            f'the bag holds {recorded}: a lockstep run whose bag is incomplete '
+                            'is not the deterministic result (metrics.json written, marked here)')
     bagplot.plot_run(sig, out, f'case {case} {controller}')
     return metrics
 
@@ -329,6 +332,9 @@ def main(argv=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         print('\ninterrupted: every node stopped', file=sys.stderr)
         return 130
+    except IncompleteRun as exc:
+        print(f'case_study: {exc}', file=sys.stderr)
+        return 3
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -1,0 +1,70 @@
+"""Lockstep results depend on sim time and message order only: pauses change nothing.
+
+A pause (SIGSTOP, then SIGCONT) does on demand what a busy machine does now and then: it
+stretches wall time at a random moment.  The runs below are paused at random moments from
+start-up to the end, for random lengths up to 1 s, and must give the metrics and the bag
+(``bag_digest``) of an undisturbed run.  ``make chaos`` repeats this 20 times.
+"""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import EXE_DIR
+from spm_control.tools.case_study import bag_digest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'benchmarks'))
+import pauses  # noqa: E402
+
+pytestmark = [pytest.mark.skipif(not (EXE_DIR / 'case_study').exists(), reason='not built')]
+
+#: what differs between two runs of one command by design: wall-clock measurements
+WALL = ('wall_time', 'wall_per_sim_s', 'bag_counts', 'recorder_counts', 'plant_published')
+
+
+def case_b(out: Path, *extra: str, seed: int | None = None, which: str = 'all') -> dict:
+    """Case B, C3, 1 s, lockstep; paused at random (seed) unless seed is None."""
+    cmd = [str(EXE_DIR / 'case_study'), '--case', 'B', '--controller', 'C3', '--duration', '1.0',
+           '--out', str(out), *extra]
+    if seed is None:
+        res = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        code, made = res.returncode, []
+        text = res.stdout[-2000:] + res.stderr[-2000:]
+    else:
+        log = out.parent / f'{out.name}.log'
+        with open(log, 'w') as f:
+            code, made = pauses.run_paused(cmd, seed, max_pause=1.0, which=which, timeout=300,
+                                           stdout=f, stderr=subprocess.STDOUT, text=True)
+        text = log.read_text()[-3000:]
+        assert made, 'the run ended before any pause: nothing was tested'
+    assert code == 0, text
+    m = json.loads((out / 'caseB_C3' / 'metrics.json').read_text())
+    for key in WALL:
+        m.pop(key, None)
+    m['bag'] = bag_digest(out / 'caseB_C3' / 'bag')
+    return m
+
+
+def _same(run: dict, ref: dict, what: str) -> None:
+    bag, bag0 = run.pop('bag'), ref['bag']
+    assert run == {k: v for k, v in ref.items() if k != 'bag'}, what
+    assert bag == bag0, (what, {t: (bag0.get(t), bag.get(t)) for t in set(bag) | set(bag0)
+                                if bag.get(t) != bag0.get(t)})
+
+
+def test_composed_lockstep_run_is_unchanged_by_pauses(tmp_path):
+    ref = case_b(tmp_path / 'ref')
+    assert ref['samples'] == 1001 and ref['peak_force'] > 150.0      # the step's kick is in
+    # one set point, one reference: a second would start "now" (t = 0), not at 0.5 s
+    assert ref['bag']['/setpoint']['count'] == ref['bag']['/reference']['count'] == 1, ref['bag']
+    for seed, which in ((11, 'all'), (12, 'runner'), (13, 'runner')):
+        _same(case_b(tmp_path / f'p{seed}', seed=seed, which=which), ref,
+              f'composed, pauses of {which}, seed {seed}')
+
+
+def test_per_process_lockstep_run_is_unchanged_by_pauses(tmp_path):
+    ref = case_b(tmp_path / 'ref', '--processes')
+    _same(case_b(tmp_path / 'p21', '--processes', seed=21, which='all'), ref,
+          'one process per node, pauses of every process, seed 21')
