@@ -35,6 +35,7 @@ spm_kinematics:
 spm_controller:
   ros__parameters:
     controller: C1              # C1 joint PID | C2 joint PID + gravity | C3 task PID + gravity
+    mode: realtime              # the plant's mode: realtime | lockstep (no watchdog hold)
     # Table 1 of the paper, per axis.  C1/C2: K_P [N/m]; C3: K'_P [N m/rad] (task space).
     C1:
       kp: [25000.0, 25000.0, 25000.0]

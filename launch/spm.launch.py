@@ -66,7 +66,7 @@ def generate_launch_description():
         Node(package='spm_control', executable='controller', name='spm_controller',
              prefix=rt_prefix,
              parameters=[params, {'controller': controller, 'use_sim_time': use_sim_time,
-                                  'feedback_reliable': lockstep}],
+                                  'mode': mode, 'feedback_reliable': lockstep}],
              output='screen', condition=apart),
         Node(package='spm_control', executable='commander', name='spm_commander',
              parameters=[params, {'use_sim_time': use_sim_time}], output='screen',

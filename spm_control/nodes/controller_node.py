@@ -83,6 +83,7 @@ class ControllerNode(Node):
         self.invalid = 0
         self.nominal_dt = 1.0 / p['rate_hz']
         self.reference_seq = 0
+        self.reference_t0 = -1.0        # sim time the reference in force starts [s]; -1 unknown
         self._have_reference = False
         self._pending_segment = None
         self._segment = None            # the last accepted segment (re-anchored on a new run)
@@ -91,9 +92,10 @@ class ControllerNode(Node):
         self._last_state_pub = -math.inf
         self._event = 'started'
         self._problems = ReasonThrottle(self.get_logger())
+        self.lockstep = p['mode'] == 'lockstep'
+        lockstep = self.lockstep or p['feedback_reliable']        # reliable feedback
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        feedback_qos = reliable if p['feedback_reliable'] else SENSOR_QOS
-        lockstep = self.lockstep = p['feedback_reliable']
+        feedback_qos = reliable if lockstep else SENSOR_QOS
         self.silences = 0               # lockstep: silences longer than watchdog_timeout
         self._silence_since = None
         self._pub_force = self.create_publisher(Float64MultiArray, 'force_command',
@@ -180,6 +182,7 @@ class ControllerNode(Node):
         else:
             seg = self.sampler.set_segment(seg, self.last_stamp)
         self.reference_seq = seg.seq
+        self.reference_t0 = seg.t0
         self._event = (f'reference seq={seg.seq} accepted: {seg.space} {seg.profile} to '
                        f'{[float(v) for v in seg.goal]} from t0={seg.t0}')
         self.publish_status()
@@ -294,9 +297,10 @@ class ControllerNode(Node):
         self.sampler.hold(self._pose(state.a))         # from where the robot is: no jump
         seg = self._pending_segment or self._segment
         if seg is not None:                            # then on to the goal, from now on
-            self.sampler.set_segment(seg if first else dataclasses.replace(seg, t0=-1.0),
-                                     state.t)
+            seg = self.sampler.set_segment(
+                seg if first else dataclasses.replace(seg, t0=-1.0), state.t)
             self._pending_segment = None
+            self.reference_t0 = seg.t0
         self.last_state = state
         self.in_watchdog = False
         self._start_fresh(blend=False)
@@ -352,6 +356,7 @@ class ControllerNode(Node):
         seg = self._segment
         self._pub_status.publish(status_msg(
             controller=self.controller.name, id=self.id, reference_seq=self.reference_seq,
+            reference_t0=self.reference_t0,
             goal=None if seg is None else [float(v) for v in seg.goal],
             run=self.run, watchdog=self.in_watchdog, invalid_messages=self.invalid,
             silences=self.silences, event=self._event))

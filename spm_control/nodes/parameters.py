@@ -105,6 +105,10 @@ TABLES: dict[str, list[Param]] = {
         Param('controller', 'string', 'C1 joint PID | C2 joint PID + gravity compensation | '
               'C3 task-space PID + gravity compensation; switchable at run time',
               choices=CONTROLLERS),
+        Param('mode', 'string', 'the plant it drives: realtime (the watchdog holds the gravity '
+              'thrust when joint_states stop) or lockstep (reliable feedback; the plant steps '
+              'only on our answers, so a silence is only said, nothing is held)',
+              choices=('realtime', 'lockstep'), read_only=True),
         *_gains(),
         Param('derivative_filter_n', 'double', 'N of eq. (15)', 1e-3, 1e6),
         Param('force_limit', 'double', 'thrust limit [N], at most the motor limit', 1e-3,
@@ -121,13 +125,12 @@ TABLES: dict[str, list[Param]] = {
         Param('rate_hz', 'double', 'nominal update rate [Hz]: dt of the first update of a '
               'plant run', 1.0, 1e4, read_only=True),
         Param('watchdog_timeout', 'double', 'no joint_states for this long [s of wall '
-              'time] -> hold the gravity thrust (lockstep, feedback_reliable: only said on '
-              'controller_status and the log - the plant waits for us, nothing to hold)',
-              1e-3, 10.0, read_only=True),
+              'time] -> hold the gravity thrust (mode lockstep: only said on controller_status '
+              'and the log)', 1e-3, 10.0, read_only=True),
         Param('state_rate_hz', 'double', 'controller_state rate [Hz of sim time]; 0 = '
               'every update', 0.0, 1e4),
         Param('feedback_reliable', 'bool', 'joint_states and force_command over reliable QoS '
-              '(lockstep graphs)', read_only=True),
+              '(always in mode lockstep)', read_only=True),
         Param('low_latency', 'bool', 'hold /dev/cpu_dma_latency at 0 while running: idle CPUs '
               'poll instead of halting, so a 1 kHz message wakes its reader in microseconds '
               '(opt-in: costs power, needs root)', read_only=True),

@@ -41,26 +41,36 @@ class BagSignals:
     state: dict              # controller_state fields -> arrays (100 Hz)
     segments: list           # reference segments (flat arrays)
     counts: dict             # messages per topic
+    step_times: list = dataclasses.field(default_factory=list)   # [s], one per set point
 
-    def step_time(self, default: float = 0.5) -> float:
-        """t0 of the first reference segment with t0 >= 0, else ``default``."""
-        for seg in self.segments:
-            if seg[1] >= 0:
-                return float(seg[1])
-        return default
-
-    def phi_d(self) -> np.ndarray:
-        """Return the final set point [rad] (controller_state phi_d at the end)."""
-        return np.array([self.state[f'phi_d_{i}'][-1] for i in (1, 2, 3)])
+    def phi_d(self, until: float = math.inf) -> np.ndarray:
+        """Return the set point in force at the last controller_state before ``until`` [rad]."""
+        k = max(int(np.searchsorted(self.state['t'], until, side='left')) - 1, 0)
+        return np.array([self.state[f'phi_d_{i}'][k] for i in (1, 2, 3)])
 
     def metrics(self, step_time: float | None = None) -> dict:
-        """step_metrics of the run, plus sample counts."""
-        st = self.step_time() if step_time is None else step_time
-        m = step_metrics(self.t, self.phi, self.phi_d(), self.effort, st)
-        m['step_time'] = st
-        m['samples'] = int(self.t.size)
-        m['final_error_deg'] = math.degrees(m['final_error'])
-        return m
+        """step_metrics of the first step (or of the one at ``step_time``), plus counts."""
+        return self.step_metrics([step_time] if step_time is not None else None)[0]
+
+    def step_metrics(self, times=None) -> list[dict]:
+        """step_metrics of every step of the bag (or at ``times`` [s]), each up to the next.
+
+        ValueError when the bag holds no step and no time is given: none is invented.
+        """
+        times = self.step_times if times is None else list(times)
+        if not times:
+            raise ValueError(f'{self.name}: the bag holds no set point (no reference '
+                             'segment); give the step time (--step-time) to measure one')
+        out = []
+        for k, st in enumerate(times):
+            end = times[k + 1] if k + 1 < len(times) else math.inf
+            win = self.t < end
+            m = step_metrics(self.t[win], self.phi[win], self.phi_d(end), self.effort[win], st)
+            m['step_time'] = st
+            m['samples'] = int(self.t.size)
+            m['final_error_deg'] = math.degrees(m['final_error'])
+            out.append(m)
+        return out
 
 
 def read_bag(path) -> BagSignals:
@@ -69,19 +79,28 @@ def read_bag(path) -> BagSignals:
     from rosbags.typesys import Stores, get_typestore
     store = get_typestore(Stores.ROS2_JAZZY)
     js, cs, segs, counts, labels = [], [], [], {}, None
+    starts: dict[int, float] = {}            # reference seq -> t0 the controller followed
+    received = []                            # (recorded [ns], sim time [s]) of joint_states
+    seg_received = []                        # recorded [ns] of each reference segment
     with Reader(Path(path)) as reader:
-        for conn, _, raw in reader.messages():
+        for conn, recorded, raw in reader.messages():
             counts[conn.topic] = counts.get(conn.topic, 0) + 1
             if conn.topic.endswith('joint_states'):
                 m = store.deserialize_cdr(raw, conn.msgtype)
-                js.append(np.concatenate([[m.header.stamp.sec + m.header.stamp.nanosec * 1e-9],
-                                          m.position, m.effort]))
+                t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+                js.append(np.concatenate([[t], m.position, m.effort]))
+                received.append((recorded, t))
             elif conn.topic.endswith('controller_state'):
                 m = store.deserialize_cdr(raw, conn.msgtype)
                 labels = m.layout.dim[0].label.split(',')
                 cs.append(np.asarray(m.data))
             elif conn.topic.endswith('/reference'):
                 segs.append(np.asarray(store.deserialize_cdr(raw, conn.msgtype).data))
+                seg_received.append(recorded)
+            elif conn.topic.endswith('controller_status'):
+                status = json.loads(store.deserialize_cdr(raw, conn.msgtype).data)
+                if status.get('reference_t0', -1.0) >= 0 and status.get('reference_seq'):
+                    starts.setdefault(int(status['reference_seq']), status['reference_t0'])
     if not js:
         raise ValueError(f'{path}: no joint_states in the bag')
     js = np.array(js)
@@ -102,7 +121,34 @@ def read_bag(path) -> BagSignals:
         arr = arr[np.argsort(arr[:, 0], kind='stable')]
         state = {name: arr[:, i] for i, name in enumerate(labels)}
     return BagSignals(name=Path(path).name, t=js[:, 0], a=js[:, 1:4], effort=js[:, 4:7],
-                      phi=phi, state=state, segments=segs, counts=counts)
+                      phi=phi, state=state, segments=segs, counts=counts,
+                      step_times=_step_times(segs, seg_received, starts, received))
+
+
+def _step_times(segs, seg_received, starts, received) -> list[float]:
+    """Sim time [s] at which each set point of the bag starts, in order, once per seq.
+
+    A segment's own t0 when it has one (>= 0); for one that starts "on receipt" (t0 < 0, e.g.
+    from ``ros2 topic pub /setpoint``) the t0 the controller followed (controller_status
+    ``reference_t0``) or, in a bag without it, the sim time of the last state recorded before
+    the segment was.
+    """
+    out, seen = [], set()
+    rec = np.array([r for r, _ in received], dtype=np.int64)
+    sim = np.array([t for _, t in received])
+    for seg, when in zip(segs, seg_received):
+        seq = int(seg[0])
+        if seq in seen:
+            continue                          # a re-send (latched reference) of the same one
+        seen.add(seq)
+        if seg[1] >= 0:
+            out.append(float(seg[1]))
+        elif seq in starts:
+            out.append(float(starts[seq]))
+        elif rec.size:
+            k = int(np.searchsorted(rec, when, side='right')) - 1
+            out.append(float(sim[max(k, 0)]))
+    return sorted(out)
 
 
 def _interp(t, ts, values):
@@ -354,7 +400,8 @@ def main(argv=None) -> int:
     ap.add_argument('--out', default='plots')
     ap.add_argument('--labels', nargs='*', help='one label per bag (default: directory names)')
     ap.add_argument('--step-time', type=float, default=None,
-                    help='time of the step [s] (default: t0 of the first reference segment)')
+                    help='time of the step [s] (default: every set point of the bag, at the '
+                         'sim time it started)')
     ap.add_argument('--animate', action='store_true',
                     help='also write OUT/<label>.gif (and .mp4 with ffmpeg): the robot in 3D')
     ap.add_argument('--fps', type=float, default=20.0,
@@ -370,10 +417,21 @@ def main(argv=None) -> int:
         ap.error('give one label per bag')
     out = Path(ns.out)
     runs, metrics = {}, {}
+    rows = {}
     for label, bag in zip(labels, ns.bags):
         sig = read_bag(bag)
         runs[label] = sig
-        metrics[label] = sig.metrics(ns.step_time)
+        try:
+            steps = sig.step_metrics([ns.step_time] if ns.step_time is not None else None)
+        except ValueError as exc:
+            print(f'plot: {exc}', file=sys.stderr)
+            steps = []
+        if steps:
+            metrics[label] = dict(steps[0], steps=steps)
+        else:
+            metrics[label] = {'steps': []}
+        for k, m in enumerate(steps):
+            rows[label if len(steps) == 1 else f'{label} step {k + 1}'] = m
         plot_run(sig, out / label, label)
         if ns.animate:
             for path in animate_run(sig, out / label, label, ns.fps, ns.max_frames,
@@ -382,7 +440,7 @@ def main(argv=None) -> int:
     if len(runs) > 1:
         plot_comparison(runs, out)
     (out / 'metrics.json').write_text(json.dumps(metrics, indent=2))
-    print(metrics_table(metrics), end='')
+    print(metrics_table(rows), end='')
     return 0
 
 

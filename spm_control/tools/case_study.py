@@ -150,7 +150,7 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
     settings = {
         'spm_recorder': {'output': str(bag), 'stats_file': str(out / 'counts.json')},
         'spm_kinematics': {'feedback_reliable': lockstep},
-        'spm_controller': {'controller': controller, 'feedback_reliable': lockstep,
+        'spm_controller': {'controller': controller, 'mode': mode,
                            'low_latency': low_latency},
         'spm_commander': {'start_time': STEP_TIME, 'profile': profile},
         # the loop starts once controller, kinematics and recorder listen to joint_states
