@@ -8,11 +8,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
 from spm_control import kinematics as kin
-from spm_control.nodes.common import (LOCKSTEP_QOS, RELIABLE_QOS, SENSOR_QOS, STATUS_QOS,
-                                      STREAM_QOS,
-                                      MessageError, NodeParameters, array_msg, float_array,
-                                      raw_stamp_ns, read_joint_state, run_node, status_msg,
-                                      vector3_array)
+from spm_control.nodes.messages import (MessageError, array_msg, float_array, raw_stamp_ns,
+                                        read_joint_state, status_msg, vector3_array)
+from spm_control.nodes.parameter_binding import NodeParameters
+from spm_control.nodes.process import run_node
+from spm_control.nodes.qos import LOCKSTEP_QOS, RELIABLE_QOS, SENSOR_QOS, STATUS_QOS, STREAM_QOS
 from spm_control.warmup import warm_up
 
 
@@ -54,9 +54,9 @@ class KinematicsNode(Node):
     def on_joint_states(self, data: bytes) -> None:
         try:
             t = raw_stamp_ns(data)
-        except (ValueError, IndexError):
+        except MessageError:
             return
-        last, self._last_stamp = self._last_stamp, t
+        last = self._last_stamp             # of the last state read whole (never of garbage)
         if last is not None and t < last:
             self._phi = None                # time went back (plant reset): track afresh
         elif last is not None and self._period_ns and t // self._period_ns == \
@@ -64,6 +64,7 @@ class KinematicsNode(Node):
             return                          # not the first state of this period
         try:
             _, _, a, _ = read_joint_state(data, need_velocity=False)
+            self._last_stamp = t
             self._phi = kin.dpk(a, hint=self._phi)
         except ValueError as exc:
             self._phi = None
