@@ -33,6 +33,16 @@ def generate_launch_description():
                                   "') > 0 else ''"])
     composed = LaunchConfiguration('composed')
     apart = UnlessCondition(composed)
+    record = LaunchConfiguration('record')
+    # composed lockstep: the recorder joins the loop's process - the loop runs as fast as the
+    # readers in its process allow, and would outrun a recorder in another (a bag with gaps);
+    # realtime: the recorder stays apart, off the 1 kHz loop's thread
+    inside = ["'", record, "' == 'true' and '", composed, "' == 'true' and '", mode,
+              "' == 'lockstep'"]
+    loop_nodes = PythonExpression(["'plant,kinematics,controller,commander' + (',record' if ",
+                                   *inside, " else '')"])
+    record_apart = IfCondition(PythonExpression(["'", record, "' == 'true' and not (", *inside,
+                                                 ")"]))
     return LaunchDescription([
         DeclareLaunchArgument('controller', default_value='C1', description='C1 | C2 | C3'),
         DeclareLaunchArgument('mode', default_value='realtime', description='realtime | lockstep'),
@@ -53,9 +63,10 @@ def generate_launch_description():
                                           '/ Foxglove)'),
         # composed: every override reaches every node in the process that declares it
         Node(package='spm_control', executable='graph', prefix=rt_prefix,
-             arguments=['--nodes', 'plant,kinematics,controller,commander'],
+             arguments=['--nodes', loop_nodes],
              parameters=[params, {'mode': mode, 'controller': controller,
-                                  'use_sim_time': use_sim_time, 'feedback_reliable': lockstep}],
+                                  'use_sim_time': use_sim_time, 'feedback_reliable': lockstep,
+                                  'output': LaunchConfiguration('bag')}],
              output='screen', condition=IfCondition(composed)),
         Node(package='spm_control', executable='plant', name='spm_plant', prefix=rt_prefix,
              parameters=[params, {'mode': mode}], output='screen', condition=apart),
@@ -72,8 +83,8 @@ def generate_launch_description():
              parameters=[params, {'use_sim_time': use_sim_time}], output='screen',
              condition=apart),
         Node(package='spm_control', executable='record', name='spm_recorder',
-             parameters=[{'output': LaunchConfiguration('bag')}], output='screen',
-             condition=IfCondition(LaunchConfiguration('record'))),
+             parameters=[params, {'output': LaunchConfiguration('bag')}], output='screen',
+             condition=record_apart),
         Node(package='spm_control', executable='visualizer', name='spm_visualizer',
              parameters=[params, {'use_sim_time': use_sim_time}], output='screen',
              condition=IfCondition(LaunchConfiguration('visualize'))),

@@ -1,5 +1,6 @@
 """launch/spm.launch.py builds its LaunchDescription (real launch_ros, or recording stand-ins)."""
 import importlib.util
+import itertools
 import re
 import sys
 import types
@@ -46,6 +47,13 @@ def _load(monkeypatch):
     return module, real
 
 
+def _evaluate(expression, **arguments):
+    """Value of a (stand-in) PythonExpression for the given launch arguments."""
+    text = ''.join(part if isinstance(part, str) else arguments[part.args[0]]
+                   for part in expression.args[0])
+    return eval(text)       # noqa: S307 - the launch file's own expression
+
+
 def test_launch_file_builds_description(monkeypatch):
     module, real = _load(monkeypatch)
     desc = module.generate_launch_description()
@@ -62,7 +70,17 @@ def test_launch_file_builds_description(monkeypatch):
                           'visualizer'}
     # composed (the default): one process, no name= (it would rename every node in it)
     assert 'name' not in nodes['graph']
-    assert nodes['graph']['arguments'] == ['--nodes', 'plant,kinematics,controller,commander']
+    nodes_arg = nodes['graph']['arguments']
+    assert nodes_arg[0] == '--nodes'
+    # record:=true in composed lockstep puts the recorder into the loop's process, else apart
+    loop, apart = nodes_arg[1], nodes['record']['condition'].args[0]
+    for record, composed, mode in itertools.product(('true', 'false'), ('true', 'false'),
+                                                    ('lockstep', 'realtime')):
+        args = {'record': record, 'composed': composed, 'mode': mode}
+        inside = record == composed == 'true' and mode == 'lockstep'
+        assert _evaluate(loop, **args) == 'plant,kinematics,controller,commander' + (
+            ',record' if inside else ''), args
+        assert _evaluate(apart, **args) is (record == 'true' and not inside), args
     assert type(nodes['graph']['condition']).__name__ == 'IfCondition'
     for exe in ('plant', 'kinematics', 'controller', 'commander'):     # composed:=false
         assert type(nodes[exe]['condition']).__name__ == 'UnlessCondition', exe
