@@ -104,6 +104,8 @@ def test_composed_lockstep_case_study_is_the_processes_one(tmp_path):
         out[layout] = (bag_digest(run / 'bag'), json.loads((run / 'metrics.json').read_text()))
     (d_c, m_c), (d_p, m_p) = out['composed'], out['processes']
     assert d_c == d_p
-    assert m_c['bag_counts']['/joint_states'] == m_c['plant_published'] == 1001
+    # every state published is in the bag (a re-send after a stall too): 1001 distinct ones
+    assert m_c['bag_counts']['/joint_states'] == m_c['plant_published'] >= 1001
+    assert d_c['/joint_states']['count'] == 1001
     for key in ('settling_time', 'final_error', 'peak_force'):
         assert m_c[key] == m_p[key], key
