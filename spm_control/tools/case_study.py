@@ -213,7 +213,14 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
             graph.start('kinematics', *params)
             graph.start('controller', *params, **loop)
             graph.start('commander', *params)
-        spin_until(lambda: pub.get_subscription_count() > 0
+
+        def commander_matched():
+            # the commander's own reader, matched by our writer (a recorder's reader of
+            # setpoint may come first; the set point goes once, so it must reach the commander)
+            readers = node.get_subscriptions_info_by_topic(pub.topic_name)
+            return (any(r.node_name == 'spm_commander' for r in readers)
+                    and pub.get_subscription_count() >= len(readers))
+        spin_until(lambda: commander_matched()
                    and all(s.get_publisher_count() > 0 for s in subs[:2]), 60.0,
                    'the commander and the controller')
         phi = [math.radians(v) for v in CASES[case]]
