@@ -17,6 +17,14 @@
 Every controller knows the thrust limit: its anti-windup sees the saturated thrust and its
 output never exceeds the limit.  G(phi) = -sum m_i J_i^T g is the generalised gravity force,
 so that f_g = J_A^-T G (eq. 13).
+
+* **C4**, impedance control in SO(3) with an optional force loop along a plane's normal
+  (:class:`ImpedanceForce`; the maths in :mod:`spm_control.impedance`, the law in docs/c4.md).
+
+The contact guard (every controller): with a force/torque reading in the state
+(``RobotState.wrench``), a contact force above ``guard_fraction * max_contact_force`` makes
+C1-C3 hold the last pose where the force was below half the limit, until the reference
+changes; the output says why (``reason``).  C4 saturates its force demand instead.
 """
 from __future__ import annotations
 
@@ -25,6 +33,7 @@ import math
 
 import numpy as np
 
+from . import impedance as imp
 from . import kinematics as kin
 from ._jit import kernel
 from .config import Geometry, default_robot, node_parameters
@@ -32,17 +41,25 @@ from .dynamics import RigidBodyModel, default_model
 from .pid import Pid, PidConfig, PidGains
 from .trajectory import Reference
 
-CONTROLLER_NAMES = ('C1', 'C2', 'C3')
+CONTROLLER_NAMES = ('C1', 'C2', 'C3', 'C4')
+#: the guard trips at this fraction of max_contact_force (the momentum of the approach
+#: carries the force a little further before the hold takes effect).
+GUARD_FRACTION = 0.8
 _EYE = np.eye(3)
 
 
 @dataclasses.dataclass(frozen=True)
 class RobotState:
-    """Measured joint state: strokes a [m], velocities a_dot [m/s], sim time t [s]."""
+    """Measured joint state: strokes a [m], velocities a_dot [m/s], sim time t [s].
+
+    ``wrench``: the force/torque sensor's reading (6,) [N, N m] in the tool frame ``spm_tool``
+    (force first), the wrench the contact exerts on the tool; None without a sensor.
+    """
 
     a: np.ndarray
     a_dot: np.ndarray
     t: float = 0.0
+    wrench: np.ndarray | None = None
 
 
 @dataclasses.dataclass
@@ -60,6 +77,9 @@ class ControlOutput:
     singularity: float           # cond(J_A) at the pose used (NaN where not computed)
     ok: bool = True              # False: the update could not be computed, output held
     reason: str = ''
+    contact_force: float = math.nan   # sensed force along the plane's normal (C4), |F| else [N]
+    force_demand: float = math.nan    # C4: push along the normal it asks for [N]
+    guard: bool = False               # the contact guard holds or saturates
 
 
 @kernel
@@ -84,23 +104,73 @@ class Controller:
 
     name = ''
 
-    def __init__(self, pid_config: PidConfig, force_limit: float,
-                 model: RigidBodyModel | None = None, geom: Geometry | None = None):
+    def __init__(self, pid_config: PidConfig | None, force_limit: float,
+                 model: RigidBodyModel | None = None, geom: Geometry | None = None,
+                 max_contact_force: float = math.inf):
         if not (math.isfinite(force_limit) and force_limit > 0.0):
             raise ValueError(f'force_limit must be finite and > 0 N, got {force_limit}')
-        self.pid = Pid(pid_config)
+        self.pid = Pid(pid_config) if pid_config is not None else None
         self.force_limit = float(force_limit)
         self.model = model or default_model()
         self.geom = geom or self.model.robot.geometry
         self.last: ControlOutput | None = None
+        self.max_contact_force = math.inf
+        self.set_max_contact_force(max_contact_force)
+        self._guard_ref: Reference | None = None       # the pose the guard holds
+        self._guard_key = None                         # the reference it was tripped on
+        self._safe_a: np.ndarray | None = None         # last strokes below half the limit
+
+    def set_max_contact_force(self, value: float) -> None:
+        """Contact guard limit [N] (> 0; inf: no guard)."""
+        value = float(value)
+        if math.isnan(value) or value <= 0.0:
+            raise ValueError(f'max_contact_force must be > 0 N, got {value}')
+        self.max_contact_force = value
+
+    def guarded_reference(self, state: RobotState, ref: Reference) -> tuple[Reference, float]:
+        """Contact guard of C1-C3: (the reference to follow, |F| [N] or NaN without a sensor).
+
+        Above GUARD_FRACTION * max_contact_force the controller holds the last measured pose
+        where |F| was below half the limit, until the reference changes.
+        """
+        if state.wrench is None:
+            return ref, math.nan
+        w = state.wrench
+        f = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+        limit = self.max_contact_force
+        key = ref.phi.tobytes()
+        if self._guard_ref is not None and key != self._guard_key:
+            self._guard_ref = None                   # a new reference: the guard lets go
+        if f <= 0.5 * limit:
+            self._safe_a = np.array(state.a, dtype=float)
+        if self._guard_ref is None and f > GUARD_FRACTION * limit:
+            a_hold = self._safe_a if self._safe_a is not None else np.array(state.a, float)
+            try:
+                phi_hold = kin.dpk(a_hold, hint=ref.phi, geom=self.geom)
+            except ValueError:
+                phi_hold = ref.phi
+            z = np.zeros(3)
+            self._guard_ref, self._guard_key = Reference(phi_hold, a_hold, z, z), key
+        return (self._guard_ref or ref), f
+
+    def _guard_note(self, out: ControlOutput, f: float) -> ControlOutput:
+        """Mark an output produced under the contact guard (reason for controller_status)."""
+        out.contact_force = f
+        if self._guard_ref is not None:
+            out.guard = True
+            out.reason = (f'contact guard: |F| {f:.1f} N went above '
+                          f'{GUARD_FRACTION:g} x max_contact_force {self.max_contact_force:g} N;'
+                          ' holding the last pose below half of it until a new reference')
+        return out
 
     def saturate(self, f: np.ndarray) -> np.ndarray:
         """Actuator model: the thrust limit [N]."""
         return np.minimum(np.maximum(f, -self.force_limit), self.force_limit)
 
-    def set_pid_config(self, config: PidConfig) -> None:
+    def set_pid_config(self, config: PidConfig | None) -> None:
         """Change gains or options, without a jump of the integral term."""
-        self.pid.set_config(config)
+        if self.pid is not None and config is not None:
+            self.pid.set_config(config)
 
     def update(self, state: RobotState, ref: Reference, dt: float) -> ControlOutput:
         """Thrust command [N] for one sample."""
@@ -130,6 +200,7 @@ class JointPid(Controller):
 
     def update(self, state, ref, dt):
         """Thrust for one sample: PID on a_D - a (+ f_g(phi_D) for C2), saturated."""
+        ref, fc = self.guarded_reference(state, ref)
         e = ref.a - state.a
         fg = self.gravity_term(state, ref)
         u = self.pid.update_affine(e, dt, _EYE, fg, _EYE, self.force_limit, measurement=state.a)
@@ -139,7 +210,7 @@ class JointPid(Controller):
             joint_error=e, task_error=nan, phi=nan, integral=self.pid.integral.copy(),
             saturated=np.abs(self.pid.output_unsat + fg) >= self.force_limit,
             singularity=math.nan)
-        self.last = out
+        self.last = self._guard_note(out, fc)
         return out
 
     def reset(self, state, ref):
@@ -185,6 +256,7 @@ class TaskPidGravity(Controller):
 
     def update(self, state, ref, dt):
         """Thrust for one sample: J_A^-T (PID'(phi_D - phi) + G(phi)), saturated."""
+        ref, fc = self.guarded_reference(state, ref)
         try:
             phi, ja, jinv_t, grav, cond = self._pose(state)
         except ValueError as exc:
@@ -199,7 +271,7 @@ class TaskPidGravity(Controller):
             joint_error=ref.a - state.a, task_error=e, phi=phi.copy(),
             integral=self.pid.integral.copy(),
             saturated=np.abs(f_unsat) >= self.force_limit, singularity=cond)
-        self.last = out
+        self.last = self._guard_note(out, fc)
         return out
 
     def reset(self, state, ref):
@@ -217,15 +289,228 @@ class TaskPidGravity(Controller):
         self.last = None
 
 
-CONTROLLER_CLASSES = {'C1': JointPid, 'C2': JointPidGravity, 'C3': TaskPidGravity}
+@dataclasses.dataclass(frozen=True)
+class ImpedanceConfig:
+    """C4's parameters (SI units), validated; the defaults live in config/spm.yaml (C4:)."""
+
+    stiffness: tuple = (400.0, 400.0, 400.0)   # K per tool axis [N m/rad]
+    damping_ratio: float = 1.0                 # zeta of every impedance mode
+    tool_length: float = 0.15                  # O -> tip along the platform's z axis [m]
+    contact_normal: tuple = (-1.0, 0.0, 0.0)   # plane normal, base frame, out of the surface
+    force_bandwidth: float = 50.0              # omega_f of the normal force loop [rad/s]
+    force_ti: float = 0.3                      # integral time of the force loop [s]
+    force_ramp_time: float = 0.1               # force reference ramp after a touch [s]
+    approach_speed: float = 0.01               # tip speed towards the plane in free space [m/s]
+    contact_threshold: float = 0.5             # sensed normal force that means contact [N]
+    env_stiffness_prior: float = 1e5           # stiffness assumed until it is measured [N/m]
+    stiffness_min_depth: float = 2e-4          # depth before the stiffness is measured [m]
+
+    def __post_init__(self):
+        k = np.asarray(self.stiffness, dtype=float)
+        if k.shape != (3,) or not np.all(np.isfinite(k)) or np.any(k <= 0.0):
+            raise ValueError(f'C4.stiffness must be 3 finite values > 0 N m/rad, got {k}')
+        n = np.asarray(self.contact_normal, dtype=float)
+        if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-9:
+            raise ValueError(f'C4.contact_normal must be a finite non-zero 3-vector, got {n}')
+        for name, lo in (('damping_ratio', 0.0), ('tool_length', 0.0),
+                         ('force_bandwidth', 0.0), ('force_ti', 0.0), ('approach_speed', 0.0),
+                         ('contact_threshold', 0.0), ('env_stiffness_prior', 0.0),
+                         ('stiffness_min_depth', 0.0)):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v > lo):
+                raise ValueError(f'C4.{name} must be finite and > {lo:g}, got {v}')
+        v = float(self.force_ramp_time)
+        if not (math.isfinite(v) and v >= 0.0):
+            raise ValueError(f'C4.force_ramp_time must be finite and >= 0 s, got {v}')
+        object.__setattr__(self, 'stiffness', tuple(float(x) for x in k))
+        object.__setattr__(self, 'contact_normal', tuple(float(x) for x in n / np.linalg.norm(n)))
 
 
-def make_controller(name: str, pid_config: PidConfig, force_limit: float,
-                    model: RigidBodyModel | None = None) -> Controller:
-    """Build C1, C2 or C3; ValueError for another name."""
+class ImpedanceForce(Controller):
+    """C4: impedance in SO(3) about phi_D, gravity compensation, optional normal force loop.
+
+    tau = R (-K e - D (omega_t - omega_Dt)) (tool frame to base), e from R_D^T R (natural
+    invariants), D from zeta and the task-space inertia; with a force set point F_D > 0 the
+    impedance's torque about w = p x n is replaced by the push u_n along -n of the force
+    loop (docs/c4.md); f = J_A^-T (J_w^T tau + G(phi)).
+    """
+
+    name = 'C4'
+
+    def __init__(self, pid_config, force_limit, model=None, geom=None,
+                 max_contact_force: float = math.inf, config: ImpedanceConfig | None = None):
+        super().__init__(None, force_limit, model, geom, max_contact_force)
+        self.config = config or ImpedanceConfig()
+        self.sigma0 = self.geom.d / self.geom.singular_cond
+        self.phi = None
+        self.force_setpoint = 0.0
+        self._rd_cache = (None, np.eye(3))
+        self._reset_force_loop()
+
+    def _reset_force_loop(self) -> None:
+        self.integral = 0.0              # force-loop integral [N]
+        self.touched = False             # in contact (sensed) since the last touch
+        self.t_touch = 0.0               # sim time of the last touch [s]
+        self.s_touch = 0.0               # n . p at the last touch [m]
+        self.k_hat = self.config.env_stiffness_prior
+        self.contact_losses = 0
+
+    def set_config(self, config: ImpedanceConfig) -> None:
+        """New gains; the force loop's state (integral, contact) is kept."""
+        self.config = config
+
+    def set_force_setpoint(self, value: float) -> None:
+        """Desired contact force along the normal [N] (>= 0, 0 = pure impedance)."""
+        value = float(value)
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ValueError(f'contact_force_setpoint must be finite and >= 0 N, got {value}')
+        if value == 0.0:
+            self.integral = 0.0
+        self.force_setpoint = value
+
+    def _rot_ref(self, phi_d):
+        key = phi_d.tobytes()
+        if self._rd_cache[0] != key:
+            self._rd_cache = (key, kin.base_rotation(phi_d, self.geom))
+        return self._rd_cache[1]
+
+    def update(self, state, ref, dt):
+        """Thrust for one sample (see the class docstring), saturated."""
+        cfg = self.config
+        try:
+            self.phi = kin.dpk(state.a, hint=self.phi, geom=self.geom)
+        except ValueError as exc:
+            self.phi = None
+            return self._hold(f'DPK failed: {exc}')
+        phi = self.phi
+        grav, ja = self.model.statics(phi)
+        jinv_t, cond = damped_inverse_transpose(ja, self.sigma0)
+        phi_dot = jinv_t.T @ state.a_dot
+        rot = kin.base_rotation(phi, self.geom)
+        jw = imp.angular_velocity_jacobian(phi, self.geom.user_frame)
+        lam_b = imp.task_inertia(self.model.mass_matrix(phi), jw)
+        lam_t = rot.T @ lam_b @ rot
+        d_t = imp.damping_matrix(cfg.stiffness, lam_t, cfg.damping_ratio)
+        e = imp.rotation_error(self._rot_ref(ref.phi), rot)
+        omega_b = jw @ phi_dot
+        omega_ref = imp.angular_velocity_jacobian(ref.phi, self.geom.user_frame) @ ref.phi_dot
+        tau_t = imp.elastic_torque(cfg.stiffness, e) - d_t @ (rot.T @ (omega_b - omega_ref))
+        tau_b = rot @ tau_t
+        f_n, push, tau_b = self._normal_loop(state, rot, lam_b, omega_b, tau_b, dt)
+        f_unsat = jinv_t @ (imp.generalized_force(jw, tau_b) + grav)
+        thrust = self.saturate(f_unsat)
+        saturated = np.abs(f_unsat) >= self.force_limit
+        if np.any(saturated) and self._integrating:
+            self.integral = self._integral_before           # anti-windup: thrust limit
+        out = ControlOutput(
+            thrust=thrust, thrust_unsat=f_unsat, gravity=jinv_t @ grav,
+            joint_error=ref.a - state.a, task_error=e, phi=phi.copy(),
+            integral=np.array([self.integral, self.k_hat, float(self.touched)]),
+            saturated=saturated, singularity=cond, contact_force=f_n, force_demand=push,
+            guard=self._guard_active)
+        if self._guard_active:
+            out.reason = (f'contact guard: force demand saturated at max_contact_force '
+                          f'{self.max_contact_force:g} N')
+        self.last = out
+        return out
+
+    def _normal_loop(self, state, rot, lam_b, omega_b, tau_b, dt):
+        """Force loop along n: (sensed F_n [N], push u_n [N], torque [N m]); docs/c4.md."""
+        cfg = self.config
+        n = np.asarray(cfg.contact_normal)
+        tip = imp.tool_tip(rot, cfg.tool_length)
+        w = imp.normal_lever(tip, n)
+        w2 = float(w @ w)
+        self._integrating = False
+        self._guard_active = False
+        self._integral_before = self.integral
+        f_n = math.nan
+        if state.wrench is not None:
+            f_n = float(n @ (rot @ np.asarray(state.wrench[:3], dtype=float)))
+        if w2 < 1e-12:                      # the normal through the tip's lever: no control
+            return f_n, math.nan, tau_b
+        what = w / math.sqrt(w2)
+        limit = self.max_contact_force
+        f_d = min(self.force_setpoint, limit)
+        if f_d <= 0.0 or math.isnan(f_n):
+            # pure impedance; the guard caps the impedance's own push along -n
+            push = -float(what @ tau_b) / math.sqrt(w2)
+            if push > limit:
+                tau_b = tau_b + what * (push - limit) * math.sqrt(w2)
+                self._guard_active = True
+                push = limit
+            self.touched = False
+            return f_n, push, tau_b
+        m_n = imp.normal_mass(w, lam_b)
+        v_push = -float(omega_b @ w)                        # tip speed towards the plane
+        depth = self.s_touch - float(n @ tip)
+        in_contact = f_n > cfg.contact_threshold
+        if in_contact and not self.touched:                 # a touch: the ramp starts at 0
+            self.touched, self.t_touch, self.s_touch = True, state.t, float(n @ tip)
+            depth = 0.0
+        elif not in_contact and self.touched:               # contact lost
+            self.touched = False
+            self.contact_losses += 1
+        wf, zeta = cfg.force_bandwidth, cfg.damping_ratio
+        if self.touched:
+            if depth > cfg.stiffness_min_depth:
+                self.k_hat = min(max((f_n - cfg.contact_threshold) / depth, 1.0), 1e9)
+            kp = max(m_n * wf * wf / self.k_hat - 1.0, 0.0)
+            b = 2.0 * zeta * math.sqrt(m_n * self.k_hat * (1.0 + kp))
+            s = (state.t - self.t_touch) / cfg.force_ramp_time if cfg.force_ramp_time > 0 \
+                else 1.0
+            f_r = f_d * imp.quintic_ramp(s)
+            err = f_r - f_n
+            if s >= 1.0 and abs(err) < 0.05 * f_d:          # conditional integration
+                self.integral += dt * err / cfg.force_ti
+                self._integrating = True
+            self.integral = min(max(self.integral, -limit), limit)
+            push = f_r + kp * err + (1.0 + kp) * self.integral - b * v_push
+        else:                                               # free space: approach, I held
+            b = 2.0 * zeta * m_n * wf
+            push = min(b * (cfg.approach_speed - v_push), f_d)
+        if push > limit or push < -limit:
+            self._guard_active = push > limit
+            push = min(max(push, -limit), limit)
+        tau_b = tau_b - what * float(what @ tau_b) - push * w
+        return f_n, push, tau_b
+
+    def reset(self, state, ref):
+        """Start from the measured pose: no force integral, contact found again."""
+        self.phi = None
+        self._reset_force_loop()
+        self.last = None
+
+
+CONTROLLER_CLASSES = {'C1': JointPid, 'C2': JointPidGravity, 'C3': TaskPidGravity,
+                      'C4': ImpedanceForce}
+
+
+def make_controller(name: str, pid_config: PidConfig | None, force_limit: float,
+                    model: RigidBodyModel | None = None, max_contact_force: float = math.inf,
+                    impedance: ImpedanceConfig | None = None) -> Controller:
+    """Build C1, C2, C3 or C4; ValueError for another name."""
     if name not in CONTROLLER_CLASSES:
         raise ValueError(f'controller must be one of {CONTROLLER_NAMES}, got {name!r}')
-    return CONTROLLER_CLASSES[name](pid_config, force_limit, model)
+    if name == 'C4':
+        return ImpedanceForce(None, force_limit, model, None, max_contact_force, impedance)
+    return CONTROLLER_CLASSES[name](pid_config, force_limit, model,
+                                    max_contact_force=max_contact_force)
+
+
+def impedance_config_from_params(params: dict) -> ImpedanceConfig:
+    """C4's configuration from ``spm_controller`` parameters (nested ``C4:`` or ``'C4.x'``)."""
+    params = _with_defaults(params)
+    kw = {}
+    for f in dataclasses.fields(ImpedanceConfig):
+        if f'C4.{f.name}' in params:
+            kw[f.name] = params[f'C4.{f.name}']
+        elif isinstance(params.get('C4'), dict) and f.name in params['C4']:
+            kw[f.name] = params['C4'][f.name]
+    for key in ('stiffness', 'contact_normal'):
+        if key in kw:
+            kw[key] = tuple(kw[key])
+    return ImpedanceConfig(**kw)
 
 
 def pid_config_from_params(params: dict, name: str) -> PidConfig:
@@ -233,8 +518,12 @@ def pid_config_from_params(params: dict, name: str) -> PidConfig:
 
     ``params`` holds nested ``{name: {kp, ti, td}}`` or flat ``'C1.kp'`` keys, plus
     ``derivative_filter_n``, ``antiwindup``, ``tracking_time`` (0: automatic) and
-    ``derivative_on``.  ValueError with the reason when a value makes no sense.
+    ``derivative_on``.  ValueError with the reason when a value makes no sense.  C4 has no
+    PID: None.
     """
+    if name == 'C4':
+        return None
+
     def get(key):
         if f'{name}.{key}' in params:
             return params[f'{name}.{key}']
@@ -260,5 +549,7 @@ def controller_from_params(params: dict, name: str | None = None,
     """Build the controller ``name`` (default ``params['controller']``) from parameters."""
     params = _with_defaults(params)
     name = params['controller'] if name is None else name
+    mcf = float(params.get('max_contact_force', math.inf))
+    imp_cfg = impedance_config_from_params(params) if name == 'C4' else None
     return make_controller(name, pid_config_from_params(params, name),
-                           float(params['force_limit']), model)
+                           float(params['force_limit']), model, mcf, imp_cfg)
