@@ -35,6 +35,7 @@ spm_kinematics:
 spm_controller:
   ros__parameters:
     controller: C1              # C1 joint PID | C2 joint PID + gravity | C3 task PID + gravity
+                                # | C4 impedance in SO(3) + optional normal force loop
     # Table 1 of the paper, per axis.  C1/C2: K_P [N/m]; C3: K'_P [N m/rad] (task space).
     C1:
       kp: [25000.0, 25000.0, 25000.0]
@@ -48,6 +49,25 @@ spm_controller:
       kp: [1000.0, 1000.0, 1000.0]
       ti: [100.0, 100.0, 100.0]
       td: [0.25, 0.25, 0.25]
+    # C4: impedance about phi_D in SO(3) with a force loop along a plane's normal (docs/c4.md).
+    C4:
+      stiffness: [400.0, 400.0, 400.0]  # K per tool axis [N m/rad]
+      damping_ratio: 1.0                # zeta of every impedance mode (task-space inertia)
+      # ASSUMPTION: the tool of robot.yaml and the plane of case C; base frame, out of the plane
+      tool_length: 0.15                 # O -> stylus tip along the platform's z axis [m]
+      contact_normal: [-1.0, 0.0, 0.0]
+      force_bandwidth: 50.0             # natural frequency of the normal force loop [rad/s]
+      force_ti: 0.3                     # force integral time [s] (conditional integration)
+      force_ramp_time: 0.1              # force reference ramp from each touch [s]
+      approach_speed: 0.01              # tip speed towards the plane in free space [m/s]
+      contact_threshold: 0.5            # sensed normal force that means contact [N]
+      # the environment's stiffness until the touch measures it: the stiffest of case C, so
+      # a first touch of a stiff plane is damped; a softer one is measured within 0.2 mm
+      env_stiffness_prior: 100000.0     # [N/m]
+      stiffness_min_depth: 0.0002       # [m]
+    # contact guard of every controller [N] on the force/torque sensor: C1-C3 hold the last
+    # pose below half of it (tripped at 0.8 of it), C4 saturates its force demand
+    max_contact_force: 40.0
     derivative_filter_n: 10.0   # N of eq. (15)
     # conditional | back_calculation | off.  conditional by default: with the derivative kick
     # of a step (v ~ 1800 N against 184 N) back-calculation winds the integrator backwards by

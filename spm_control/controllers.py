@@ -469,8 +469,8 @@ class ImpedanceForce(Controller):
         else:                                               # free space: approach, I held
             b = 2.0 * zeta * m_n * wf
             push = min(b * (cfg.approach_speed - v_push), f_d)
+        self._guard_active = self.force_setpoint > limit or push > limit
         if push > limit or push < -limit:
-            self._guard_active = push > limit
             push = min(max(push, -limit), limit)
         tau_b = tau_b - what * float(what @ tau_b) - push * w
         return f_n, push, tau_b
