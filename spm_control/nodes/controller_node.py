@@ -1,4 +1,8 @@
-"""spm_controller: C1 / C2 / C3 of the paper as a ROS node (joint_states in, force_command out).
+"""spm_controller: C1 / C2 / C3 of the paper and C4 as a ROS node (joint_states in, force_command out).
+
+C4 and the contact guard read the force/torque sensor (``tool_wrench``, the newest reading
+whose stamp is not after the state's; a state waits for the reading of its own stamp when the
+plant publishes one) and C4 the desired contact force ``contact_force_setpoint`` [N].
 
 The node follows one plant run at a time (``header.frame_id`` of joint_states, ``run:<id>``):
 a reset, a restart or a new plant is recognised at its first message, whatever its stamp,
@@ -18,14 +22,15 @@ import time
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from geometry_msgs.msg import WrenchStamped
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import Float64, Float64MultiArray, String
 
 from spm_control import kinematics as kin
 from spm_control.config import default_robot
 from spm_control.controllers import (CONTROLLER_NAMES, RobotState, controller_from_params,
-                                     pid_config_from_params)
+                                     impedance_config_from_params, pid_config_from_params)
 from spm_control.dynamics import default_model
 from spm_control.nodes.command_label import command_label
 from spm_control.nodes.latency import LowLatency
@@ -53,7 +58,9 @@ STROKE_MARGIN = 0.05
 #: runs remembered as superseded (their late messages are dropped)
 OLD_RUNS = 16
 
-GAIN_KEYS = [f'{c}.{g}' for c in CONTROLLER_NAMES for g in ('kp', 'ti', 'td')]
+GAIN_KEYS = [f'{c}.{g}' for c in CONTROLLER_NAMES if c != 'C4' for g in ('kp', 'ti', 'td')]
+#: sensor readings kept to match a state's stamp
+WRENCH_KEEP = 8
 
 
 class ControllerNode(Node):
@@ -95,6 +102,10 @@ class ControllerNode(Node):
         self._last_state_pub = -math.inf
         self._event = 'started'
         self._problems = ReasonThrottle(self.get_logger())
+        self._wrenches: list[tuple[int, np.ndarray]] = []   # (stamp ns, reading) newest last
+        self._parked = None             # a state waiting for its sensor reading
+        self.force_setpoint = 0.0
+        self._guard_shown = False
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         feedback_qos = reliable if p['feedback_reliable'] else SENSOR_QOS
         lockstep = p['feedback_reliable']
@@ -109,6 +120,10 @@ class ControllerNode(Node):
                                  raw=True)
         self.create_subscription(Float64MultiArray, 'reference', self.on_reference,
                                  REFERENCE_QOS)
+        self._sub_wrench = self.create_subscription(WrenchStamped, 'tool_wrench',
+                                                    self.on_tool_wrench, feedback_qos)
+        self.create_subscription(Float64, 'contact_force_setpoint',
+                                 self.on_contact_force_setpoint, REFERENCE_QOS)
         # the watchdog looks 5 times per timeout; while holding it re-sends the hold thrust
         # on the wall clock (steady), never on /clock: a stalled plant stops /clock too
         self.create_timer(p['watchdog_timeout'] / 5.0, self.on_watchdog_tick,
@@ -116,8 +131,10 @@ class ControllerNode(Node):
         self.get_logger().info(
             f"controller {self.controller.name} ({self.id}), force_limit {p['force_limit']} N, "
             f"N = {p['derivative_filter_n']}, antiwindup {p['antiwindup']}, derivative on "
-            f"{p['derivative_on']}, watchdog {p['watchdog_timeout']} s; gains "
-            + ', '.join(f'{k}={p[k]}' for k in GAIN_KEYS))
+            f"{p['derivative_on']}, watchdog {p['watchdog_timeout']} s, max_contact_force "
+            f"{p['max_contact_force']} N; gains "
+            + ', '.join(f'{k}={p[k]}' for k in GAIN_KEYS)
+            + '; C4 ' + ', '.join(f'{k}={p[k]}' for k in sorted(p) if k.startswith('C4.')))
         self.publish_status()
 
     # ------------------------------------------------------------------ parameters
@@ -129,6 +146,10 @@ class ControllerNode(Node):
         try:
             for c in CONTROLLER_NAMES:
                 pid_config_from_params(cand, c)
+            impedance_config_from_params(cand)
+            mcf = float(cand['max_contact_force'])
+            if not (math.isfinite(mcf) and mcf > 0.0):
+                raise ValueError(f'max_contact_force must be finite and > 0 N, got {mcf}')
         except (ValueError, TypeError, KeyError) as exc:
             return str(exc)
         return ''
@@ -138,6 +159,8 @@ class ControllerNode(Node):
         old = self.controller.name
         if cand['controller'] != old:
             new = controller_from_params(cand, cand['controller'], self.model)
+            if new.name == 'C4':
+                new.set_force_setpoint(self.force_setpoint)
             self._start_fresh(new, blend=True)
             self._event = f'switched {old} -> {new.name}'
             self.get_logger().info(
@@ -146,6 +169,9 @@ class ControllerNode(Node):
         else:
             self.controller.set_pid_config(pid_config_from_params(cand, old))
             self.controller.force_limit = cand['force_limit']
+            self.controller.set_max_contact_force(cand['max_contact_force'])
+            if old == 'C4':
+                self.controller.set_config(impedance_config_from_params(cand))
             self._event = 'gains/options changed (integral term kept)'
             self.get_logger().info(self._event + ': ' + ', '.join(names))
         self.publish_status()
@@ -186,8 +212,58 @@ class ControllerNode(Node):
                        f'{[float(v) for v in seg.goal]} from t0={seg.t0}')
         self.publish_status()
 
+    def on_contact_force_setpoint(self, msg: Float64) -> None:
+        value = float(msg.data)
+        if not (math.isfinite(value) and value >= 0.0):
+            self._problems.warn('setpoint', f'contact_force_setpoint refused: {value} N is not '
+                                'finite and >= 0')
+            self._event = f'contact_force_setpoint refused: {value}'
+        else:
+            self.force_setpoint = value
+            if hasattr(self.controller, 'set_force_setpoint'):
+                self.controller.set_force_setpoint(value)
+            self._event = f'contact_force_setpoint {value} N'
+        self.publish_status()
+
+    def on_tool_wrench(self, msg: WrenchStamped) -> None:
+        f, m = msg.wrench.force, msg.wrench.torque
+        w = np.array([f.x, f.y, f.z, m.x, m.y, m.z])
+        if not all(map(math.isfinite, w)):
+            self._ignore('nan', f'tool_wrench ignored: non-finite {w.tolist()}')
+            return
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if self._wrenches and stamp < self._wrenches[-1][0]:
+            self._wrenches.clear()                   # a plant reset: time went back
+        self._wrenches = (self._wrenches + [(stamp, w)])[-WRENCH_KEEP:]
+        parked = self._parked
+        if parked is not None and stamp >= parked[0]:
+            self._parked = None
+            self._control(parked[1])
+
+    def _wrench_at(self, stamp_ns: int):
+        """Newest sensor reading not after stamp_ns (None: no reading)."""
+        for s, w in reversed(self._wrenches):
+            if s <= stamp_ns:
+                return w
+        return None
+
     def on_joint_states(self, data: bytes) -> None:
         """Control one step on a serialised JointState (the subscription is raw)."""
+        if self._sub_wrench.get_publisher_count() > 0:
+            try:
+                stamp_ns = read_joint_state(data)[0]
+            except MessageError:
+                stamp_ns = None
+            if stamp_ns is not None and (not self._wrenches
+                                         or self._wrenches[-1][0] < stamp_ns):
+                parked, self._parked = self._parked, (stamp_ns, data)
+                if parked is None:
+                    return                        # wait for this state's reading
+                data = parked[1]                  # a second state: take the first one now
+        self._control(data)
+
+    def _control(self, data: bytes) -> None:
+        """Control one step on a serialised JointState."""
         wall = time.monotonic()
         try:
             stamp_ns, run, a, v = read_joint_state(data)
@@ -230,12 +306,17 @@ class ControllerNode(Node):
             self.loop_period = wall - self.last_wall
         self.last_wall = wall
         self.last_stamp = t
-        state = RobotState(a, v, t)
+        state = RobotState(a, v, t, self._wrench_at(stamp_ns))
         self.last_state = state
         ref = self._reference(t)
         out = self.controller.update(state, ref, dt)
         if not out.ok:
             self._problems.warn('update', f'controller held its output: {out.reason}')
+        if out.guard != self._guard_shown:
+            self._guard_shown = out.guard
+            self._event = out.reason if out.guard else 'contact guard released'
+            self._problems.warn('guard', self._event)
+            self.publish_status()
         thrust = out.thrust
         if self._ramp is not None:
             w = (t - self._ramp[0]) / self.params.values['transfer_time']
@@ -344,7 +425,8 @@ class ControllerNode(Node):
             controller=self.controller.name, id=self.id, reference_seq=self.reference_seq,
             goal=None if seg is None else [float(v) for v in seg.goal],
             run=self.run, watchdog=self.in_watchdog, invalid_messages=self.invalid,
-            event=self._event))
+            contact_guard=self._guard_shown, contact_force_setpoint=self.force_setpoint,
+            max_contact_force=self.params.values['max_contact_force'], event=self._event))
 
     def _maybe_publish_state(self, t, a, ref, out, thrust) -> None:
         rate = self.params.values['state_rate_hz']

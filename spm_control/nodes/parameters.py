@@ -16,8 +16,10 @@ import math
 
 from spm_control.config import default_robot, node_parameters
 
-#: the three controllers' names (kept in step with spm_control.controllers.CONTROLLER_NAMES)
-CONTROLLERS = ('C1', 'C2', 'C3')
+#: the controllers' names (kept in step with spm_control.controllers.CONTROLLER_NAMES)
+CONTROLLERS = ('C1', 'C2', 'C3', 'C4')
+#: the PID controllers (gains kp, ti, td)
+PID_CONTROLLERS = ('C1', 'C2', 'C3')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,13 +39,43 @@ class Param:
 def _gains() -> list[Param]:
     units = {'C1': 'N/m', 'C2': 'N/m', 'C3': 'N m/rad'}
     out = []
-    for c in CONTROLLERS:
+    for c in PID_CONTROLLERS:
         out += [Param(f'{c}.kp', 'double[3]', f'{c} proportional gain per axis '
                       f'[{units[c]}], eq. (12)/(14); Table 1', 0.0, 1e7),
                 Param(f'{c}.ti', 'double[3]', f'{c} integral time per axis [s] (.inf: none)',
                       1e-6, math.inf),
                 Param(f'{c}.td', 'double[3]', f'{c} derivative time per axis [s]', 0.0, 1e3)]
     return out
+
+
+def _impedance() -> list[Param]:
+    """C4's parameters (docs/c4.md)."""
+    return [
+        Param('C4.stiffness', 'double[3]', 'C4 rotational stiffness K per tool axis '
+              '[N m/rad] about the reference orientation', 1e-3, 1e6),
+        Param('C4.damping_ratio', 'double', 'C4 damping ratio zeta of every impedance mode, '
+              'with the task-space inertia of the model (and of the normal force loop)',
+              1e-3, 10.0),
+        Param('C4.tool_length', 'double', 'distance O -> stylus tip along the platform z '
+              'axis [m]', 1e-3, 1.0),
+        Param('C4.contact_normal', 'double[3]', 'normal of the plane C4 presses on, base '
+              'frame, out of the surface (normalised)', -1.0, 1.0),
+        Param('C4.force_bandwidth', 'double', 'natural frequency of the normal force loop '
+              '[rad/s]', 0.1, 1e3),
+        Param('C4.force_ti', 'double', 'integral time of the force loop [s] (conditional '
+              'integration: in contact, after the ramp, within 5 % of the set point)',
+              1e-3, 1e3),
+        Param('C4.force_ramp_time', 'double', 'the force reference rises from 0 to the set '
+              'point over this long after each touch [s] (no slam on re-contact)', 0.0, 10.0),
+        Param('C4.approach_speed', 'double', 'tip speed towards the plane in free space '
+              'while a force is asked for [m/s]', 1e-4, 1.0),
+        Param('C4.contact_threshold', 'double', 'sensed normal force that means contact [N]',
+              1e-3, 1e3),
+        Param('C4.env_stiffness_prior', 'double', 'environment stiffness assumed until the '
+              'touch measures it [N/m]', 1.0, 1e9),
+        Param('C4.stiffness_min_depth', 'double', 'depth after a touch from which the '
+              'environment stiffness is measured [m]', 1e-7, 0.1),
+    ]
 
 
 TABLES: dict[str, list[Param]] = {
@@ -103,9 +135,13 @@ TABLES: dict[str, list[Param]] = {
     ],
     'spm_controller': [
         Param('controller', 'string', 'C1 joint PID | C2 joint PID + gravity compensation | '
-              'C3 task-space PID + gravity compensation; switchable at run time',
-              choices=CONTROLLERS),
+              'C3 task-space PID + gravity compensation | C4 impedance in SO(3) with an '
+              'optional force loop; switchable at run time', choices=CONTROLLERS),
         *_gains(),
+        *_impedance(),
+        Param('max_contact_force', 'double', 'contact guard of every controller on the '
+              'force/torque sensor [N]: C1-C3 hold the last pose below half of it, C4 '
+              'saturates its force demand', 1e-3, 1e4),
         Param('derivative_filter_n', 'double', 'N of eq. (15)', 1e-3, 1e6),
         Param('force_limit', 'double', 'thrust limit [N], at most the motor limit', 1e-3,
               1e4, default='robot:motors.force_limit'),
