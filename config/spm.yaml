@@ -53,9 +53,9 @@ spm_controller:
     C4:
       stiffness: [400.0, 400.0, 400.0]  # K per tool axis [N m/rad]
       damping_ratio: 1.0                # zeta of every impedance mode (task-space inertia)
-      # ASSUMPTION: the tool of robot.yaml and the plane of case C; base frame, out of the plane
-      tool_length: 0.15                 # O -> stylus tip along the platform's z axis [m]
-      contact_normal: [-1.0, 0.0, 0.0]
+      # the normal of the plane C4 presses on (base frame, towards the free side);
+      # [0, 0, 0] = the environment's plane of robot.yaml.  The tool: robot.yaml.
+      contact_normal: [0.0, 0.0, 0.0]
       force_bandwidth: 50.0             # natural frequency of the normal force loop [rad/s]
       force_ti: 0.3                     # force integral time [s] (conditional integration)
       force_ramp_time: 0.1              # force reference ramp from each touch [s]

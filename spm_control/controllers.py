@@ -29,6 +29,7 @@ changes; the output says why (``reason``).  C4 saturates its force demand instea
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -36,7 +37,7 @@ import numpy as np
 from . import impedance as imp
 from . import kinematics as kin
 from ._jit import kernel
-from .config import Geometry, default_robot, node_parameters
+from .config import Geometry, default_robot, load_yaml, node_parameters
 from .dynamics import RigidBodyModel, default_model
 from .pid import Pid, PidConfig, PidGains
 from .trajectory import Reference
@@ -295,8 +296,8 @@ class ImpedanceConfig:
 
     stiffness: tuple = (400.0, 400.0, 400.0)   # K per tool axis [N m/rad]
     damping_ratio: float = 1.0                 # zeta of every impedance mode
-    tool_length: float = 0.15                  # O -> tip along the platform's z axis [m]
-    contact_normal: tuple = (-1.0, 0.0, 0.0)   # plane normal, base frame, out of the surface
+    contact_normal: tuple = (0.0, 0.0, 0.0)    # plane normal, base frame, out of the surface
+    #                                            (0, 0, 0): the environment's of robot.yaml
     force_bandwidth: float = 50.0              # omega_f of the normal force loop [rad/s]
     force_ti: float = 0.3                      # integral time of the force loop [s]
     force_ramp_time: float = 0.1               # force reference ramp after a touch [s]
@@ -310,9 +311,11 @@ class ImpedanceConfig:
         if k.shape != (3,) or not np.all(np.isfinite(k)) or np.any(k <= 0.0):
             raise ValueError(f'C4.stiffness must be 3 finite values > 0 N m/rad, got {k}')
         n = np.asarray(self.contact_normal, dtype=float)
-        if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-9:
-            raise ValueError(f'C4.contact_normal must be a finite non-zero 3-vector, got {n}')
-        for name, lo in (('damping_ratio', 0.0), ('tool_length', 0.0),
+        if n.shape != (3,) or not np.all(np.isfinite(n)):
+            raise ValueError(f'C4.contact_normal must be a finite 3-vector, got {n}')
+        if not np.any(n):
+            n = np.asarray(tool_geometry()['normal'])
+        for name, lo in (('damping_ratio', 0.0),
                          ('force_bandwidth', 0.0), ('force_ti', 0.0), ('approach_speed', 0.0),
                          ('contact_threshold', 0.0), ('env_stiffness_prior', 0.0),
                          ('stiffness_min_depth', 0.0)):
@@ -324,6 +327,27 @@ class ImpedanceConfig:
             raise ValueError(f'C4.force_ramp_time must be finite and >= 0 s, got {v}')
         object.__setattr__(self, 'stiffness', tuple(float(x) for x in k))
         object.__setattr__(self, 'contact_normal', tuple(float(x) for x in n / np.linalg.norm(n)))
+
+
+@functools.lru_cache(maxsize=None)
+def tool_geometry() -> dict:
+    """The tool and the plane of config/robot.yaml, base frame at home (SI units).
+
+    ``tip`` (3,) [m] the stylus tip, ``sensor`` (3, 3) the F/T sensor axes (columns),
+    ``normal`` (3,) the plane's normal towards the free side.
+    """
+    data = load_yaml('robot.yaml')
+    q = np.asarray(default_robot().geometry.user_frame, dtype=float)
+    tool, env = data.get('tool', {}), data.get('environment', {})
+    axis = q @ np.asarray(tool.get('axis', (0.0, 0.0, -1.0)), dtype=float)
+    axis /= np.linalg.norm(axis)
+    sx = q @ np.asarray(tool.get('sensor_x', (1.0, 0.0, 0.0)), dtype=float)
+    sx -= axis * (sx @ axis)
+    sx /= np.linalg.norm(sx)
+    normal = np.asarray(env.get('plane_normal', q @ np.array([0.0, -1.0, 0.0])), dtype=float)
+    return {'tip': float(tool.get('tip_distance', 0.25)) * axis,
+            'sensor': np.column_stack([sx, np.cross(axis, sx), axis]),
+            'normal': normal / np.linalg.norm(normal)}
 
 
 class ImpedanceForce(Controller):
@@ -341,6 +365,8 @@ class ImpedanceForce(Controller):
                  max_contact_force: float = math.inf, config: ImpedanceConfig | None = None):
         super().__init__(None, force_limit, model, geom, max_contact_force)
         self.config = config or ImpedanceConfig()
+        tool = tool_geometry()
+        self.tip_home, self.sensor_home = tool['tip'], tool['sensor']
         self.sigma0 = self.geom.d / self.geom.singular_cond
         self.phi = None
         self.force_setpoint = 0.0
@@ -418,7 +444,7 @@ class ImpedanceForce(Controller):
         """Force loop along n: (sensed F_n [N], push u_n [N], torque [N m]); docs/c4.md."""
         cfg = self.config
         n = np.asarray(cfg.contact_normal)
-        tip = imp.tool_tip(rot, cfg.tool_length)
+        tip = rot @ self.tip_home
         w = imp.normal_lever(tip, n)
         w2 = float(w @ w)
         self._integrating = False
@@ -426,7 +452,7 @@ class ImpedanceForce(Controller):
         self._integral_before = self.integral
         f_n = math.nan
         if state.wrench is not None:
-            f_n = float(n @ (rot @ np.asarray(state.wrench[:3], dtype=float)))
+            f_n = float(n @ (rot @ (self.sensor_home @ np.asarray(state.wrench[:3], float))))
         if w2 < 1e-12:                      # the normal through the tip's lever: no control
             return f_n, math.nan, tau_b
         what = w / math.sqrt(w2)
@@ -435,7 +461,7 @@ class ImpedanceForce(Controller):
         if f_d <= 0.0 or math.isnan(f_n):
             # pure impedance; the guard caps the impedance's own push along -n
             push = -float(what @ tau_b) / math.sqrt(w2)
-            if push > limit:
+            if push > limit and f_n > cfg.contact_threshold:     # in contact only
                 tau_b = tau_b + what * (push - limit) * math.sqrt(w2)
                 self._guard_active = True
                 push = limit

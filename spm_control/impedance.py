@@ -1,7 +1,7 @@
 """SO(3) maths of C4: impedance about a reference orientation, task-space inertia, tool forces.
 
-Frames: the base frame O (``spm_base``); the tool frame ``spm_tool`` has the platform's axes
-(the stylus lies along the platform's z axis, its tip at ``p = R (0, 0, L)``).  ``R`` is the
+Frames: the base frame O (``spm_base``); the tool frame ``spm_tool`` is fixed to the platform
+(config/robot.yaml ``tool``: the stylus tip at ``p = R p_0``, p_0 its position at home).  ``R`` is the
 platform rotation O_P R in the base frame (:func:`spm_control.kinematics.base_rotation`),
 omega the platform's angular velocity in the base frame, ``omega = J_w phi_dot`` with
 ``J_w = Q T(phi)`` (eqs. 5 and 8; Q = O_O*R).  Torques are about O.
@@ -111,11 +111,6 @@ def damping_matrix(stiffness, inertia, zeta) -> np.ndarray:
     a = lih @ (np.asarray(stiffness)[:, None] * lih)
     d = 2.0 * zeta * lh @ _sqrtm_spd(0.5 * (a + a.T)) @ lh
     return 0.5 * (d + d.T)
-
-
-def tool_tip(rot, tool_length: float) -> np.ndarray:
-    """Tip p = R (0, 0, L) [m] in the base frame: the stylus along the platform's z axis."""
-    return tool_length * np.asarray(rot)[:, 2]
 
 
 def normal_lever(tip, normal) -> np.ndarray:

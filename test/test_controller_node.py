@@ -88,7 +88,11 @@ def graph(start_node, ros_node):
     ('C1__kp', [-1.0, 1.0, 1.0], 'C1.kp: element 0 must be in [0.0, 10000000.0], got -1.0'),
     ('C2__ti', [math.nan, 1.0, 1.0], 'C2.ti: element 0 must not be NaN'),
     ('C3__td', [0.1, 0.2], 'C3.td must be a list of 3 numbers'),
-    ('controller', 'C4', "controller must be one of ['C1', 'C2', 'C3'], got 'C4'"),
+    ('controller', 'C5', "controller must be one of ['C1', 'C2', 'C3', 'C4'], got 'C5'"),
+    ('C4__stiffness', [100.0, -1.0, 100.0], 'C4.stiffness: element 1 must be in [0.001'),
+    ('C4__contact_normal', [0.0, 0.0, 0.5, 1.0], 'C4.contact_normal must be a list of 3'),
+    ('C4__damping_ratio', math.nan, 'C4.damping_ratio: value must not be NaN'),
+    ('max_contact_force', -1.0, 'max_contact_force: value must be in [0.001'),
     ('force_limit', 500.0, 'force_limit must be at most the motor limit 184.0 N, got 500.0'),
     ('derivative_filter_n', -2.0, 'derivative_filter_n: value must be in [0.001'),
     ('antiwindup', 'sometimes', 'antiwindup must be one of'),
@@ -114,7 +118,7 @@ def test_valid_parameters_accepted(graph):
 
 def test_bumpless_switch_between_controllers(graph):
     graph.step(200)
-    for name in ('C2', 'C3', 'C1', 'C3', 'C2'):
+    for name in ('C2', 'C3', 'C4', 'C1', 'C4', 'C3', 'C2'):
         before = graph.step(1)
         assert graph.set(controller=name).successful
         after = graph.step(1)

@@ -142,8 +142,8 @@ def test_c4_damping_uses_the_task_space_inertia():
 def wrench_of(ctrl, f_normal, phi=Z):
     """Sensor reading (tool frame) of a normal force f_normal [N] on the tip."""
     n = np.asarray(ctrl.config.contact_normal)
-    rot = kin.base_rotation(phi)
-    return np.concatenate([rot.T @ (f_normal * n), Z])
+    s = kin.base_rotation(phi) @ ctrl.sensor_home
+    return np.concatenate([s.T @ (f_normal * n), Z])
 
 
 def test_force_loop_does_not_wind_up_in_free_space_and_approaches_slowly():
@@ -232,7 +232,7 @@ def test_c3_guard_holds_the_last_safe_pose_and_says_why():
     ({'C4.stiffness': [100.0, -1.0, 100.0]}, 'stiffness'),
     ({'C4.damping_ratio': 0.0}, 'damping_ratio'),
     ({'C4.force_ti': float('nan')}, 'force_ti'),
-    ({'C4.contact_normal': [0.0, 0.0, 0.0]}, 'contact_normal'),
+    ({'C4.contact_normal': [0.0, float('inf'), 0.0]}, 'contact_normal'),
     ({'max_contact_force': -2.0}, 'max_contact_force'),
 ])
 def test_bad_c4_parameters_are_refused_with_the_reason(bad, match):

@@ -56,10 +56,9 @@ def _impedance() -> list[Param]:
         Param('C4.damping_ratio', 'double', 'C4 damping ratio zeta of every impedance mode, '
               'with the task-space inertia of the model (and of the normal force loop)',
               1e-3, 10.0),
-        Param('C4.tool_length', 'double', 'distance O -> stylus tip along the platform z '
-              'axis [m]', 1e-3, 1.0),
         Param('C4.contact_normal', 'double[3]', 'normal of the plane C4 presses on, base '
-              'frame, out of the surface (normalised)', -1.0, 1.0),
+              'frame, towards the free side (normalised); [0, 0, 0] = the environment plane '
+              'of robot.yaml', -1.0, 1.0),
         Param('C4.force_bandwidth', 'double', 'natural frequency of the normal force loop '
               '[rad/s]', 0.1, 1e3),
         Param('C4.force_ti', 'double', 'integral time of the force loop [s] (conditional '
