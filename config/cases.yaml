@@ -10,3 +10,23 @@ case_studies:
   cases:
     A: [-15.0, -15.0, -15.0]    # eq. (16), "close to a singular configuration"
     B: [15.0, 0.0, 0.0]         # eq. (19)
+
+# Case study C (issue 21): the tool starts in free space, approaches the plane of robot.yaml
+# (environment: the wall), presses with the desired force and releases.  Times in s of sim
+# time.  A reference (quintic) first brings the tip to ``gap`` short of the plane; then
+#  * C4: the contact force set point is applied at press_time (its force loop approaches at
+#    C4.approach_speed and presses), and set to 0 at release_time (the impedance holds the
+#    approach pose again, off the plane);
+#  * C1-C3 (position control against the plane): the set point steps at press_time to the
+#    pose whose tip lies ``position_depth`` beyond the plane, and back at release_time.
+contact_case:
+  C:
+    approach_time: 0.3        # start of the quintic approach from home [s]
+    approach_duration: 0.7    # [s]
+    gap: 0.002                # tip -> plane at the approach pose [m]
+    press_time: 1.2           # [s]
+    release_time: 2.4         # [s]
+    duration: 2.8             # [s]
+    force_setpoint: 20.0      # default desired contact force [N] (--force-setpoint)
+    position_depth: 0.01      # C1-C3: set point this far past the plane [m]
+    # the environment stiffness of the case (--env-stiffness) defaults to robot.yaml's

@@ -312,6 +312,28 @@ def case_set_point(name: str) -> np.ndarray:
     return np.radians(cases[name])
 
 
+#: the fields of a contact case (cases.yaml ``contact_case``), all finite and >= 0
+CONTACT_CASE_FIELDS = ('approach_time', 'approach_duration', 'gap', 'press_time',
+                       'release_time', 'duration', 'force_setpoint', 'position_depth')
+
+
+@functools.lru_cache(maxsize=None)
+def contact_cases() -> dict:
+    """Return the contact cases of ``config/cases.yaml`` ({name: {field: value}}, SI units)."""
+    try:
+        data = load_yaml('cases.yaml')['contact_case']
+        out = {str(name): {f: _non_negative(f, spec[f]) for f in CONTACT_CASE_FIELDS}
+               for name, spec in data.items()}
+    except (KeyError, TypeError, ValueError, OSError) as exc:
+        raise ConfigError(f'cases.yaml contact_case is incomplete or malformed: {exc}') from exc
+    for name, c in out.items():
+        if not (c['approach_time'] + c['approach_duration'] <= c['press_time']
+                < c['release_time'] < c['duration']):
+            raise ConfigError(f'contact case {name!r}: the approach must end by press_time, '
+                              f'and press_time < release_time < duration, got {c}')
+    return out
+
+
 def __getattr__(name: str):
     """``CASES`` ({name: phi_D [deg]}) and ``STEP_TIME`` [s], read from cases.yaml on use."""
     if name == 'CASES':

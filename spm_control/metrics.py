@@ -1,6 +1,8 @@
 """Step-response metrics of a case study (no ROS): settling time, overshoot, effort."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 #: settling band, as a fraction of each axis' step size
@@ -60,3 +62,58 @@ def step_metrics(t, phi, phi_d, thrust, step_time: float, band: float = SETTLING
         'rms_error': float(np.sqrt(np.mean(err**2))),
         'settled': bool(settle < t[-1] - step_time - 1e-9),
     }
+
+
+#: a normal force above this [N] counts as contact (for losses and the first touch)
+CONTACT_FORCE_EPS = 0.1
+#: the contact settling band, as a fraction of the set force
+CONTACT_BAND = 0.05
+#: the steady-state force error is the mean over this long before the release [s]
+CONTACT_STEADY_WINDOW = 0.2
+
+
+def contact_metrics(t, f_normal, f_norm, f_d: float, press_time: float, release_time: float,
+                    max_contact_force: float) -> dict:
+    """Metrics of case C (pressing on a plane) from the sensed force.
+
+    t (n,) [s]; f_normal (n,) the sensed force along the plane's normal [N]; f_norm (n,) its
+    magnitude |F| [N]; f_d the set force [N]; the press lasts from press_time to
+    release_time [s].
+
+    * ``contact_force_overshoot``: (max F_n during the press - f_d) / f_d, >= 0;
+    * ``contact_settling_time`` [s]: from the first touch until F_n stays within +-5 % of
+      f_d up to the release (inf: never);
+    * ``contact_force_error``: |mean F_n over the last 0.2 s of the press - f_d| / f_d;
+    * ``contact_losses``: times F_n fell to <= 0.1 N after the first touch, before the release;
+    * ``peak_contact_force`` [N]: max |F| over the run; ``max_contact_force`` [N]: the guard.
+    """
+    t = np.asarray(t, dtype=float)
+    fn = np.asarray(f_normal, dtype=float)
+    press = (t >= press_time) & (t < release_time)
+    touching = fn > CONTACT_FORCE_EPS
+    first = np.flatnonzero(press & touching)
+    out = {'peak_contact_force': float(np.max(f_norm)) if len(t) else 0.0,
+           'max_contact_force': float(max_contact_force)}
+    if f_d <= 0.0 or not len(first):
+        out.update(contact_force_overshoot=0.0, contact_settling_time=math.inf,
+                   contact_force_error=1.0, contact_losses=0, touch_time=math.nan)
+        return out
+    k0 = int(first[0])
+    window = press & (t >= t[k0])
+    idx = np.flatnonzero(window)
+    outside = np.abs(fn[idx] - f_d) > CONTACT_BAND * f_d
+    if not np.any(outside):
+        settle = 0.0
+    elif outside[-1]:
+        settle = math.inf
+    else:
+        last = int(np.flatnonzero(outside)[-1])
+        settle = float(t[idx[last + 1]] - t[k0])
+    steady = window & (t >= release_time - CONTACT_STEADY_WINDOW)
+    err = abs(float(np.mean(fn[steady])) - f_d) / f_d if np.any(steady) else 1.0
+    c = touching[idx]
+    losses = int(np.sum(c[:-1] & ~c[1:]))
+    out.update(contact_force_overshoot=max(0.0, (float(np.max(fn[press])) - f_d) / f_d),
+               contact_settling_time=settle, contact_force_error=err, contact_losses=losses,
+               touch_time=float(t[k0]))
+    return out
