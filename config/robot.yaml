@@ -85,3 +85,65 @@ friction:
   # smoothed as F_c * tanh(v / v_eps) so that a fixed-step integrator stays well posed.
   coulomb: 5.0            # [N]
   coulomb_velocity: 0.001 # v_eps [m/s]
+
+tool:
+  # ASSUMPTION: a stylus fixed to the platform (issue 21), pointing up, along -z* (away from
+  # the base).  The legs and the base lie on the gravity side of O (the sliders at
+  # a_i e_i, 0.28 m below O at home), the platform above it (the U-joint centroid, 0.121 m
+  # above O): a tool is mounted on the platform's top, so its tip is at the highest point of
+  # the sphere it moves on.  The tip is at tip_distance from O: 0.25 m, i.e. a 129 mm stylus
+  # from the flange (a 0.15 m tip distance would leave a 29 mm stub above the plate).
+  tip_distance: 0.25        # O -> tip [m]
+  # ASSUMPTION: the flange (the F/T sensor, frame spm_tool) sits at the platform's centroid,
+  # platform_cg_distance above O along the tool axis.
+  flange_distance: 0.12124  # O -> flange along the axis [m]
+  axis: [0.0, 0.0, -1.0]    # tool axis (sensor z) in the user frame O* at home
+  sensor_x: [1.0, 0.0, 0.0] # sensor x in O* at home (sensor y = z x x = -y*)
+  # The tool's mass is 0 so that free-space behaviour (case A/B metrics and bags) stays
+  # bit-identical to the robot without a tool; a mass > 0 joins the platform (a slender
+  # rod from flange to tip: mass, CoG and inertia about O summed, dynamics.mass_vector).
+  # A real stylus of 0.3 kg would shift the platform CoG by ~1 mm: negligible next to the
+  # 11.73 kg platform, and the case studies of the paper were run without a tool.
+  mass: 0.0                 # [kg]
+
+environment:
+  # The world the tool tip touches (spm_sim.contact.Environment; the plant node's
+  # parameters of the same meaning override these defaults).
+  kind: none                # none (free space) | plane
+  # The plane: a point and the unit normal towards the free side, base frame [m].
+  # Geometry (ASSUMPTION, the default wall): the tip moves on a sphere of radius
+  # tip_distance = 0.25 m about O.  A plane pressed by the tip pushes on the robot with the
+  # moment r_t x F about O; a plane tangent to that sphere is touched with a radial force,
+  # which has no moment: the robot neither feels nor can push it (the spherical joint takes
+  # it).  The moment arm is L cos(alpha) for a plane at distance L sin(alpha) from O whose
+  # normal is normal to the tool at home, touched after a rotation alpha about the axis
+  # normal to both: the nearer the plane to O the larger the arm, and a plane through O
+  # is refused (min_plane_distance).  The default is a vertical wall 40 mm from O on the +y*
+  # side, normal -y* (towards O): clear by 40 mm at home, touched after 9.2 deg about +x*
+  # (moment arm 0.247 m), pressed 20 mm deep (20 N at 1e3 N/m) at 14 deg, within the
+  # +-40 deg joint stops and the 19 deg of the paper's set points.  Only the tip touches it
+  # (no other body is collision-checked).
+  # y* = (0, 1, -1)/sqrt(2) in the base frame: point 0.04 y*, normal -y*.
+  plane_point: [0.0, 0.028284271247461905, -0.028284271247461905]
+  plane_normal: [0.0, -0.7071067811865476, 0.7071067811865476]
+  stiffness: 1.0e4          # k [N/m^e] (ASSUMPTION: a stiff rubber pad)
+  # ASSUMPTION: Hunt-Crossley damping lambda = 1.5 alpha k with alpha = 0.2 s/m (Marhefka
+  # and Orin's range 0.08..0.32 s/m for soft materials): restitution ~0.9 at 0.1 m/s.
+  damping: 3.0e3            # lambda [N s/m^(e+1)] (hunt_crossley), [N s/m] (kelvin_voigt)
+  exponent: 1.0             # e [-]: 1 linear spring, 1.5 Hertz; must be in [1, 3]
+  model: hunt_crossley      # hunt_crossley (lambda delta^e delta_dot) | kelvin_voigt (lambda delta_dot)
+  # ASSUMPTION: dry friction of a steel stylus on a rubber pad, mu = 0.3, regularised below
+  # a slip velocity of 5 mm/s (F_t = -mu F_n v_t / sqrt(|v_t|^2 + v_s^2)).
+  friction: 0.3             # mu [-]
+  slip_velocity: 0.005      # v_s [m/s]
+  # Sub-stepping while in or near contact: h <= f sqrt(m/k') and h <= 10 f m/c' (f this),
+  # m the smallest effective mass at the tip, k' the local contact stiffness, c' the
+  # local contact and friction damping (spm_sim.contact.contact_substep).
+  substep_fraction: 0.02    # [-]: 0.05 leaves a 1e-5 J energy error at each touch, 0.02 1e-6 J
+  # A plane nearer O than this is refused: it cuts the mechanism itself (the platform and
+  # the legs surround O) and half of every sphere the tip could move on.
+  min_plane_distance: 0.005 # [m]
+  # Simulated F/T sensor at the flange: white noise (std) and a constant bias on
+  # [Fx, Fy, Fz, Tx, Ty, Tz] in the sensor frame [N, N m]; seeded by the plant's seed.
+  sensor_noise: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+  sensor_bias: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]

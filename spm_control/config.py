@@ -237,14 +237,71 @@ class FrictionModel:
         _positive('coulomb_velocity', self.coulomb_velocity)
 
 
+def _unit3(name: str, value) -> tuple:
+    v = np.array(value, dtype=float).reshape(-1)
+    if v.shape != (3,) or not np.all(np.isfinite(v)) or abs(np.linalg.norm(v) - 1.0) > 1e-9:
+        raise ConfigError(f'{name} must be a finite unit 3-vector, got {value!r}')
+    return tuple(float(x) for x in v)
+
+
+@dataclasses.dataclass(frozen=True)
+class Tool:
+    """A stylus fixed to the platform, with a force/torque sensor at its flange [m, kg].
+
+    ``axis`` and ``sensor_x`` are unit vectors in the user frame O* at home (platform-fixed);
+    the tip lies at ``tip_distance`` from O along ``axis``, the flange (the sensor frame
+    ``spm_tool``: z along ``axis``, x along ``sensor_x``) at ``flange_distance`` along it.
+    The tool is a slender rod of ``mass`` from flange to tip, part of the platform.
+    """
+
+    tip_distance: float
+    flange_distance: float
+    axis: tuple
+    sensor_x: tuple
+    mass: float
+
+    def __post_init__(self):
+        _positive('tool.tip_distance', self.tip_distance)
+        d = float(self.flange_distance)
+        if not (math.isfinite(d) and d < self.tip_distance):
+            raise ConfigError(f'tool.flange_distance must be finite and below tip_distance = '
+                              f'{self.tip_distance} m, got {self.flange_distance!r}')
+        _non_negative('tool.mass', self.mass)
+        axis, x = _unit3('tool.axis', self.axis), _unit3('tool.sensor_x', self.sensor_x)
+        if abs(np.dot(axis, x)) > 1e-9:
+            raise ConfigError(f'tool.sensor_x must be normal to tool.axis, got axis . x = '
+                              f'{np.dot(axis, x)!r}')
+        object.__setattr__(self, 'axis', axis)
+        object.__setattr__(self, 'sensor_x', x)
+
+    @property
+    def length(self) -> float:
+        """Length of the stylus from flange to tip [m]."""
+        return self.tip_distance - self.flange_distance
+
+    def sensor_axes(self, user_frame) -> np.ndarray:
+        """Axes of the sensor frame at home in the base frame, columns x_s, y_s, z_s."""
+        z, x = np.asarray(self.axis), np.asarray(self.sensor_x)
+        return np.asarray(user_frame) @ np.column_stack([x, np.cross(z, x), z])
+
+    def tip_home(self, user_frame) -> np.ndarray:
+        """Tip position at home in the base frame [m]."""
+        return self.tip_distance * (np.asarray(user_frame) @ np.asarray(self.axis))
+
+    def flange_home(self, user_frame) -> np.ndarray:
+        """Flange (sensor origin) at home in the base frame [m]."""
+        return self.flange_distance * (np.asarray(user_frame) @ np.asarray(self.axis))
+
+
 @dataclasses.dataclass(frozen=True)
 class RobotModel:
-    """Everything the core needs to know about the robot."""
+    """Everything the core needs to know about the robot (``tool`` None: no tool)."""
 
     geometry: Geometry
     masses: MassModel
     motors: MotorModel
     friction: FrictionModel
+    tool: Tool | None = None
 
 
 def _geometry_from_dict(k: dict) -> Geometry:
@@ -263,7 +320,8 @@ def robot_from_dict(data: dict) -> RobotModel:
         dyn['platform_inertia'] = tuple(dyn['platform_inertia'])
         return RobotModel(geometry=_geometry_from_dict(data['kinematics']),
                           masses=MassModel(**dyn), motors=MotorModel(**data['motors']),
-                          friction=FrictionModel(**data['friction']))
+                          friction=FrictionModel(**data['friction']),
+                          tool=Tool(**data['tool']) if 'tool' in data else None)
     except (KeyError, TypeError) as exc:
         raise ConfigError(f'robot.yaml is incomplete or malformed: {exc}') from exc
 

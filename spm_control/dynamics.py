@@ -31,6 +31,7 @@ import functools
 import numpy as np
 
 from ._jit import kernel
+from .contact_law import EV_KIND, EV_SIZE, KIND_NONE, contact_generalised_force
 from .config import RobotModel, default_robot
 from .kinematics import (SingularityError, _block, _E, _Q, cross3, geometry_vector,
                          joint_centres, mat_mul, mat_vec, platform_rotation, rates_matrix)
@@ -40,6 +41,8 @@ _H = 1e-30                      # complex-step size [rad]
 _R1, _L2, _MS, _M1, _M2, _MP, _IL = range(7)
 _GRAV, _RP0, _IO = 7, 10, 13
 _SIZE = 22
+NO_ENVIRONMENT = np.zeros(EV_SIZE)              # environment vector of free space
+NO_ENVIRONMENT.setflags(write=False)
 
 
 @functools.lru_cache(maxsize=64)
@@ -47,14 +50,25 @@ def mass_vector(robot: RobotModel) -> np.ndarray:
     """Pack masses, centres of gravity, inertias and gravity into the kernels' vector (cached).
 
     Gravity is g along +z*; the platform CoG lies at ``-platform_cg_distance z*`` at home and
-    its inertia about O is the CoG inertia (principal axes x*, y*, z*) moved by Steiner.
+    its inertia about O is the CoG inertia (principal axes x*, y*, z*) moved by Steiner.  A
+    tool of non-zero mass (``robot.tool``, a slender rod from flange to tip) joins the
+    platform: masses summed, CoGs averaged, inertias about O (Steiner + m l^2 / 12) summed.
     """
     q, ms = robot.geometry.user_frame, robot.masses
     r0 = -ms.platform_cg_distance * q[:, 2]
     i_cg = q @ np.diag(ms.platform_inertia) @ q.T
     i_o = i_cg + ms.platform_mass * (r0 @ r0 * np.eye(3) - np.outer(r0, r0))
+    m_p = ms.platform_mass
+    tool = robot.tool
+    if tool is not None and tool.mass > 0.0:           # the stylus: a rod, part of the platform
+        u = q @ np.asarray(tool.axis)
+        r_t = 0.5 * (tool.tip_distance + tool.flange_distance) * u
+        i_o = i_o + tool.mass * (r_t @ r_t * np.eye(3) - np.outer(r_t, r_t)) \
+            + tool.mass * tool.length ** 2 / 12.0 * (np.eye(3) - np.outer(u, u))
+        r0 = (m_p * r0 + tool.mass * r_t) / (m_p + tool.mass)
+        m_p = m_p + tool.mass
     mv = np.concatenate([[ms.link1_cg_radius, ms.link2_cg_offset, ms.slider_mass,
-                          ms.link1_mass, ms.link2_mass, ms.platform_mass,
+                          ms.link1_mass, ms.link2_mass, m_p,
                           ms.link1_inertia + ms.link2_inertia],
                          ms.gravity * q[:, 2], r0, i_o.reshape(-1)]).astype(float)
     mv.setflags(write=False)
@@ -300,10 +314,11 @@ def solve_spd(m, r):
 
 
 @kernel
-def acceleration(phi, v, thrust, gv, mv, fric):
-    """phi_ddot [rad/s^2] of eq. (13) under thrust [N] and friction (viscous, coulomb, v_eps).
+def acceleration(phi, v, thrust, gv, mv, fric, ev):
+    """phi_ddot [rad/s^2] of eq. (13): thrust [N], friction (viscous, coulomb, v_eps), contact.
 
-    M phi_ddot = J_A^T (f - b a_dot - F_c tanh(a_dot / v_eps)) - c - G.
+    M phi_ddot = J_A^T (f - b a_dot - F_c tanh(a_dot / v_eps)) - c - G + J_t^T F_contact;
+    the contact term (``contact_law``) only when the environment vector ``ev`` is not none.
     """
     mass, c, grav, ja = dynamics_terms(phi, v, gv, mv)
     net = mat_vec(ja, v)                               # a_dot, then the net thrust in place
@@ -312,12 +327,18 @@ def acceleration(phi, v, thrust, gv, mv, fric):
     rhs = mat_vec(ja.T, net)
     for i in range(3):
         rhs[i] = rhs[i] - c[i] - grav[i]
+    if ev[EV_KIND] != KIND_NONE:
+        gen = contact_generalised_force(phi, v, gv, ev)
+        for i in range(3):
+            rhs[i] = rhs[i] + gen[i]
     return solve_spd(mass, rhs)
 
 
 @kernel
-def rk4_step(phi, v, thrust, h, gv, mv, fric):
+def rk4_step(phi, v, thrust, h, gv, mv, fric, ev):
     """One classical Runge-Kutta step of length h [s] with a zero-order-hold thrust.
+
+    ``ev``: the environment vector (``contact_law``; ``NO_ENVIRONMENT`` for free space).
 
     Stages: k1 = a(phi, v); p2 = v + h/2 k1, k2 = a(phi + h/2 v, p2); p3 = v + h/2 k2,
     k3 = a(phi + h/2 p2, p3); p4 = v + h k3, k4 = a(phi + h p3, p4); then
@@ -326,19 +347,19 @@ def rk4_step(phi, v, thrust, h, gv, mv, fric):
     """
     half = 0.5 * h
     x, p2, p3, p4 = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
-    k1v = acceleration(phi, v, thrust, gv, mv, fric)
+    k1v = acceleration(phi, v, thrust, gv, mv, fric, ev)
     for i in range(3):
         p2[i] = v[i] + half * k1v[i]
         x[i] = phi[i] + half * v[i]
-    k2v = acceleration(x, p2, thrust, gv, mv, fric)
+    k2v = acceleration(x, p2, thrust, gv, mv, fric, ev)
     for i in range(3):
         p3[i] = v[i] + half * k2v[i]
         x[i] = phi[i] + half * p2[i]
-    k3v = acceleration(x, p3, thrust, gv, mv, fric)
+    k3v = acceleration(x, p3, thrust, gv, mv, fric, ev)
     for i in range(3):
         p4[i] = v[i] + h * k3v[i]
         x[i] = phi[i] + h * p3[i]
-    k4v = acceleration(x, p4, thrust, gv, mv, fric)
+    k4v = acceleration(x, p4, thrust, gv, mv, fric, ev)
     sixth = h / 6.0
     phi_n, v_n = np.empty(3), np.empty(3)
     for i in range(3):
@@ -358,7 +379,7 @@ class RigidBodyModel:
         self.q = robot.geometry.user_frame
         self.d = robot.geometry.d
         self.m_slider, self.m_link1, self.m_link2 = ms.slider_mass, ms.link1_mass, ms.link2_mass
-        self.m_platform = ms.platform_mass
+        self.m_platform = float(mv[_MP])                         # with the tool's mass
         self.r1, self.l2 = ms.link1_cg_radius, ms.link2_cg_offset
         self.i_links = mv[_IL]
         self.gravity = mv[_GRAV:_GRAV + 3]                       # g along +z* [m/s^2]
@@ -435,7 +456,8 @@ class RigidBodyModel:
         """Angular acceleration phi_ddot [rad/s^2] under net actuator thrusts ``thrust`` [N]."""
         no_friction = np.array([0.0, 0.0, 1.0])
         return acceleration(_phi(phi), np.asarray(phi_dot, dtype=float),
-                            np.asarray(thrust, dtype=float), self.gv, self.mv, no_friction)
+                            np.asarray(thrust, dtype=float), self.gv, self.mv, no_friction,
+                            NO_ENVIRONMENT)
 
 
 def _phi(phi) -> np.ndarray:

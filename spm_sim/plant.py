@@ -15,29 +15,39 @@ can never be passed, whatever the thrust.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 
+from spm_control import contact_law as cl
 from spm_control import kinematics as kin
 from spm_control._jit import kernel
 from spm_control.config import RobotModel, default_robot
-from spm_control.dynamics import RigidBodyModel, mass_matrix_of, rk4_step
+from spm_control.dynamics import NO_ENVIRONMENT, RigidBodyModel, mass_matrix_of, rk4_step
 from spm_control.kinematics import stop_margins, strokes_and_jacobian
+from spm_sim.contact import (Environment, ForceSensor, contact_substep, robot_tool,
+                             sensor_wrench)
 
 
 @kernel
-def substeps(phi, v, applied, h, n, gv, mv, fric):
-    """Up to n RK4 sub-steps of h [s]; stops after the first that passes a hard stop.
+def substeps_in(phi, v, applied, h, n, gv, mv, fric, ev):
+    """Up to n RK4 sub-steps of h [s] in environment ``ev``; stops after a hard stop is passed.
 
     Returns (phi, v, done, violated): ``done`` sub-steps were taken; when ``violated`` the
     caller projects the state onto the stops and continues.
     """
     for k in range(n):
-        phi, v = rk4_step(phi, v, applied, h, gv, mv, fric)
+        phi, v = rk4_step(phi, v, applied, h, gv, mv, fric, ev)
         if stop_margins(phi, gv).max() > 0.0:
             return phi, v, k + 1, True
     return phi, v, n, False
+
+
+@kernel
+def substeps(phi, v, applied, h, n, gv, mv, fric):
+    """Substeps_in in free space (no environment): the robot of the paper."""
+    return substeps_in(phi, v, applied, h, n, gv, mv, fric, NO_ENVIRONMENT)
 
 
 @kernel
@@ -62,19 +72,21 @@ class SpmPlant:
     stroke_offsets: encoder calibration offsets [m] added to the measured strokes.
     encoder_resolution: quantum of the measured strokes [m] (0: ideal).
     encoder_noise: standard deviation of white noise on the measured strokes [m].
-    seed: seed of the encoder-noise generator (deterministic runs).
+    seed: seed of the encoder-noise generator (deterministic runs), and of the F/T sensor's.
     max_substep: longest RK4 step [s].
+    environment: what the tool tip touches (spm_sim.contact.Environment; config default).
+    sensor: the F/T sensor's noise and bias (spm_sim.contact.ForceSensor; config default).
     """
 
     def __init__(self, robot: RobotModel | None = None, *, damping: float | None = None,
                  friction: float | None = None, force_limit: float | None = None,
                  mass_scale: float = 1.0, stroke_offsets=(0.0, 0.0, 0.0),
                  encoder_resolution: float = 0.0, encoder_noise: float = 0.0, seed: int = 0,
-                 max_substep: float = 1e-3):
+                 max_substep: float = 1e-3, environment: Environment | None = None,
+                 sensor: ForceSensor | None = None):
         robot = default_robot() if robot is None else robot
         if mass_scale != 1.0:
-            robot = RobotModel(robot.geometry, robot.masses.scaled(mass_scale), robot.motors,
-                               robot.friction)
+            robot = dataclasses.replace(robot, masses=robot.masses.scaled(mass_scale))
         self.robot = robot
         self.geometry = robot.geometry
         self.model = RigidBodyModel(robot)
@@ -92,6 +104,10 @@ class SpmPlant:
         self._gv, self._mv = self.model.gv, self.model.mv
         self._rng = np.random.default_rng(seed)
         self._seed = seed
+        self.tool = robot_tool(robot)
+        self.set_environment(Environment.from_config() if environment is None
+                             else environment)
+        self.set_sensor(ForceSensor.from_config() if sensor is None else sensor)
         _warm_kernels(self)
         self.phi = np.zeros(3)
         self.phi_dot = np.zeros(3)
@@ -100,6 +116,60 @@ class SpmPlant:
         self.stop_active = np.zeros(3, dtype=bool)
         self._resting = False                 # on a stop at the end of the last sub-step
         self._noise = np.zeros(3)
+        self._sensor_rng = np.random.default_rng([seed, 21])
+        self._wrench_noise = np.zeros(6)
+        self._contact = (np.zeros(3), 0.0)     # force on the tip [N], depth [m]
+
+    # ------------------------------------------------------------------ environment
+    def set_environment(self, env: Environment) -> None:
+        """Validate ``env`` (InvalidEnvironment) and use it from the next step on."""
+        env.validate(self.tool, self.geometry.user_frame)
+        self.environment = env
+        self._ev = env.vector(self.tool, self.geometry.user_frame)
+        if hasattr(self, 'phi'):
+            self._update_contact()
+
+    def set_sensor(self, sensor: ForceSensor) -> None:
+        """Validate ``sensor`` (InvalidEnvironment) and use its noise and bias from now on."""
+        self.sensor = sensor.validate()
+        self._sensor_noise = np.asarray(sensor.noise, dtype=float)
+        self._sensor_bias = np.asarray(sensor.bias, dtype=float)
+
+    @property
+    def contact_force(self) -> np.ndarray:
+        """Force [N] the environment exerts on the tool tip, base frame (zeros when clear)."""
+        return self._contact[0].copy()
+
+    @property
+    def contact_depth(self) -> float:
+        """Penetration of the tip into the plane [m] (>= 0)."""
+        return float(self._contact[1])
+
+    @property
+    def in_contact(self) -> bool:
+        """Tell whether the tip is in the plane."""
+        return self._contact[1] > 0.0
+
+    def tool_tip(self) -> np.ndarray:
+        """Tool-tip position [m], base frame."""
+        return cl.tip_and_jacobian(self.phi, self._gv, self._ev[cl.EV_TIP:cl.EV_TIP + 3])[0]
+
+    def tool_wrench(self):
+        """(force (3,), torque (3,)) [N, N m] the F/T sensor reads, frame spm_tool.
+
+        The contact's wrench at the flange in the sensor frame, plus bias and noise (drawn
+        once per step, seeded).
+        """
+        f, t = sensor_wrench(self.phi, self._contact[0], self.geometry, self.tool)
+        w = np.concatenate([f, t]) + self._sensor_bias + self._wrench_noise
+        return w[:3], w[3:]
+
+    def _update_contact(self) -> None:
+        if self._ev[cl.EV_KIND] == cl.KIND_NONE:
+            self._contact = (np.zeros(3), 0.0)
+            return
+        force, depth, _, _ = cl.contact_state(self.phi, self.phi_dot, self._gv, self._ev)
+        self._contact = (force, float(depth))
 
     # ------------------------------------------------------------------ state
     @property
@@ -129,9 +199,12 @@ class SpmPlant:
         return a, v
 
     def energy(self) -> float:
-        """Kinetic plus gravitational potential energy [J]."""
-        return self.model.kinetic_energy(self.phi, self.phi_dot) \
+        """Kinetic plus gravitational potential plus contact-spring energy [J]."""
+        e = self.model.kinetic_energy(self.phi, self.phi_dot) \
             + self.model.potential_energy(self.phi)
+        if self._ev[cl.EV_KIND] != cl.KIND_NONE:
+            e += float(cl.contact_potential(self.phi, self._gv, self._ev))
+        return e
 
     def reset(self, a=None, a_dot=None) -> None:
         """Place the robot at strokes ``a`` [m] (home when None) moving at ``a_dot`` [m/s].
@@ -156,11 +229,15 @@ class SpmPlant:
         self.stop_active[:] = False
         self._resting = False
         self._rng = np.random.default_rng(self._seed)
+        self._sensor_rng = np.random.default_rng([self._seed, 21])
         self._draw_noise()
+        self._update_contact()
 
     def _draw_noise(self) -> None:
         if self.encoder_noise > 0:
             self._noise = self._rng.normal(0.0, self.encoder_noise, 3)
+        if self._sensor_noise.any():
+            self._wrench_noise = self._sensor_rng.normal(0.0, 1.0, 6) * self._sensor_noise
 
     # ------------------------------------------------------------------ stepping
     def saturate(self, force) -> np.ndarray:
@@ -184,13 +261,23 @@ class SpmPlant:
         lim = self.force_limit
         applied = np.array([min(max(f0, -lim), lim), min(max(f1, -lim), lim),
                             min(max(f2, -lim), lim)])
-        n = 1 if dt <= self.max_substep else int(math.ceil(dt / self.max_substep - 1e-9))
-        h = dt / n
         phi, v = self.phi, self.phi_dot
+        h_max = self.max_substep
+        ev = self._ev
+        contact = ev[cl.EV_KIND] != cl.KIND_NONE
+        if contact:
+            h_max = min(h_max, contact_substep(phi, v, dt, ev, self._gv, self._mv,
+                                               self.environment.substep_fraction))
+        n = 1 if dt <= h_max else int(math.ceil(dt / h_max - 1e-9))
+        h = dt / n
         left = n
         while left:              # all sub-steps compiled, Python only at a stop
-            phi, v, done, hit = substeps(phi, v, applied, h, left, self._gv, self._mv,
-                                         self._fric)
+            if contact:
+                phi, v, done, hit = substeps_in(phi, v, applied, h, left, self._gv,
+                                                self._mv, self._fric, ev)
+            else:
+                phi, v, done, hit = substeps(phi, v, applied, h, left, self._gv, self._mv,
+                                             self._fric)
             left -= done
             if hit or self._resting:
                 phi, v = self._end_stops(phi, v)
@@ -200,6 +287,8 @@ class SpmPlant:
         self.applied_force = applied
         self.time += dt
         self._draw_noise()
+        if contact:
+            self._update_contact()
 
     def hold(self, dt: float) -> None:
         """Brakes engaged for ``dt`` [s]: the strokes held at rest, no thrust; time advances."""
@@ -210,6 +299,7 @@ class SpmPlant:
         self.applied_force = np.zeros(3)
         self.time += dt
         self._draw_noise()
+        self._update_contact()
 
     def limit_values(self, phi=None) -> np.ndarray:
         """Hard-stop margins (12,) [m, rad], positive when violated (kinematics.stop_margins)."""
@@ -296,6 +386,12 @@ def _warm_kernels(plant: SpmPlant) -> None:
     stop_margins_many(np.zeros((1, 3)), plant._gv)
     mass_matrix_of(phi, plant._gv, plant._mv)
     substeps(phi, phi.copy(), phi.copy(), 1e-4, 1, plant._gv, plant._mv, plant._fric)
+    ev = plant.environment.replace(kind='plane').vector(plant.tool,
+                                                        plant.geometry.user_frame)
+    substeps_in(phi, phi.copy(), phi.copy(), 1e-4, 1, plant._gv, plant._mv, plant._fric, ev)
+    cl.contact_state(phi, phi, plant._gv, ev)
+    cl.contact_potential(phi, plant._gv, ev)
+    cl.tip_and_jacobian(phi, plant._gv, ev[cl.EV_TIP:cl.EV_TIP + 3])
     plant.model.kinetic_energy(phi, phi)
     plant.model.potential_energy(phi)
     kin.dpk(kin.check_strokes(np.full(3, plant.geometry.c), plant.geometry), geom=plant.geometry)
