@@ -13,6 +13,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+from spm_control.config import default_robot  # noqa: E402
 
 # DDS on loopback and a domain of this test session's own, before any rclpy.
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -30,7 +31,7 @@ if REQUIRE_ROS:
 class NodeProcess:
     """One executable of the package in its own process, stopped by PID within a bound."""
 
-    def __init__(self, exe: str, args=(), log_dir: Path | None = None, env=None):
+    def __init__(self, exe: str, args=(), log_dir: Path | None = None, env=None, prefix=()):
         path = EXE_DIR / exe
         if not path.exists():
             if REQUIRE_ROS:
@@ -42,7 +43,7 @@ class NodeProcess:
         env = dict(env or os.environ)
         env.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')   # logs reach the file at once
         env.setdefault('PYTHONUNBUFFERED', '1')
-        self.proc = subprocess.Popen([str(path), *args], stdout=self._log,
+        self.proc = subprocess.Popen([*prefix, str(path), *args], stdout=self._log,
                                      stderr=subprocess.STDOUT, env=env, start_new_session=True)
 
     def alive(self) -> bool:
@@ -97,8 +98,8 @@ def start_node(tmp_path):
     """Factory: ``start_node('kinematics', ['--ros-args', ...])``; all stopped at teardown."""
     started: list[NodeProcess] = []
 
-    def _start(exe, args=(), env=None):
-        node = NodeProcess(exe, args, tmp_path, env)
+    def _start(exe, args=(), env=None, prefix=()):
+        node = NodeProcess(exe, args, tmp_path, env, prefix)
         started.append(node)
         return node
 
@@ -136,7 +137,8 @@ def ros_node():
 class GraphIo:
     """Test-side view of a running graph: states, commands, set points, the status topics."""
 
-    LIMIT = 184.0
+    #: the motors' thrust limit [N] (robot.yaml)
+    LIMIT = default_robot().motors.force_limit
 
     def __init__(self, node):
         import json
@@ -194,7 +196,7 @@ class GraphIo:
 
     def commands_ok(self, cmds=None):
         """Every controller command seen was 3 finite thrusts within the limit."""
-        from spm_control.nodes.common import parse_command_label
+        from spm_control.nodes.command_label import parse_command_label
         for c in self.cmds if cmds is None else cmds:
             if not parse_command_label(c)[1]:
                 continue             # not a controller's (a test's own garbage)
