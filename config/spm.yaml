@@ -63,9 +63,9 @@ spm_controller:
       approach_speed: 0.01              # tip speed towards the plane in free space [m/s]
       contact_threshold: 0.5            # sensed normal force that means contact [N]
       # the environment's stiffness until the touch measures it: the stiffest of case C, so
-      # a first touch of a stiff plane is damped; a softer one is measured within 0.2 mm
+      # a first touch of a stiff plane is damped; a softer one is measured within 0.05 mm
       env_stiffness_prior: 100000.0     # [N/m]
-      stiffness_min_depth: 0.0002       # [m]
+      stiffness_min_depth: 0.00005      # [m]
     # contact guard of every controller [N] on the force/torque sensor: C1-C3 hold the last
     # pose below half of it (tripped at 0.8 of it), C4 saturates its force demand
     max_contact_force: 40.0

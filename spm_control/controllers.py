@@ -304,7 +304,7 @@ class ImpedanceConfig:
     approach_speed: float = 0.01               # tip speed towards the plane in free space [m/s]
     contact_threshold: float = 0.5             # sensed normal force that means contact [N]
     env_stiffness_prior: float = 1e5           # stiffness assumed until it is measured [N/m]
-    stiffness_min_depth: float = 2e-4          # depth before the stiffness is measured [m]
+    stiffness_min_depth: float = 5e-5          # depth before the stiffness is measured [m]
 
     def __post_init__(self):
         k = np.asarray(self.stiffness, dtype=float)
@@ -379,6 +379,7 @@ class ImpedanceForce(Controller):
         self.t_touch = 0.0               # sim time of the last touch [s]
         self.s_touch = 0.0               # n . p at the last touch [m]
         self.k_hat = self.config.env_stiffness_prior
+        self.f_touch = 0.0               # sensed force at the last touch [N]
         self.contact_losses = 0
 
     def set_config(self, config: ImpedanceConfig) -> None:
@@ -473,6 +474,7 @@ class ImpedanceForce(Controller):
         in_contact = f_n > cfg.contact_threshold
         if in_contact and not self.touched:                 # a touch: the ramp starts at 0
             self.touched, self.t_touch, self.s_touch = True, state.t, float(n @ tip)
+            self.f_touch = f_n
             depth = 0.0
         elif not in_contact and self.touched:               # contact lost
             self.touched = False
@@ -480,7 +482,7 @@ class ImpedanceForce(Controller):
         wf, zeta = cfg.force_bandwidth, cfg.damping_ratio
         if self.touched:
             if depth > cfg.stiffness_min_depth:
-                self.k_hat = min(max((f_n - cfg.contact_threshold) / depth, 1.0), 1e9)
+                self.k_hat = min(max((f_n - self.f_touch) / depth, 1.0), 1e9)
             kp = max(m_n * wf * wf / self.k_hat - 1.0, 0.0)
             b = 2.0 * zeta * math.sqrt(m_n * self.k_hat * (1.0 + kp))
             s = (state.t - self.t_touch) / cfg.force_ramp_time if cfg.force_ramp_time > 0 \
@@ -495,9 +497,11 @@ class ImpedanceForce(Controller):
         else:                                               # free space: approach, I held
             b = 2.0 * zeta * m_n * wf
             push = min(b * (cfg.approach_speed - v_push), f_d)
-        self._guard_active = self.force_setpoint > limit or push > limit
-        if push > limit or push < -limit:
-            push = min(max(push, -limit), limit)
+        # the guard: the set force is at most the limit, and once the sensed force nears
+        # it the push may not exceed it either
+        self._guard_active = self.force_setpoint > limit
+        if f_n >= GUARD_FRACTION * limit and push > limit:
+            push, self._guard_active = limit, True
         tau_b = tau_b - what * float(what @ tau_b) - push * w
         return f_n, push, tau_b
 
