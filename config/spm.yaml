@@ -57,11 +57,11 @@ spm_controller:
       # the normal of the plane C4 presses on (base frame, towards the free side);
       # [0, 0, 0] = the environment's plane of robot.yaml.  The tool: robot.yaml.
       contact_normal: [0.0, 0.0, 0.0]
-      force_bandwidth: 50.0             # natural frequency of the normal force loop [rad/s]
+      force_bandwidth: 60.0             # natural frequency of the normal force loop [rad/s]
       force_ti: 0.3                     # force integral time [s] (conditional integration)
-      force_ramp_time: 0.1              # force reference ramp from each touch [s]
+      force_ramp_time: 0.08             # force reference ramp from each touch [s]
       approach_speed: 0.01              # tip speed towards the plane in free space [m/s]
-      contact_threshold: 0.5            # sensed normal force that means contact [N]
+      contact_threshold: 0.2            # sensed normal force that means contact [N]
       # the environment's stiffness until the touch measures it: the stiffest of case C, so
       # a first touch of a stiff plane is damped; a softer one is measured within 0.05 mm
       env_stiffness_prior: 100000.0     # [N/m]

@@ -298,11 +298,11 @@ class ImpedanceConfig:
     damping_ratio: float = 1.0                 # zeta of every impedance mode
     contact_normal: tuple = (0.0, 0.0, 0.0)    # plane normal, base frame, out of the surface
     #                                            (0, 0, 0): the environment's of robot.yaml
-    force_bandwidth: float = 50.0              # omega_f of the normal force loop [rad/s]
+    force_bandwidth: float = 60.0              # omega_f of the normal force loop [rad/s]
     force_ti: float = 0.3                      # integral time of the force loop [s]
-    force_ramp_time: float = 0.1               # force reference ramp after a touch [s]
+    force_ramp_time: float = 0.08              # force reference ramp after a touch [s]
     approach_speed: float = 0.01               # tip speed towards the plane in free space [m/s]
-    contact_threshold: float = 0.5             # sensed normal force that means contact [N]
+    contact_threshold: float = 0.2             # sensed normal force that means contact [N]
     env_stiffness_prior: float = 1e5           # stiffness assumed until it is measured [N/m]
     stiffness_min_depth: float = 5e-5          # depth before the stiffness is measured [m]
 
