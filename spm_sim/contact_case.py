@@ -22,8 +22,9 @@ from spm_control.trajectory import ReferenceSampler, Segment
 from spm_sim.contact import Environment
 from spm_sim.plant import SpmPlant
 
-#: columns of a run's rows: t, phi (3), thrust (3), F_n sensed, |F| sensed, depth, F_d, push
-_T, _PHI, _THR, _FN, _FABS, _DEPTH, _FD, _PUSH, _NCOL = 0, 1, 4, 7, 8, 9, 10, 11, 12
+#: columns of a run's rows: t, phi (3), thrust (3), F_n sensed, |F| sensed, depth, F_d, push,
+#: guard
+_T, _PHI, _THR, _FN, _FABS, _DEPTH, _FD, _PUSH, _GUARD, _NCOL = 0, 1, 4, 7, 8, 9, 10, 11, 12, 13
 
 
 @dataclasses.dataclass
@@ -43,6 +44,7 @@ class ContactRun:
     depth: np.ndarray          # true penetration [m]
     f_demand: np.ndarray       # the set force in effect [N]
     push: np.ndarray           # C4's normal force demand [N] (NaN for C1-C3)
+    guard: np.ndarray          # the contact guard held (C1-C3) or saturated (C4)
 
     def metrics(self) -> dict:
         """contact_metrics of this run (the sensed force)."""
@@ -145,12 +147,12 @@ def run_contact_case(controller: str = 'C4', env_stiffness: float | None = None,
         r[_T], r[_PHI:_PHI + 3], r[_THR:_THR + 3] = plant.time, plant.phi, plant.applied_force
         r[_FN], r[_FABS], r[_DEPTH] = normal @ f_base, np.linalg.norm(w[:3]), plant.contact_depth
         r[_FD] = f_d if phase == 'press' else 0.0
-        r[_PUSH] = out.force_demand
+        r[_PUSH], r[_GUARD] = out.force_demand, out.guard
     return ContactRun(controller=controller, env_stiffness=float(env.stiffness),
                       force_setpoint=f_d, spec=spec, max_contact_force=ctrl.max_contact_force,
                       t=rows[:, _T], phi=rows[:, _PHI:_PHI + 3], thrust=rows[:, _THR:_THR + 3],
                       f_normal=rows[:, _FN], f_abs=rows[:, _FABS], depth=rows[:, _DEPTH],
-                      f_demand=rows[:, _FD], push=rows[:, _PUSH])
+                      f_demand=rows[:, _FD], push=rows[:, _PUSH], guard=rows[:, _GUARD] > 0.5)
 
 
 def _wrench(plant: SpmPlant) -> np.ndarray:

@@ -1,0 +1,53 @@
+"""Case study C without ROS: C4 presses on the plane within its targets; the guard of C3."""
+import math
+
+import numpy as np
+import pytest
+
+from spm_control.controllers import GUARD_FRACTION
+from spm_control.metrics import contact_metrics
+from spm_sim.contact_case import run_contact_case
+
+#: issue 21's targets for C4's default gains
+TARGETS = {'contact_force_overshoot': 0.10, 'contact_settling_time': 0.3,
+           'contact_force_error': 0.01}
+
+
+@pytest.mark.parametrize('stiffness', [1e3, 1e4, 1e5])
+def test_c4_presses_within_the_targets(stiffness):
+    run = run_contact_case('C4', stiffness)
+    m = run.metrics()
+    for key, bound in TARGETS.items():
+        assert m[key] <= bound, (stiffness, key, m)
+    assert m['contact_losses'] == 0, m
+    assert m['peak_contact_force'] <= m['max_contact_force'], m
+    # released: off the plane at the end, and no force demand left
+    assert run.f_abs[-1] == 0.0 and run.depth[-1] == 0.0, run.f_abs[-1]
+
+
+def test_c3_guard_holds_off_a_stiff_plane_and_says_so():
+    """C3's set point lies 10 mm past a 1e5 N/m plane: the guard trips and holds off."""
+    run = run_contact_case('C3', 1e5)
+    m = run.metrics()
+    assert np.any(run.guard), m
+    k = int(np.argmax(run.guard))
+    assert run.f_abs[k] > GUARD_FRACTION * m['max_contact_force']
+    # from 50 ms after the trip to the release, the force stays under the limit
+    press_end = run.spec['release_time']
+    later = (run.t > run.t[k] + 0.05) & (run.t < press_end)
+    assert np.all(run.f_abs[later] <= m['max_contact_force']), run.f_abs[later].max()
+
+
+def test_contact_metrics_by_hand():
+    t = np.arange(0.0, 2.0, 0.01)
+    fn = np.where(t < 1.0, 0.0, 20.0)
+    fn[(t >= 1.0) & (t < 1.1)] = 22.0            # 10 % over for 0.1 s
+    fn[(t >= 1.5) & (t < 1.52)] = 0.0            # one loss
+    m = contact_metrics(t, fn, np.abs(fn), 20.0, 0.5, 1.9, 40.0)
+    assert m['contact_force_overshoot'] == pytest.approx(0.1)
+    assert m['contact_losses'] == 1
+    assert m['contact_settling_time'] == pytest.approx(0.52, abs=1e-9)
+    assert m['contact_force_error'] == pytest.approx(0.0)
+    assert m['peak_contact_force'] == 22.0
+    none = contact_metrics(t, 0 * t, 0 * t, 20.0, 0.5, 1.9, 40.0)
+    assert math.isinf(none['contact_settling_time']) and none['contact_losses'] == 0
