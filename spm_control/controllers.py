@@ -331,7 +331,7 @@ class ImpedanceConfig:
 
 @functools.lru_cache(maxsize=None)
 def tool_geometry() -> dict:
-    """The tool and the plane of config/robot.yaml, base frame at home (SI units).
+    """Return the tool and the plane of config/robot.yaml, base frame at home (SI units).
 
     ``tip`` (3,) [m] the stylus tip, ``sensor`` (3, 3) the F/T sensor axes (columns),
     ``normal`` (3,) the plane's normal towards the free side.
@@ -383,7 +383,7 @@ class ImpedanceForce(Controller):
         self.contact_losses = 0
 
     def set_config(self, config: ImpedanceConfig) -> None:
-        """New gains; the force loop's state (integral, contact) is kept."""
+        """Use new gains; the force loop's state (integral, contact) is kept."""
         self.config = config
 
     def set_force_setpoint(self, value: float) -> None:

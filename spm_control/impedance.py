@@ -1,7 +1,8 @@
 """SO(3) maths of C4: impedance about a reference orientation, task-space inertia, tool forces.
 
-Frames: the base frame O (``spm_base``); the tool frame ``spm_tool`` is fixed to the platform
-(config/robot.yaml ``tool``: the stylus tip at ``p = R p_0``, p_0 its position at home).  ``R`` is the
+Frames: the base frame O (``spm_base``); the tool frame ``spm_tool`` is fixed to the
+platform (config/robot.yaml ``tool``: the stylus tip at ``p = R p_0``, p_0 its position at
+home).  ``R`` is the
 platform rotation O_P R in the base frame (:func:`spm_control.kinematics.base_rotation`),
 omega the platform's angular velocity in the base frame, ``omega = J_w phi_dot`` with
 ``J_w = Q T(phi)`` (eqs. 5 and 8; Q = O_O*R).  Torques are about O.
@@ -36,7 +37,7 @@ def skew(v) -> np.ndarray:
 
 
 def vee(m) -> np.ndarray:
-    """Vector of the skew-symmetric part of m: vee([v]x) = v (units of m)."""
+    """Return the vector of the skew-symmetric part of m (the inverse of skew; units of m)."""
     return 0.5 * np.array([m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1]])
 
 
@@ -114,7 +115,7 @@ def damping_matrix(stiffness, inertia, zeta) -> np.ndarray:
 
 
 def normal_lever(tip, normal) -> np.ndarray:
-    """w = p x n [m]: the tip's speed along n is v_n = omega . w; a push f along -n is tau = -f w."""
+    """Lever w = p x n [m]: the tip's speed along n is omega . w; a push f along -n: tau = -f w."""
     return np.cross(tip, normal)
 
 

@@ -54,8 +54,10 @@ class ContactRun:
 
 
 def pose_at_gap(gap: float, point, normal, tip_home, geom=None) -> np.ndarray:
-    """User-frame angles phi [rad] of the rotation about a = p_0 x (-n) whose tip is gap [m]
-    from the plane (n . (p - point) = gap; negative: that far past it), by bisection.
+    """Return the pose phi [rad] whose tip is ``gap`` [m] from the plane (< 0: past it).
+
+    The rotation is about a = p_0 x (-n) (the tip moves towards the plane), n . (p - point)
+    = gap solved by bisection within 40 deg.
     """
     n = np.asarray(normal, dtype=float)
     p0 = np.asarray(tip_home, dtype=float)
@@ -78,7 +80,7 @@ def pose_at_gap(gap: float, point, normal, tip_home, geom=None) -> np.ndarray:
 
 
 def case_environment(env_stiffness: float | None = None) -> Environment:
-    """The plane of robot.yaml (kind plane), its stiffness replaced when given [N/m]."""
+    """Return the plane of robot.yaml (kind plane), its stiffness replaced when given [N/m]."""
     changes = {'kind': 'plane'}
     if env_stiffness is not None:
         changes['stiffness'] = float(env_stiffness)
@@ -156,7 +158,7 @@ def run_contact_case(controller: str = 'C4', env_stiffness: float | None = None,
 
 
 def _wrench(plant: SpmPlant) -> np.ndarray:
-    """The F/T sensor reading (6,) [N, N m], frame spm_tool."""
+    """Return the F/T sensor reading (6,) [N, N m], frame spm_tool."""
     f, m = plant.tool_wrench()
     return np.concatenate([f, m])
 
