@@ -36,6 +36,7 @@ setup(
             'visualizer = spm_control.nodes:visualizer',
             'graph = spm_sim.nodes:graph',
             'study = spm_control.tools.study:main',
+            'contact_map = spm_control.tools.contact_map:main',
         ],
     },
 )

@@ -31,7 +31,8 @@ from spm_sim.plant import SpmPlant  # noqa: E402
 
 TARGETS = {
     'dpk_speedup_vs_scipy': ('>=', 50), 'dpk_all_us': ('<=', 200),
-    'controller_step_us_C3': ('<=', 100), 'loop_1khz_missed_fraction': ('<=', 0.01),
+    'controller_step_us_C3': ('<=', 100), 'controller_step_us_C4': ('<=', 50),
+    'loop_1khz_missed_fraction': ('<=', 0.01),
     'graph_cpu_cores': ('<=', 0.8), 'plant_realtime_factor': ('>=', 20),
     'case_study_wall_per_sim_s': ('<=', 0.5), 'loop_latency_p99_ms': ('<=', 0.8),
     'joint_states_hz': ('>=', 995), 'lockstep_steps_per_s': ('>=', 3000),
@@ -124,6 +125,24 @@ def bench_controllers(out: dict) -> None:
 
         t_min, t_med = repeat(run)
         out[f'controller_step_us_{name}'] = t_med / n * 1e6
+    # C4 pressing: the force loop on (20 N asked, 19.5 N sensed along the plane's normal)
+    ctrl = controller_from_params(params, 'C4')
+    ref = ReferenceSampler().hold(phi)
+    n_f = np.asarray(ctrl.config.contact_normal)
+    s = kin.base_rotation(phi) @ ctrl.sensor_home
+    state = RobotState(kin.ipk(phi), np.zeros(3), 0.0,
+                       np.concatenate([s.T @ (19.5 * n_f), np.zeros(3)]))
+    ctrl.reset(state, ref)
+    ctrl.set_force_setpoint(20.0)
+    ctrl.update(state, ref, 1e-3)
+    n = 2000
+
+    def run_c4():
+        for _ in range(n):
+            ctrl.update(state, ref, 1e-3)
+
+    t_min, t_med = repeat(run_c4)
+    out['controller_step_us_C4'] = t_med / n * 1e6
 
 
 def bench_plant(out: dict) -> None:
