@@ -38,7 +38,7 @@ from . import impedance as imp
 from . import kinematics as kin
 from ._jit import kernel
 from .config import Geometry, default_robot, load_yaml, node_parameters
-from .dynamics import RigidBodyModel, default_model
+from .dynamics import RigidBodyModel, default_model, gravity_and_jacobian, mass_matrix_of
 from .pid import Pid, PidConfig, PidGains
 from .trajectory import Reference
 
@@ -364,13 +364,12 @@ class ImpedanceForce(Controller):
     def __init__(self, pid_config, force_limit, model=None, geom=None,
                  max_contact_force: float = math.inf, config: ImpedanceConfig | None = None):
         super().__init__(None, force_limit, model, geom, max_contact_force)
-        self.config = config or ImpedanceConfig()
+        self.set_config(config or ImpedanceConfig())
         tool = tool_geometry()
         self.tip_home, self.sensor_home = tool['tip'], tool['sensor']
         self.sigma0 = self.geom.d / self.geom.singular_cond
         self.phi = None
         self.force_setpoint = 0.0
-        self._rd_cache = (None, np.eye(3))
         self._reset_force_loop()
 
     def _reset_force_loop(self) -> None:
@@ -385,6 +384,8 @@ class ImpedanceForce(Controller):
     def set_config(self, config: ImpedanceConfig) -> None:
         """Use new gains; the force loop's state (integral, contact) is kept."""
         self.config = config
+        self._stiffness = np.array(config.stiffness, dtype=float)
+        self._normal = np.array(config.contact_normal, dtype=float)
 
     def set_force_setpoint(self, value: float) -> None:
         """Desired contact force along the normal [N] (>= 0, 0 = pure impedance)."""
@@ -395,12 +396,6 @@ class ImpedanceForce(Controller):
             self.integral = 0.0
         self.force_setpoint = value
 
-    def _rot_ref(self, phi_d):
-        key = phi_d.tobytes()
-        if self._rd_cache[0] != key:
-            self._rd_cache = (key, kin.base_rotation(phi_d, self.geom))
-        return self._rd_cache[1]
-
     def update(self, state, ref, dt):
         """Thrust for one sample (see the class docstring), saturated."""
         cfg = self.config
@@ -410,21 +405,15 @@ class ImpedanceForce(Controller):
             self.phi = None
             return self._hold(f'DPK failed: {exc}')
         phi = self.phi
-        grav, ja = self.model.statics(phi)
-        jinv_t, cond = damped_inverse_transpose(ja, self.sigma0)
+        model = self.model
+        grav, ja = gravity_and_jacobian(phi, model.gv, model.mv)
+        jinv_t, cond = damped_inverse_t(ja, self.sigma0)
         phi_dot = jinv_t.T @ state.a_dot
-        rot = kin.base_rotation(phi, self.geom)
-        jw = imp.angular_velocity_jacobian(phi, self.geom.user_frame)
-        lam_b = imp.task_inertia(self.model.mass_matrix(phi), jw)
-        lam_t = rot.T @ lam_b @ rot
-        d_t = imp.damping_matrix(cfg.stiffness, lam_t, cfg.damping_ratio)
-        e = imp.rotation_error(self._rot_ref(ref.phi), rot)
-        omega_b = jw @ phi_dot
-        omega_ref = imp.angular_velocity_jacobian(ref.phi, self.geom.user_frame) @ ref.phi_dot
-        tau_t = imp.elastic_torque(cfg.stiffness, e) - d_t @ (rot.T @ (omega_b - omega_ref))
-        tau_b = rot @ tau_t
+        tau_b, e, rot, jw, lam_b, omega_b = imp.impedance_terms(
+            phi, phi_dot, ref.phi, ref.phi_dot, mass_matrix_of(phi, model.gv, model.mv),
+            model.gv, self._stiffness, float(cfg.damping_ratio))
         f_n, push, tau_b = self._normal_loop(state, rot, lam_b, omega_b, tau_b, dt)
-        f_unsat = jinv_t @ (imp.generalized_force(jw, tau_b) + grav)
+        f_unsat = jinv_t @ (jw.T @ tau_b + grav)
         thrust = self.saturate(f_unsat)
         saturated = np.abs(f_unsat) >= self.force_limit
         if np.any(saturated) and self._integrating:
@@ -444,9 +433,9 @@ class ImpedanceForce(Controller):
     def _normal_loop(self, state, rot, lam_b, omega_b, tau_b, dt):
         """Force loop along n: (sensed F_n [N], push u_n [N], torque [N m]); docs/c4.md."""
         cfg = self.config
-        n = np.asarray(cfg.contact_normal)
+        n = self._normal
         tip = rot @ self.tip_home
-        w = imp.normal_lever(tip, n)
+        w = imp.lever_of(tip, n)
         w2 = float(w @ w)
         self._integrating = False
         self._guard_active = False
@@ -468,7 +457,7 @@ class ImpedanceForce(Controller):
                 push = limit
             self.touched = False
             return f_n, push, tau_b
-        m_n = imp.normal_mass(w, lam_b)
+        m_n = float(imp.normal_mass_of(w, lam_b))
         v_push = -float(omega_b @ w)                        # tip speed towards the plane
         depth = self.s_touch - float(n @ tip)
         in_contact = f_n > cfg.contact_threshold

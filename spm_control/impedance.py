@@ -20,47 +20,76 @@ omega); in the tool frame ``D = 2 zeta Lambda^1/2 (Lambda^-1/2 K Lambda^-1/2)^1/
 makes every mode of the linearised ``Lambda e'' + D e' + K e = 0`` damped with the ratio zeta
 (modal decoupling: with y = Lambda^1/2 e, ``y'' + 2 zeta A^1/2 y' + A y = 0``).
 
-Everything here is stateless numpy; C4 (spm_control.controllers.ImpedanceForce) holds the state.
+Every equation is a kernel (``_jit.kernel``: compiled by numba when it is there), called by
+C4 in one compiled pass (:func:`impedance_terms`); the public functions take any array-like.
+C4 (spm_control.controllers.ImpedanceForce) holds the state.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
+
+from ._jit import kernel
+from .kinematics import _Q, _block, cross, mat_mul, mat_vec, platform_rotation, rates_matrix
 
 _EPS = 1e-12
 
 
-def skew(v) -> np.ndarray:
+@kernel(inline=True)
+def skew(v):
     """Cross-product matrix [v]x, [v]x w = v x w (units of v)."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    m = np.zeros((3, 3))
+    m[0, 1], m[0, 2], m[1, 2] = -v[2], v[1], -v[0]
+    m[1, 0], m[2, 0], m[2, 1] = v[2], -v[1], v[0]
+    return m
 
 
-def vee(m) -> np.ndarray:
+@kernel(inline=True)
+def vee(m):
     """Return the vector of the skew-symmetric part of m (the inverse of skew; units of m)."""
-    return 0.5 * np.array([m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1]])
+    return 0.5 * np.array((m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1]))
 
 
-def natural_invariants(rot) -> tuple[float, np.ndarray]:
+@kernel
+def invariants_of(rot):
     """Angle theta in [0, pi] [rad] and unit axis k of a rotation matrix: R = exp(theta [k]x).
 
     theta = arccos((tr R - 1) / 2); k = vee(R) / sin(theta) away from 0 and pi; at theta = pi
     the axis is the dominant column of (R + I) / 2 = k k^T.  At theta = 0, k = (0, 0, 0).
     """
     c = min(max((rot[0, 0] + rot[1, 1] + rot[2, 2] - 1.0) / 2.0, -1.0), 1.0)
-    theta = math.acos(c)
+    theta = np.arccos(c)
     v = vee(rot)
-    s = math.sqrt(float(v @ v))
+    s = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
     if s > 1e-6:
         return theta, v / s
     if c > 0.0:                                       # theta ~ 0
-        return theta, np.zeros(3) if s < _EPS else v / s
-    b = 0.5 * (rot + np.eye(3))                       # theta ~ pi: k k^T
-    i = int(np.argmax(np.diag(b)))
-    k = b[:, i] / math.sqrt(max(b[i, i], _EPS))
-    if float(k @ v) < 0.0:
+        if s < _EPS:
+            return theta, np.zeros(3)
+        return theta, v / s
+    i = 0                                             # theta ~ pi: (R + I) / 2 = k k^T
+    for j in range(1, 3):
+        if rot[j, j] > rot[i, i]:
+            i = j
+    k = np.empty(3)
+    bii = max(0.5 * (rot[i, i] + 1.0), _EPS)
+    for j in range(3):
+        k[j] = 0.5 * (rot[j, i] + (1.0 if j == i else 0.0)) / np.sqrt(bii)
+    if k[0] * v[0] + k[1] * v[1] + k[2] * v[2] < 0.0:
         k = -k
     return theta, k
+
+
+def natural_invariants(rot) -> tuple[float, np.ndarray]:
+    """Angle theta in [0, pi] [rad] and unit axis k of a rotation matrix (see invariants_of)."""
+    theta, k = invariants_of(np.ascontiguousarray(rot, dtype=float))
+    return float(theta), k
+
+
+@kernel
+def rotation_error_of(rot_ref, rot):
+    """Rotation error e = theta k [rad] of R_e = R_ref^T R (tool = reference frame components)."""
+    theta, k = invariants_of(mat_mul(rot_ref.T, rot))
+    return theta * k
 
 
 def rotation_error(rot_ref, rot) -> np.ndarray:
@@ -68,34 +97,65 @@ def rotation_error(rot_ref, rot) -> np.ndarray:
 
     The natural invariants of ref. [12]; not a difference of Cardan angles.
     """
-    theta, k = natural_invariants(np.asarray(rot_ref).T @ np.asarray(rot))
-    return theta * k
+    return rotation_error_of(np.ascontiguousarray(rot_ref, dtype=float),
+                             np.ascontiguousarray(rot, dtype=float))
+
+
+@kernel(inline=True)
+def elastic_torque_of(stiffness, error):
+    """Elastic torque tau_K = -K e [N m] in the tool frame; K (3,) [N m/rad] per tool axis."""
+    return -stiffness * error
 
 
 def elastic_torque(stiffness, error) -> np.ndarray:
     """Elastic torque tau_K = -K e [N m] in the tool frame; K (3,) [N m/rad] per tool axis."""
-    return -np.asarray(stiffness) * error
+    return elastic_torque_of(np.asarray(stiffness, dtype=float), np.asarray(error, dtype=float))
+
+
+@kernel(inline=True)
+def omega_jacobian(phi, q):
+    """J_w = Q T(phi): omega [rad/s, base frame] = J_w phi_dot, eqs. (5) and (8)."""
+    return mat_mul(q, rates_matrix(phi))
 
 
 def angular_velocity_jacobian(phi, user_frame) -> np.ndarray:
     """J_w = Q T(phi): omega [rad/s, base frame] = J_w phi_dot, eqs. (5) and (8)."""
-    sa, ca = math.sin(phi[0]), math.cos(phi[0])
-    sb, cb = math.sin(phi[1]), math.cos(phi[1])
-    t = np.array([[1.0, 0.0, sb], [0.0, ca, -sa * cb], [0.0, sa, ca * cb]])
-    return np.asarray(user_frame) @ t
+    return omega_jacobian(np.asarray(phi, dtype=float),
+                          np.ascontiguousarray(user_frame, dtype=float))
+
+
+@kernel
+def task_inertia_of(mass_matrix, jw):
+    """Task-space inertia Lambda = J_w^-T M J_w^-1 [kg m^2] seen by omega (base frame)."""
+    jinv = np.linalg.inv(jw)
+    lam = mat_mul(mat_mul(jinv.T, mass_matrix), jinv)
+    return 0.5 * (lam + lam.T)
 
 
 def task_inertia(mass_matrix, jw) -> np.ndarray:
     """Task-space inertia Lambda = J_w^-T M J_w^-1 [kg m^2] seen by omega (base frame)."""
-    jinv = np.linalg.inv(jw)
-    lam = jinv.T @ mass_matrix @ jinv
-    return 0.5 * (lam + lam.T)
+    return task_inertia_of(np.ascontiguousarray(mass_matrix, dtype=float),
+                           np.ascontiguousarray(jw, dtype=float))
 
 
-def _sqrtm_spd(a) -> np.ndarray:
-    """Principal square root of a symmetric positive definite matrix."""
-    w, v = np.linalg.eigh(a)
-    return (v * np.sqrt(np.maximum(w, 0.0))) @ v.T
+@kernel
+def damping_of(stiffness, inertia, zeta):
+    """D = 2 zeta Lambda^1/2 (Lambda^-1/2 K Lambda^-1/2)^1/2 Lambda^1/2 [N m s/rad].
+
+    K = diag(stiffness) [N m/rad], Lambda [kg m^2] positive definite, in the same frame.
+    """
+    w, v = np.linalg.eigh(inertia)
+    lh = mat_mul(v * np.sqrt(w), v.T)
+    lih = mat_mul(v / np.sqrt(w), v.T)
+    a = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            a[i, j] = lih[i, j] * stiffness[j]
+    a = mat_mul(a, lih)
+    wa, va = np.linalg.eigh(0.5 * (a + a.T))
+    root = mat_mul(va * np.sqrt(np.maximum(wa, 0.0)), va.T)
+    d = 2.0 * zeta * mat_mul(mat_mul(lh, root), lh)
+    return 0.5 * (d + d.T)
 
 
 def damping_matrix(stiffness, inertia, zeta) -> np.ndarray:
@@ -104,25 +164,36 @@ def damping_matrix(stiffness, inertia, zeta) -> np.ndarray:
     K = diag(stiffness) [N m/rad], Lambda [kg m^2] in the same (tool) frame: the linearised
     impedance Lambda e'' + D e' + K e = 0 has the damping ratio zeta in every mode.
     """
-    w, v = np.linalg.eigh(inertia)
+    inertia = np.ascontiguousarray(inertia, dtype=float)
+    w = np.linalg.eigvalsh(inertia)
     if w[0] <= 0.0:
         raise ValueError(f'task-space inertia must be positive definite, eigenvalues {w}')
-    lh = (v * np.sqrt(w)) @ v.T
-    lih = (v / np.sqrt(w)) @ v.T
-    a = lih @ (np.asarray(stiffness)[:, None] * lih)
-    d = 2.0 * zeta * lh @ _sqrtm_spd(0.5 * (a + a.T)) @ lh
-    return 0.5 * (d + d.T)
+    return damping_of(np.asarray(stiffness, dtype=float), inertia, float(zeta))
+
+
+@kernel(inline=True)
+def lever_of(tip, normal):
+    """Lever w = p x n [m]: the tip's speed along n is omega . w; a push f along -n: tau = -f w."""
+    return cross(tip, normal)
 
 
 def normal_lever(tip, normal) -> np.ndarray:
     """Lever w = p x n [m]: the tip's speed along n is omega . w; a push f along -n: tau = -f w."""
-    return np.cross(tip, normal)
+    return lever_of(np.asarray(tip, dtype=float), np.asarray(normal, dtype=float))
+
+
+@kernel
+def normal_mass_of(lever, inertia):
+    """Effective mass m_n = 1 / (w^T Lambda^-1 w) [kg] of the tip along the normal."""
+    x = np.linalg.solve(inertia, lever)
+    den = lever[0] * x[0] + lever[1] * x[1] + lever[2] * x[2]
+    return 1.0 / den if den > _EPS else np.inf
 
 
 def normal_mass(lever, inertia) -> float:
     """Effective mass m_n = 1 / (w^T Lambda^-1 w) [kg] of the tip along the normal."""
-    den = float(lever @ np.linalg.solve(inertia, lever))
-    return 1.0 / den if den > _EPS else math.inf
+    return float(normal_mass_of(np.asarray(lever, dtype=float),
+                                np.ascontiguousarray(inertia, dtype=float)))
 
 
 def quintic_ramp(s: float) -> float:
@@ -131,6 +202,34 @@ def quintic_ramp(s: float) -> float:
     return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
 
 
+@kernel(inline=True)
+def generalized_force_of(jw, torque_base):
+    """Generalised force Q = J_w^T tau [N m] of a torque tau about O (base frame), virtual work."""
+    return mat_vec(np.ascontiguousarray(jw.T), torque_base)
+
+
 def generalized_force(jw, torque_base) -> np.ndarray:
     """Generalised force Q = J_w^T tau [N m] of a torque tau about O (base frame), virtual work."""
-    return np.asarray(jw).T @ torque_base
+    return np.asarray(jw, dtype=float).T @ np.asarray(torque_base, dtype=float)
+
+
+@kernel
+def impedance_terms(phi, phi_dot, phi_d, phi_d_dot, mass, gv, stiffness, zeta):
+    """One C4 impedance evaluation at the measured pose (steps 1-4 of docs/c4.md).
+
+    Returns (tau [N m] base frame, e [rad] tool frame, R, J_w, Lambda [kg m^2] base frame,
+    omega [rad/s] base frame); ``mass`` is M(phi).
+    """
+    q = _block(gv, _Q)
+    rot = platform_rotation(phi, gv)
+    rot_d = platform_rotation(phi_d, gv)
+    jw = omega_jacobian(phi, q)
+    lam = task_inertia_of(mass, jw)
+    lam_t = mat_mul(mat_mul(rot.T, lam), rot)
+    d_t = damping_of(stiffness, 0.5 * (lam_t + lam_t.T), zeta)
+    e = rotation_error_of(rot_d, rot)
+    omega = mat_vec(jw, phi_dot)
+    omega_rel = omega - mat_vec(omega_jacobian(phi_d, q), phi_d_dot)
+    omega_t = mat_vec(np.ascontiguousarray(rot.T), omega_rel)
+    tau_t = elastic_torque_of(stiffness, e) - mat_vec(d_t, omega_t)
+    return mat_vec(rot, tau_t), e, rot, jw, lam, omega

@@ -3,9 +3,9 @@
 A cell is one run of case study C (spm_sim.contact_case) at one environment stiffness
 k_e [N/m] and, for C4, one stiffness K [N m/rad, every tool axis] and damping ratio zeta;
 C3 (position control against the plane) is run once per k_e.  A cell is ``stable`` when the
-run ends off the joint stops with finite signals, the force settles within +-5 % of the set
-force before the release, contact is never lost while pressing, and the peak force stays
-within max_contact_force.  The runs are deterministic: the same grid gives the same rows.
+run has finite signals, the force settles within +-5 % of the set force before the release
+(and its mean over the last 0.2 s of the press is within 5 %), contact is never lost while
+pressing, and the peak force stays within max_contact_force.  The runs are deterministic: the same grid gives the same rows.
 """
 from __future__ import annotations
 
@@ -61,6 +61,8 @@ def run_cell(cell: Cell) -> dict:
         reasons.append('non-finite signals')
     if not math.isfinite(m['contact_settling_time']):
         reasons.append('force never settled within 5 %')
+    if not m['contact_force_error'] <= 0.05:
+        reasons.append('steady force error above 5 %')
     if m['contact_losses']:
         reasons.append(f"{m['contact_losses']} contact losses")
     if m['peak_contact_force'] > m['max_contact_force']:
