@@ -126,10 +126,10 @@ environment:
   # y* = (0, 1, -1)/sqrt(2) in the base frame: point 0.04 y*, normal -y*.
   plane_point: [0.0, 0.028284271247461905, -0.028284271247461905]
   plane_normal: [0.0, -0.7071067811865476, 0.7071067811865476]
-  stiffness: 1.0e4          # k [N/m^e] (ASSUMPTION: a stiff rubber pad)
+  stiffness: 10000.0        # k [N/m^e] (ASSUMPTION: a stiff rubber pad)
   # ASSUMPTION: Hunt-Crossley damping lambda = 1.5 alpha k with alpha = 0.2 s/m (Marhefka
   # and Orin's range 0.08..0.32 s/m for soft materials): restitution ~0.9 at 0.1 m/s.
-  damping: 3.0e3            # lambda [N s/m^(e+1)] (hunt_crossley), [N s/m] (kelvin_voigt)
+  damping: 3000.0           # lambda [N s/m^(e+1)] (hunt_crossley), [N s/m] (kelvin_voigt)
   exponent: 1.0             # e [-]: 1 linear spring, 1.5 Hertz; must be in [1, 3]
   model: hunt_crossley      # hunt_crossley (lambda delta^e delta_dot) | kelvin_voigt (lambda delta_dot)
   # ASSUMPTION: dry friction of a steel stylus on a rubber pad, mu = 0.3, regularised below

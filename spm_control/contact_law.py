@@ -98,3 +98,23 @@ def contact_potential(phi, gv, ev):
         return 0.0
     _, depth, _, _ = contact_state(phi, np.zeros(3), gv, ev)
     return ev[EV_K] * depth ** (ev[EV_EXP] + 1.0) / (ev[EV_EXP] + 1.0)
+
+
+@kernel
+def sensor_wrench_of(phi, gv, force, axes0, arm0):
+    """[F_s, T_s] (6,) [N, N m] at the flange, sensor frame, of a tip force (base frame).
+
+    S = R(phi) S_0 (``axes0``: the sensor axes at home, columns), a = R(phi) a_0 (``arm0``:
+    flange -> tip at home): F_s = S^T F, T_s = S^T (a x F).
+    """
+    rot = platform_rotation(phi, gv)
+    axes = mat_mul(rot, axes0)
+    arm = mat_vec(rot, arm0)
+    t0 = arm[1] * force[2] - arm[2] * force[1]
+    t1 = arm[2] * force[0] - arm[0] * force[2]
+    t2 = arm[0] * force[1] - arm[1] * force[0]
+    out = np.empty(6)
+    for k in range(3):
+        out[k] = axes[0, k] * force[0] + axes[1, k] * force[1] + axes[2, k] * force[2]
+        out[3 + k] = axes[0, k] * t0 + axes[1, k] * t1 + axes[2, k] * t2
+    return out

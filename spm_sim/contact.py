@@ -98,11 +98,11 @@ class Environment:
         c = _config()
         fields = dict(kind=str(c['kind']), point=_vec3('plane_point', c['plane_point']),
                       normal=_vec3('plane_normal', c['plane_normal']),
-                      stiffness=c['stiffness'], damping=c['damping'], exponent=c['exponent'],
-                      model=str(c['model']), friction=c['friction'],
-                      slip_velocity=c['slip_velocity'],
-                      substep_fraction=c['substep_fraction'],
-                      min_plane_distance=c['min_plane_distance'])
+                      stiffness=float(c['stiffness']), damping=float(c['damping']),
+                      exponent=float(c['exponent']), model=str(c['model']),
+                      friction=float(c['friction']), slip_velocity=float(c['slip_velocity']),
+                      substep_fraction=float(c['substep_fraction']),
+                      min_plane_distance=float(c['min_plane_distance']))
         fields.update(changes)
         return cls(**fields)
 
@@ -295,6 +295,12 @@ def contact_substep(phi, v, dt, ev, gv, mv, fraction) -> float:
     return max(h, dt / MAX_SUBSTEPS)
 
 
+def sensor_frame(tool: Tool, user_frame):
+    """(S_0 (3, 3) the sensor axes at home, a_0 (3,) flange -> tip at home), base frame."""
+    axes = np.ascontiguousarray(tool.sensor_axes(user_frame))
+    return axes, tool.tip_home(user_frame) - tool.flange_home(user_frame)
+
+
 def sensor_wrench(phi, force, geom=None, tool: Tool | None = None):
     """(F, T) [N, N m] of the tip force ``force`` (base frame) at the flange, sensor frame.
 
@@ -305,12 +311,10 @@ def sensor_wrench(phi, force, geom=None, tool: Tool | None = None):
     """
     geom = _geometry(geom)
     tool = default_tool() if tool is None else tool
-    rot = kin.base_rotation(kin.as_vector3(phi, 'phi'), geom)
-    q = geom.user_frame
-    axes = rot @ tool.sensor_axes(q)
-    arm = rot @ (tool.tip_home(q) - tool.flange_home(q))
-    force = np.asarray(force, dtype=float)
-    return axes.T @ force, axes.T @ np.cross(arm, force)
+    axes0, arm0 = sensor_frame(tool, geom.user_frame)
+    w = cl.sensor_wrench_of(kin.as_vector3(phi, 'phi'), kin.geometry_vector(geom),
+                            kin.as_vector3(force, 'force'), axes0, arm0)
+    return w[:3], w[3:]
 
 
 def robot_tool(robot: RobotModel) -> Tool:

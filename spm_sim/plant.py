@@ -26,8 +26,7 @@ from spm_control._jit import kernel
 from spm_control.config import RobotModel, default_robot
 from spm_control.dynamics import NO_ENVIRONMENT, RigidBodyModel, mass_matrix_of, rk4_step
 from spm_control.kinematics import stop_margins, strokes_and_jacobian
-from spm_sim.contact import (Environment, ForceSensor, contact_substep, robot_tool,
-                             sensor_wrench)
+from spm_sim.contact import Environment, ForceSensor, contact_substep, robot_tool, sensor_frame
 
 
 @kernel
@@ -105,6 +104,7 @@ class SpmPlant:
         self._rng = np.random.default_rng(seed)
         self._seed = seed
         self.tool = robot_tool(robot)
+        self._sensor_axes, self._sensor_arm = sensor_frame(self.tool, self.geometry.user_frame)
         self.set_environment(Environment.from_config() if environment is None
                              else environment)
         self.set_sensor(ForceSensor.from_config() if sensor is None else sensor)
@@ -160,8 +160,10 @@ class SpmPlant:
         The contact's wrench at the flange in the sensor frame, plus bias and noise (drawn
         once per step, seeded).
         """
-        f, t = sensor_wrench(self.phi, self._contact[0], self.geometry, self.tool)
-        w = np.concatenate([f, t]) + self._sensor_bias + self._wrench_noise
+        w = self._sensor_bias + self._wrench_noise
+        if self._contact[1] > 0.0:
+            w = cl.sensor_wrench_of(self.phi, self._gv, self._contact[0], self._sensor_axes,
+                                    self._sensor_arm) + w
         return w[:3], w[3:]
 
     def _update_contact(self) -> None:
@@ -392,6 +394,7 @@ def _warm_kernels(plant: SpmPlant) -> None:
     cl.contact_state(phi, phi, plant._gv, ev)
     cl.contact_potential(phi, plant._gv, ev)
     cl.tip_and_jacobian(phi, plant._gv, ev[cl.EV_TIP:cl.EV_TIP + 3])
+    cl.sensor_wrench_of(phi, plant._gv, phi, plant._sensor_axes, plant._sensor_arm)
     plant.model.kinetic_energy(phi, phi)
     plant.model.potential_energy(phi)
     kin.dpk(kin.check_strokes(np.full(3, plant.geometry.c), plant.geometry), geom=plant.geometry)

@@ -19,7 +19,8 @@ from spm_control.nodes.parameters import TABLES, defaults  # noqa: E402
 EXE = {'spm_plant': 'plant', 'spm_controller': 'controller', 'spm_commander': 'commander',
        'spm_kinematics': 'kinematics', 'spm_visualizer': 'visualizer'}
 DOUBLE = {'double': ParameterType.PARAMETER_DOUBLE,
-          'double[3]': ParameterType.PARAMETER_DOUBLE_ARRAY}
+          'double[3]': ParameterType.PARAMETER_DOUBLE_ARRAY,
+          'double[6]': ParameterType.PARAMETER_DOUBLE_ARRAY}
 #: no integer value passes the node's own checks (an integer stroke is no reachable pose)
 NO_INTEGER = {('spm_plant', 'initial_strokes')}
 
@@ -37,7 +38,7 @@ def _integer(p, value) -> int:
 
 
 def _integers(p, value):
-    return [_integer(p, v) for v in value] if p.kind == 'double[3]' else _integer(p, value)
+    return [_integer(p, v) for v in value] if p.kind != 'double' else _integer(p, value)
 
 
 def _integer_msg(name, value) -> ParameterMsg:
@@ -84,7 +85,7 @@ def test_an_integer_for_a_double_is_stored_as_a_double(node, start_node, ros_nod
     for p, value, d in zip(specs, got.values, desc.descriptors):
         assert value.type == DOUBLE[p.kind], (p.name, value, proc.log()[-2000:])
         assert d.type == DOUBLE[p.kind], (p.name, d)
-        stored = list(value.double_array_value) if p.kind == 'double[3]' else value.double_value
+        stored = list(value.double_array_value) if p.kind != 'double' else value.double_value
         if p.read_only:
             assert stored == _integers(p, values[p.name]), p.name
             continue

@@ -91,6 +91,12 @@ def joint_state_bytes(stamp_ns: int, frame_id: str, position, velocity, effort) 
     return wire.encode_joint_state3(sec, nanosec, frame_id, position, velocity, effort)
 
 
+def wrench_stamped_bytes(stamp_ns: int, frame_id: str, force, torque) -> bytes:
+    """Serialise a geometry_msgs/WrenchStamped (force [N], torque [N m]) stamped stamp_ns."""
+    sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+    return wire.encode_wrench_stamped(sec, nanosec, frame_id, force, torque)
+
+
 def vector3_array(msg) -> np.ndarray:
     """(3,) array from a geometry_msgs/Vector3; MessageError when not finite."""
     arr = np.array([msg.x, msg.y, msg.z], dtype=float)

@@ -86,14 +86,15 @@ class NodeParameters:
 
 
 #: the table's double kinds and the parameter type each is stored as
-DOUBLE_KINDS = {'double': Parameter.Type.DOUBLE, 'double[3]': Parameter.Type.DOUBLE_ARRAY}
+DOUBLE_KINDS = {'double': Parameter.Type.DOUBLE, 'double[3]': Parameter.Type.DOUBLE_ARRAY,
+                'double[6]': Parameter.Type.DOUBLE_ARRAY}
 
 
 def as_declared_type(spec, param: Parameter) -> Parameter:
     """Return ``param``, an integer (array) given for a double kind as the double(s) it means."""
     if spec.kind == 'double' and param.type_ == Parameter.Type.INTEGER:
         return Parameter(param.name, Parameter.Type.DOUBLE, float(param.value))
-    if spec.kind == 'double[3]' and param.type_ == Parameter.Type.INTEGER_ARRAY:
+    if spec.kind in ('double[3]', 'double[6]') and param.type_ == Parameter.Type.INTEGER_ARRAY:
         return Parameter(param.name, Parameter.Type.DOUBLE_ARRAY,
                          [float(v) for v in param.value])
     return param

@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from spm_control.config import default_robot, node_parameters
+from spm_control.config import default_robot, load_yaml, node_parameters
 
 #: the three controllers' names (kept in step with spm_control.controllers.CONTROLLER_NAMES)
 CONTROLLERS = ('C1', 'C2', 'C3')
@@ -29,7 +29,7 @@ LOOP_PRIORITY = ('SCHED_FIFO priority of the thread that runs the 1 kHz loop, se
 
 @dataclasses.dataclass(frozen=True)
 class Param:
-    """One parameter: ``kind`` is double, int, bool, string, double[3] or string[]."""
+    """One parameter: ``kind`` is double, int, bool, string, double[3], double[6] or string[]."""
 
     name: str
     kind: str
@@ -39,6 +39,38 @@ class Param:
     choices: tuple = ()
     read_only: bool = False
     default: str | None = None        # 'robot:<section>.<field>' or 'robot:home_strokes'
+
+
+#: the environment the plant's tool touches (spm_sim.contact.Environment, robot.yaml
+#: ``environment``): settable at run time, validated together, applied at the next step
+ENVIRONMENT = [
+    Param('environment', 'string', 'what the tool tip touches: none (free space, the robot '
+          'of the paper) or plane (plane_point, plane_normal); checked: a plane not through '
+          'O and not penetrated by the tip at home', choices=('none', 'plane'),
+          default='robot:environment.kind'),
+    Param('plane_point', 'double[3]', 'a point of the plane, base frame [m]', -2.0, 2.0,
+          default='robot:environment.plane_point'),
+    Param('plane_normal', 'double[3]', 'unit normal of the plane towards the free side, '
+          'base frame', -1.0, 1.0, default='robot:environment.plane_normal'),
+    Param('env_stiffness', 'double', 'contact stiffness k [N/m^e]', 0.0, 1e8,
+          default='robot:environment.stiffness'),
+    Param('env_damping', 'double', 'contact damping lambda [N s/m^(e+1)] (hunt_crossley) or '
+          '[N s/m] (kelvin_voigt)', 0.0, 1e8, default='robot:environment.damping'),
+    Param('env_exponent', 'double', 'exponent e of the contact law [-] (1: linear, 1.5: '
+          'Hertz)', 1.0, 3.0, default='robot:environment.exponent'),
+    Param('env_model', 'string', 'damping of the contact law: hunt_crossley (lambda '
+          'delta^e delta_dot) or kelvin_voigt (lambda delta_dot)',
+          choices=('hunt_crossley', 'kelvin_voigt'), default='robot:environment.model'),
+    Param('env_friction', 'double', 'Coulomb friction coefficient mu of tip on plane [-]',
+          0.0, 10.0, default='robot:environment.friction'),
+    Param('env_slip_velocity', 'double', 'slip velocity v_s of the regularised friction '
+          '[m/s]', 1e-6, 1.0, default='robot:environment.slip_velocity'),
+    Param('sensor_noise', 'double[6]', 'F/T sensor white noise std on Fx Fy Fz [N] Tx Ty Tz '
+          '[N m], frame spm_tool (seeded by seed)', 0.0, 1e3,
+          default='robot:environment.sensor_noise'),
+    Param('sensor_bias', 'double[6]', 'F/T sensor bias on Fx Fy Fz [N] Tx Ty Tz [N m]',
+          -1e4, 1e4, default='robot:environment.sensor_bias'),
+]
 
 
 def _gains() -> list[Param]:
@@ -92,7 +124,8 @@ TABLES: dict[str, list[Param]] = {
               read_only=True),
         Param('encoder_noise', 'double', 'encoder noise standard deviation [m]', 0.0, 0.01,
               read_only=True),
-        Param('seed', 'int', 'encoder noise seed', 0, 2**31 - 1, read_only=True),
+        Param('seed', 'int', 'encoder and F/T sensor noise seed', 0, 2**31 - 1,
+              read_only=True),
         Param('low_latency', 'bool', 'hold /dev/cpu_dma_latency at 0 while running: idle CPUs '
               'poll instead of halting, so a 1 kHz message wakes its reader in microseconds '
               '(opt-in: costs power, needs root)', read_only=True),
@@ -108,6 +141,7 @@ TABLES: dict[str, list[Param]] = {
         Param('hold_start', 'bool', 'keep the start gate closed (no first state, sim time 0 '
               'not begun) until this is set false, e.g. `ros2 param set /spm_plant hold_start '
               'false`: what sets up the rest of a graph composed with the plant first'),
+        *ENVIRONMENT,
     ],
     'spm_controller': [
         Param('controller', 'string', 'C1 joint PID | C2 joint PID + gravity compensation | '
@@ -181,6 +215,10 @@ def _robot_default(key: str):
     if key == 'home_strokes':
         return [robot.geometry.c] * 3
     section, field = key.split('.')
+    if section == 'environment':                 # not a robot field: read as written
+        value = load_yaml('robot.yaml')['environment'][field]
+        return [float(v) for v in value] if isinstance(value, list) else \
+            (value if isinstance(value, str) else float(value))
     return float(getattr(getattr(robot, section), field))
 
 
@@ -228,10 +266,11 @@ def coerce(p: Param, value):
 
     if p.kind == 'double':
         return number(value, 'value')
-    if p.kind == 'double[3]':
+    if p.kind in ('double[3]', 'double[6]'):
+        size = int(p.kind[7])
         if isinstance(value, (str, bytes)) or not hasattr(value, '__len__') \
-                or len(value) != 3:
-            raise ValueError(f'{p.name} must be a list of 3 numbers, got {value!r}')
+                or len(value) != size:
+            raise ValueError(f'{p.name} must be a list of {size} numbers, got {value!r}')
         return [number(v, f'element {i}') for i, v in enumerate(value)]
     if p.kind == 'int':
         if isinstance(value, bool) or not isinstance(value, int):

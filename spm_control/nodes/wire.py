@@ -19,7 +19,8 @@ import struct
 
 __all__ = ['WireError', 'decode_stamp', 'decode_joint_state', 'encode_joint_state',
            'decode_float64_array', 'encode_float64_array', 'decode_joint_state3',
-           'encode_joint_state3', 'decode_float64_array3', 'encode_float64_array3']
+           'encode_joint_state3', 'decode_float64_array3', 'encode_float64_array3',
+           'encode_wrench_stamped', 'decode_wrench_stamped']
 
 _HEADER = {1: b'\x00\x01\x00\x00', 0: b'\x00\x00\x00\x00'}
 #: longest string or sequence accepted when reading [elements]: a guard against a bad count
@@ -230,3 +231,26 @@ def decode_float64_array3(data: bytes):
         return bytes(data[12:end - 1]).decode('utf-8'), v[4:7]
     except (struct.error, UnicodeDecodeError, IndexError):
         return None
+
+
+_WRENCH = struct.Struct('<6d')
+
+
+def encode_wrench_stamped(sec: int, nanosec: int, frame_id: str, force, torque) -> bytes:
+    """CDR of a geometry_msgs/WrenchStamped: header, force (x y z), torque (x y z)."""
+    raw = frame_id.encode('utf-8')
+    head = struct.pack('<iII', sec, nanosec, len(raw) + 1) + raw + b'\x00'
+    head += b'\x00' * (-len(head) % 8)
+    return b''.join((_HEADER[1], head, _WRENCH.pack(*force, *torque)))
+
+
+def decode_wrench_stamped(data: bytes) -> tuple:
+    """(sec, nanosec, frame_id, force (3,), torque (3,)) of WrenchStamped bytes."""
+    try:
+        r = _Reader(data, 'WrenchStamped')
+        sec, nanosec, frame_id = r.int(), r.uint(), r.string()
+        r._align(8)
+        v = struct.unpack_from(r.end + '6d', r.data, r.off)
+        return sec, nanosec, frame_id, v[:3], v[3:]
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise WireError(f'WrenchStamped: truncated or malformed ({exc})') from None

@@ -1,5 +1,9 @@
 """spm_plant: the simulated 3-CPU SPM as a ROS node (joint_states out, force_command in).
 
+The tool's F/T sensor is published with every state (``tool_wrench``, frame ``spm_tool``);
+the environment the tool touches (``environment``, ``plane_*``, ``env_*``, ``sensor_*``
+parameters) is validated by ``spm_sim.contact`` when set and used from the next step on.
+
 Brakes: engaged from start until the first valid command, and again when the controller
 goes silent for ``command_timeout`` (``on_command_loss: brake``; ``free`` lets the robot fall).
 One controller drives: commands of a second one are refused until the first has been silent
@@ -20,6 +24,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
@@ -28,11 +33,12 @@ from std_srvs.srv import Trigger
 from spm_control import kinematics as kin
 from spm_control.nodes.latency import LowLatency
 from spm_control.nodes.messages import (RUN_PREFIX, MessageError, joint_state_bytes, read_command,
-                                        status_msg)
+                                        status_msg, wrench_stamped_bytes)
 from spm_control.nodes.parameter_binding import NodeParameters
 from spm_control.nodes.process import run_node
 from spm_control.nodes.qos import LOCKSTEP_QOS, SENSOR_QOS, STATUS_QOS, STREAM_QOS
 from spm_control.nodes.throttle import ReasonThrottle, problem_kind
+from spm_sim.contact import Environment, ForceSensor
 from spm_sim.plant import SpmPlant
 
 #: latency statistics over the last this many commands (a fixed ring buffer: no growth)
@@ -49,6 +55,28 @@ COMMAND_QOS = {
 GATE_GRACE = 0.2
 #: a realtime plant this far behind the wall clock [steps] drops the backlog (a stall)
 MAX_CATCH_UP = 20
+#: frame of tool_wrench: the F/T sensor at the tool flange, axes fixed to the platform
+TOOL_FRAME = 'spm_tool'
+#: the parameters of the environment and of the sensor
+ENVIRONMENT_PARAMETERS = ('environment', 'plane_point', 'plane_normal', 'env_stiffness',
+                          'env_damping', 'env_exponent', 'env_model', 'env_friction',
+                          'env_slip_velocity')
+SENSOR_PARAMETERS = ('sensor_noise', 'sensor_bias')
+
+
+def environment_of(values: dict) -> Environment:
+    """Return the (unvalidated) Environment that the plant parameters ``values`` describe."""
+    return Environment.from_config(
+        kind=values['environment'], point=tuple(values['plane_point']),
+        normal=tuple(values['plane_normal']), stiffness=values['env_stiffness'],
+        damping=values['env_damping'], exponent=values['env_exponent'],
+        model=values['env_model'], friction=values['env_friction'],
+        slip_velocity=values['env_slip_velocity'])
+
+
+def sensor_of(values: dict) -> ForceSensor:
+    """Return the (unvalidated) ForceSensor of the plant parameters ``values``."""
+    return ForceSensor(noise=tuple(values['sensor_noise']), bias=tuple(values['sensor_bias']))
 
 
 class PlantNode(Node):
@@ -69,7 +97,8 @@ class PlantNode(Node):
             damping=p['damping'], friction=p['friction'], force_limit=p['force_limit'],
             mass_scale=p['mass_scale'], stroke_offsets=p['stroke_offsets'],
             encoder_resolution=p['encoder_resolution'], encoder_noise=p['encoder_noise'],
-            seed=p['seed'], max_substep=min(1e-3, self.dt))
+            seed=p['seed'], max_substep=min(1e-3, self.dt), environment=environment_of(p),
+            sensor=sensor_of(p))
         self.plant.reset(p['initial_strokes'])
         self.plant.step(np.zeros(3), self.dt)      # compiles the dynamics before the loop starts
         self.stats = {'steps': 0, 'fresh_steps': 0, 'commands': 0, 'refused': 0,
@@ -95,6 +124,7 @@ class PlantNode(Node):
             ClockMsg, '/clock', LOCKSTEP_QOS if self.mode == 'lockstep' else 10) \
             if p['publish_clock'] else None
         self._pub_status = self.create_publisher(String, 'plant_status', STATUS_QOS)
+        self._pub_wrench = self.create_publisher(WrenchStamped, 'tool_wrench', state_qos)
         # the 1 kHz topics go as bytes (spm_control.nodes.wire): rclpy's conversion of a
         # message to and from Python costs more than the DDS write itself
         self.create_subscription(Float64MultiArray, 'force_command', self.on_force_command,
@@ -111,7 +141,8 @@ class PlantNode(Node):
         self.get_logger().info(
             f'mode={self.mode} rate={1 / self.dt:.0f} Hz force_limit={self.plant.force_limit} N '
             f'damping={self.plant.damping} N s/m friction={self.plant.friction} N '
-            f"command_timeout={p['command_timeout']} s on_command_loss={p['on_command_loss']}; "
+            f"command_timeout={p['command_timeout']} s on_command_loss={p['on_command_loss']} "
+            f'environment={self._environment_text()}; '
             'brakes on until the first command')
         self.publish_state()
         self.publish_status()
@@ -123,11 +154,29 @@ class PlantNode(Node):
             kin.dpk(kin.check_strokes(cand['initial_strokes']))
         except ValueError as exc:
             return f'initial_strokes {cand["initial_strokes"]} m refused: {exc}'
+        try:
+            environment_of(cand).validate()
+            sensor_of(cand).validate()
+        except ValueError as exc:
+            return f'environment refused: {exc}'
         return ''
 
     def _on_parameters(self, names) -> None:
+        p = self.params.values
+        if any(n in ENVIRONMENT_PARAMETERS for n in names):
+            self.plant.set_environment(environment_of(p))     # from the next step on
+        if any(n in SENSOR_PARAMETERS for n in names):
+            self.plant.set_sensor(sensor_of(p))
         self.get_logger().info('parameters applied: ' + ', '.join(
-            f'{n}={self.params.values[n]}' for n in names))
+            f'{n}={p[n]}' for n in names))
+
+    def _environment_text(self) -> str:
+        env = self.plant.environment
+        if not env.active:
+            return 'none'
+        return (f'plane through {list(env.point)} m, normal {list(env.normal)}, '
+                f'k={env.stiffness:g} N/m^{env.exponent:g}, {env.model} '
+                f'lambda={env.damping:g}, mu={env.friction:g}')
 
     # ------------------------------------------------------------------ runs and brakes
     def _new_run(self, strokes) -> None:
@@ -331,6 +380,9 @@ class PlantNode(Node):
         self._state_stamp_ns = stamp = int(round(self.plant.time * 1e9))
         self._pub_state.publish(joint_state_bytes(stamp, RUN_PREFIX + self.run_id, a.tolist(),
                                                   v.tolist(), self.plant.applied_force.tolist()))
+        force, torque = self.plant.tool_wrench()
+        self._pub_wrench.publish(wrench_stamped_bytes(stamp, TOOL_FRAME, force.tolist(),
+                                                      torque.tolist()))
         slot = self.stats['published'] % SENT_WINDOW
         self._sent_stamp[slot], self._sent_wall[slot] = self._state_stamp_ns, time.monotonic()
         self.stats['published'] += 1
@@ -350,6 +402,11 @@ class PlantNode(Node):
         out.update(sim_time=self.plant.time, brake=self.brake, run=self.run_id,
                    mode=self.mode, owner=self.owner,
                    refused_controllers=sorted(self._foreign),
+                   environment=self.plant.environment.kind,
+                   plane_point=list(self.plant.environment.point),
+                   plane_normal=list(self.plant.environment.normal),
+                   contact_force=self.plant.contact_force.tolist(),
+                   contact_depth=self.plant.contact_depth, in_contact=self.plant.in_contact,
                    missed_fraction=1.0 - out['fresh_steps'] / max(
                        out['steps'] - out['braked_steps'], 1))
         if self._latency_n:

@@ -1,0 +1,135 @@
+"""spm_plant over DDS with an environment: tool_wrench, the contact in plant_status, refusals."""
+import json
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+from geometry_msgs.msg import WrenchStamped  # noqa: E402
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
+from rcl_interfaces.srv import SetParametersAtomically  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray, String  # noqa: E402
+
+from spm_control import dynamics as dyn  # noqa: E402
+from spm_control import kinematics as kin  # noqa: E402
+from spm_sim.contact import Environment, contact_force, sensor_wrench  # noqa: E402
+
+RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def _stamp_ns(msg):
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def _press_pose(depth):
+    env = Environment.plane()
+    w = -float(np.dot(env.normal, env.point))
+    return np.array([np.arcsin((w + depth) / 0.25), 0.0, 0.0])
+
+
+@pytest.fixture
+def contact_io(ros_node):
+    states, wrenches, status = [], [], []
+    ros_node.create_subscription(JointState, 'joint_states', states.append, RELIABLE)
+    ros_node.create_subscription(WrenchStamped, 'tool_wrench', wrenches.append, RELIABLE)
+    ros_node.create_subscription(String, 'plant_status',
+                                 lambda m: status.append(json.loads(m.data)), RELIABLE)
+    cmd = ros_node.create_publisher(Float64MultiArray, 'force_command', RELIABLE)
+    return states, wrenches, status, cmd
+
+
+def _set(ros_node, client, **values):
+    params = []
+    for name, v in values.items():
+        if isinstance(v, str):
+            pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=v)
+        elif isinstance(v, list):
+            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+                                double_array_value=v)
+        else:
+            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=v)
+        params.append(Parameter(name=name, value=pv))
+    fut = client.call_async(SetParametersAtomically.Request(parameters=params))
+    assert ros_node.spin_until(fut.done, 10.0)
+    return fut.result().result
+
+
+def test_tool_wrench_reads_the_contact_when_pressed(start_node, ros_node, contact_io):
+    states, wrenches, status, cmd = contact_io
+    proc = start_node('plant', ['--ros-args', '-p', 'mode:=lockstep', '-p',
+                                'environment:=plane', '-p', 'env_stiffness:=10000.0',
+                                '-p', 'status_rate_hz:=20.0'])
+    env = Environment.plane(stiffness=1e4)
+    phi_c = _press_pose(0.003)                     # pressed 3 mm deep: ~30 N
+    a_c, hold = kin.ipk(phi_c), dyn.gravity_forces(phi_c)
+    seen = set()
+    for k in range(1500):                          # one command per state (resends skipped)
+        ok = ros_node.spin_until(lambda: any(_stamp_ns(m) not in seen for m in states), 10.0)
+        assert ok, f'lockstep stalled at step {k}: {proc.log()[-2000:]}'
+        last = next(m for m in states if _stamp_ns(m) not in seen)
+        seen.add(_stamp_ns(last))
+        a, v = np.array(last.position), np.array(last.velocity)
+        force = hold + 2e4 * (a_c - a) - 400.0 * v
+        cmd.publish(Float64MultiArray(data=force.tolist()))
+    assert ros_node.spin_until(
+        lambda: any(_stamp_ns(w) == _stamp_ns(last) for w in wrenches), 10.0)
+    wrench = next(w for w in wrenches if _stamp_ns(w) == _stamp_ns(last))
+    assert wrench.header.frame_id == 'spm_tool'
+    a, a_dot = np.array(last.position), np.array(last.velocity)
+    phi = kin.dpk(a, hint=phi_c)
+    phi_dot = np.linalg.solve(kin.analytic_jacobian(phi), a_dot)
+    want_f, want_t = sensor_wrench(phi, contact_force(phi, phi_dot, env))
+    got_f = np.array([wrench.wrench.force.x, wrench.wrench.force.y, wrench.wrench.force.z])
+    got_t = np.array([wrench.wrench.torque.x, wrench.wrench.torque.y, wrench.wrench.torque.z])
+    assert np.linalg.norm(got_f) > 10.0, f'not pressing: {got_f} N'
+    np.testing.assert_allclose(got_f, want_f, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(got_t, want_t, rtol=1e-6, atol=1e-6)
+    # as many wrenches as states, each stamped as its state
+    stamps = {_stamp_ns(m) for m in states}
+    assert {_stamp_ns(w) for w in wrenches} <= stamps
+    assert ros_node.spin_until(lambda: status and status[-1]['in_contact'], 10.0)
+    st = status[-1]
+    assert st['environment'] == 'plane' and st['contact_depth'] > 0.0
+    assert np.linalg.norm(st['contact_force']) > 10.0
+
+
+def test_environment_parameters_refused_with_reasons_and_applied_live(
+        start_node, ros_node, contact_io):
+    states, wrenches, status, _ = contact_io
+    proc = start_node('plant', ['--ros-args', '-p', 'status_rate_hz:=20.0'])
+    assert ros_node.spin_until(lambda: states and wrenches, 30.0), proc.log()
+    w = wrenches[-1]
+    assert w.header.frame_id == 'spm_tool' and w.wrench.force.x == 0.0
+    client = ros_node.create_client(SetParametersAtomically,
+                                    'spm_plant/set_parameters_atomically')
+    assert client.wait_for_service(timeout_sec=10.0)
+    cases = [
+        (dict(environment='plane', plane_normal=[0.0, 0.0, 0.0]), 'must be a unit vector'),
+        (dict(environment='plane', plane_point=[0.0, 0.0, 0.0]),
+         'passes 0 m from O, less than min_plane_distance'),
+        (dict(environment='plane', plane_point=[0.0, 0.2, -0.2],
+              plane_normal=[0.0, 0.7071067811865476, -0.7071067811865476]),
+         'penetrates the plane at home'),
+        (dict(env_stiffness=-5.0), 'env_stiffness: value must be in [0.0, 100000000.0]'),
+        (dict(env_stiffness=float('nan')), 'env_stiffness: value must not be NaN'),
+        (dict(sensor_noise=[-1.0, 0.0, 0.0, 0.0, 0.0, 0.0]), 'sensor_noise'),
+    ]
+    for values, reason in cases:
+        res = _set(ros_node, client, **values)
+        assert not res.successful and reason in res.reason, (values, res.reason)
+    assert ros_node.spin_until(lambda: len(status) > 1, 10.0)
+    assert status[-1]['environment'] == 'none', 'a refused value was applied'
+    res = _set(ros_node, client, environment='plane', env_stiffness=2e4,
+               sensor_bias=[1.0, 2.0, 3.0, 0.1, 0.2, 0.3])
+    assert res.successful, res.reason
+    n = len(status)
+    assert ros_node.spin_until(lambda: len(status) > n + 1, 10.0)
+    assert status[-1]['environment'] == 'plane'
+    n = len(wrenches)
+    assert ros_node.spin_until(lambda: len(wrenches) > n + 5, 10.0)
+    w = wrenches[-1]                              # free of the plane: the bias alone
+    np.testing.assert_allclose([w.wrench.force.x, w.wrench.force.y, w.wrench.torque.z],
+                               [1.0, 2.0, 0.3])
+    assert 'parameters refused' in proc.log() and 'environment refused' in proc.log()
