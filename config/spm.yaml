@@ -108,5 +108,5 @@ spm_recorder:
     output: ''                  # bag directory; '' = spm_bag_<date>_<time>
     topics: [joint_states, force_command, controller_state, reference, setpoint,
              joint_setpoint, orientation, commander_status, controller_status, plant_status,
-             kinematics_status, robot_markers, /clock]
+             kinematics_status, robot_markers, tool_wrench, contact_force_setpoint, /clock]
     stats_file: ''              # write the message counts (JSON) here at exit

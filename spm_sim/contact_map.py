@@ -5,7 +5,8 @@ k_e [N/m] and, for C4, one stiffness K [N m/rad, every tool axis] and damping ra
 C3 (position control against the plane) is run once per k_e.  A cell is ``stable`` when the
 run has finite signals, the force settles within +-5 % of the set force before the release
 (and its mean over the last 0.2 s of the press is within 5 %), contact is never lost while
-pressing, and the peak force stays within max_contact_force.  The runs are deterministic: the same grid gives the same rows.
+pressing, and the peak force stays within max_contact_force.  The runs are deterministic:
+the same grid gives the same rows.
 """
 from __future__ import annotations
 

@@ -26,7 +26,7 @@ import numpy as np
 from spm_control import kinematics as kin
 from spm_control import visual
 from spm_control.config import default_robot
-from spm_control.metrics import step_metrics
+from spm_control.metrics import contact_metrics, step_metrics
 
 
 @dataclasses.dataclass
@@ -41,6 +41,8 @@ class BagSignals:
     state: dict              # controller_state fields -> arrays (100 Hz)
     segments: list           # reference segments (flat arrays)
     counts: dict             # messages per topic
+    wrench: np.ndarray | None = None   # tool_wrench at the joint_states stamps (n, 6), NaN
+    #                                    where none [N, N m], frame spm_tool
 
     def step_time(self, default: float = 0.5) -> float:
         """t0 of the first reference segment with t0 >= 0, else ``default``."""
@@ -62,13 +64,30 @@ class BagSignals:
         m['final_error_deg'] = math.degrees(m['final_error'])
         return m
 
+    def contact_metrics(self, f_d: float, press_time: float, release_time: float,
+                        max_contact_force: float, normal=None) -> dict:
+        """Case C's contact metrics (spm_control.metrics.contact_metrics) from tool_wrench.
+
+        The force along the plane's normal n (base frame; robot.yaml's plane by default) is
+        n . (R(phi) S_0 F_sensor), phi the DPK of the recorded strokes.
+        """
+        from spm_control.controllers import tool_geometry
+        tool = tool_geometry()
+        n = np.asarray(tool['normal'] if normal is None else normal, dtype=float)
+        f_s = np.nan_to_num(self.wrench[:, :3]) if self.wrench is not None \
+            else np.zeros((len(self.t), 3))
+        f_n = np.array([n @ (kin.base_rotation(p) @ (tool['sensor'] @ f)) if np.all(
+            np.isfinite(p)) else 0.0 for p, f in zip(self.phi, f_s)])
+        return contact_metrics(self.t, f_n, np.linalg.norm(f_s, axis=1), f_d, press_time,
+                               release_time, max_contact_force)
+
 
 def read_bag(path) -> BagSignals:
-    """Read joint_states, controller_state and reference from a bag directory."""
+    """Read joint_states, controller_state, reference and tool_wrench from a bag directory."""
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
     store = get_typestore(Stores.ROS2_JAZZY)
-    js, cs, segs, counts, labels = [], [], [], {}, None
+    js, cs, segs, counts, labels, wr = [], [], [], {}, None, {}
     with Reader(Path(path)) as reader:
         for conn, _, raw in reader.messages():
             counts[conn.topic] = counts.get(conn.topic, 0) + 1
@@ -82,6 +101,11 @@ def read_bag(path) -> BagSignals:
                 cs.append(np.asarray(m.data))
             elif conn.topic.endswith('/reference'):
                 segs.append(np.asarray(store.deserialize_cdr(raw, conn.msgtype).data))
+            elif conn.topic.endswith('tool_wrench'):
+                m = store.deserialize_cdr(raw, conn.msgtype)
+                f, q = m.wrench.force, m.wrench.torque
+                wr[m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec] = \
+                    (f.x, f.y, f.z, q.x, q.y, q.z)
     if not js:
         raise ValueError(f'{path}: no joint_states in the bag')
     js = np.array(js)
@@ -89,6 +113,14 @@ def read_bag(path) -> BagSignals:
     js = js[order]
     keep = np.concatenate([[True], np.diff(js[:, 0]) > 0])      # re-sent states once
     js = js[keep]
+    wrench = None
+    if wr:
+        wrench = np.full((len(js), 6), np.nan)
+        for k, t in enumerate(js[:, 0]):
+            sec = int(t)
+            key = sec * 1_000_000_000 + int(round((t - sec) * 1e9))
+            if key in wr:
+                wrench[k] = wr[key]
     phi, hint = np.zeros((len(js), 3)), None
     for k, a in enumerate(js[:, 1:4]):
         try:
@@ -102,7 +134,7 @@ def read_bag(path) -> BagSignals:
         arr = arr[np.argsort(arr[:, 0], kind='stable')]
         state = {name: arr[:, i] for i, name in enumerate(labels)}
     return BagSignals(name=Path(path).name, t=js[:, 0], a=js[:, 1:4], effort=js[:, 4:7],
-                      phi=phi, state=state, segments=segs, counts=counts)
+                      phi=phi, state=state, segments=segs, counts=counts, wrench=wrench)
 
 
 def _interp(t, ts, values):

@@ -7,6 +7,13 @@ stops everything (also on Ctrl-C or failure), then writes ``metrics.json`` and t
 from the bag.
 
     case_study --case A --controller all --duration 3 --out results --mode lockstep
+    case_study --case C --controller C4 --mode lockstep --out results --env-stiffness 1e4
+
+Case C (cases.yaml ``contact_case``): the plant gets the plane of robot.yaml; the set point
+brings the tool near it (quintic), then C4 gets the force set point on
+``contact_force_setpoint`` (C1-C3 a set point past the plane) at press_time and 0 at
+release_time (sim time; published when the plant's clock reaches it, so a lockstep case C
+repeats its metrics, not its bag byte for byte).
 
 Lockstep (the default) is deterministic: the same command gives the same metrics.
 """
@@ -29,11 +36,11 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import String
+from std_msgs.msg import Float64, String
 
 from spm_control.config import config_dir
 from spm_control.tools import bagplot
-from spm_control.config import CASES, STEP_TIME
+from spm_control.config import CASES, STEP_TIME, contact_cases
 
 
 #: the recorder's counts standing still this long [s of wall time] end a run
@@ -131,9 +138,22 @@ class Graph:
             self.procs.remove((name, proc))
 
 
+def contact_plan(case: str, env_stiffness: float | None, force_setpoint: float | None) -> dict:
+    """Case C's timeline, poses [rad] and set force [N] (cases.yaml, robot.yaml's plane)."""
+    from spm_sim.contact_case import case_environment, case_poses
+    spec = dict(contact_cases()[case])
+    env = case_environment(env_stiffness)
+    approach, press = case_poses(spec, env)
+    spec.update(approach=[float(x) for x in approach], press=[float(x) for x in press],
+                env_stiffness=float(env.stiffness),
+                force_setpoint=spec['force_setpoint'] if force_setpoint is None
+                else float(force_setpoint))
+    return spec
+
+
 def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
             profile: str, node, rt_priority: int = 0, low_latency: bool = False,
-            composed: bool = True) -> dict:
+            composed: bool = True, contact: dict | None = None) -> dict:
     """Run one controller on one case; returns its metrics."""
     out.mkdir(parents=True, exist_ok=True)
     bag = out / 'bag'
@@ -157,6 +177,11 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
                       'start_after_subscribers': 3, 'stop_time': duration,
                       'low_latency': low_latency, 'hold_start': composed},
     }
+    if contact is not None:
+        settings['spm_plant'].update(environment='plane', env_stiffness=contact['env_stiffness'])
+        settings['spm_commander'].update(start_time=contact['approach_time'],
+                                         profile='quintic',
+                                         duration=contact['approach_duration'])
     run_params = out / 'params.yaml'
     run_params.write_text(''.join(
         f'{name}:\n  ros__parameters:\n' + ''.join(
@@ -189,7 +214,9 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
             node.create_subscription(Clock, '/clock', lambda m: clock.__setitem__(
                 't', m.clock.sec + m.clock.nanosec * 1e-9), 10)]
     pub = node.create_publisher(Vector3, 'setpoint', latched)     # a late recorder gets it
+    pub_force = node.create_publisher(Float64, 'contact_force_setpoint', latched)
     set_plant = node.create_client(SetParameters, 'spm_plant/set_parameters')
+    set_commander = node.create_client(SetParameters, 'spm_commander/set_parameters')
 
     def spin_until(pred, timeout, what):
         end = time.monotonic() + timeout
@@ -214,7 +241,8 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
         spin_until(lambda: pub.get_subscription_count() > 0
                    and all(s.get_publisher_count() > 0 for s in subs[:2]), 60.0,
                    'the commander and the controller')
-        phi = [math.radians(v) for v in CASES[case]]
+        phi = ([math.radians(v) for v in CASES[case]] if contact is None
+               else contact['approach'])
         # a subscription matched on our side may not yet have matched us on its side: send
         # again until the commander has it (only until then: it keeps start_time once)
         for _ in range(120):
@@ -241,8 +269,21 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
 
         def sim_time():
             return max(clock['t'], status['plant_status'].get('sim_time', -1.0))
+        events = [] if contact is None else [
+            (contact['press_time'], contact['force_setpoint'], contact['press']),
+            (contact['release_time'], 0.0, contact['approach'])]
         while sim_time() < duration - 1e-9:
-            spin_until(lambda: True, 1.0, 'progress')
+            if events and sim_time() >= events[0][0] - 1e-9:
+                _, force, goal = events.pop(0)
+                if controller == 'C4':
+                    pub_force.publish(Float64(data=force))
+                else:                   # position control: a step to the goal, on receipt
+                    future = set_commander.call_async(SetParameters.Request(parameters=[
+                        Parameter('profile', value='step').to_parameter_msg(),
+                        Parameter('start_time', value=-1.0).to_parameter_msg()]))
+                    spin_until(future.done, 30.0, 'the commander\'s parameters')
+                    pub.publish(Vector3(x=goal[0], y=goal[1], z=goal[2]))
+            spin_until(lambda: True, 0.002 if events else 1.0, 'progress')
             if time.monotonic() - t_wall > 120.0 + 20.0 * duration:
                 raise TimeoutError(f'sim time stuck at {sim_time():.3f} s')
             if time.monotonic() - last_print > 1.0:
@@ -269,10 +310,19 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
         for s in subs:
             node.destroy_subscription(s)
         node.destroy_publisher(pub)
+        node.destroy_publisher(pub_force)
         node.destroy_client(set_plant)
+        node.destroy_client(set_commander)
         executor.remove_node(node)
     sig = bagplot.read_bag(bag)
-    metrics = sig.metrics(STEP_TIME)
+    metrics = sig.metrics(STEP_TIME if contact is None else contact['approach_time'])
+    if contact is not None:
+        from spm_control.config import node_parameters
+        metrics.update(sig.contact_metrics(
+            contact['force_setpoint'], contact['press_time'], contact['release_time'],
+            float(node_parameters('spm_controller')['max_contact_force'])))
+        metrics.update(env_stiffness=contact['env_stiffness'],
+                       force_setpoint=contact['force_setpoint'])
     metrics.update({'case': case, 'controller': controller, 'mode': mode, 'duration': duration,
                     'wall_time': wall, 'wall_per_sim_s': wall / duration,
                     'bag_counts': sig.counts})
@@ -293,9 +343,14 @@ def main(argv=None) -> int:
     """Entry point of ``case_study``."""
     ap = argparse.ArgumentParser(prog='case_study', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--case', choices=sorted(CASES), default='A')
-    ap.add_argument('--controller', choices=['C1', 'C2', 'C3', 'all'], default='all')
-    ap.add_argument('--duration', type=float, default=3.0, help='sim time [s]')
+    ap.add_argument('--case', choices=sorted(CASES) + sorted(contact_cases()), default='A')
+    ap.add_argument('--controller', choices=['C1', 'C2', 'C3', 'C4', 'all'], default='all')
+    ap.add_argument('--duration', type=float, default=None,
+                    help='sim time [s] (default 3; case C: its own, cases.yaml)')
+    ap.add_argument('--env-stiffness', type=float, default=None,
+                    help='case C: the plane\'s stiffness [N/m] (default robot.yaml\'s)')
+    ap.add_argument('--force-setpoint', type=float, default=None,
+                    help='case C: the desired contact force [N] (default cases.yaml\'s)')
     ap.add_argument('--out', default='results')
     ap.add_argument('--mode', choices=['lockstep', 'realtime'], default='lockstep')
     ap.add_argument('--profile', choices=['step', 'quintic', 'trapezoid'], default='step')
@@ -307,12 +362,24 @@ def main(argv=None) -> int:
     ap.add_argument('--processes', action='store_true',
                     help='every node in its own process (default: composed in one, `graph`)')
     ns = ap.parse_args(argv)
+    contact = None
+    if ns.case in contact_cases():
+        if ns.env_stiffness is not None and not (math.isfinite(ns.env_stiffness)
+                                                 and ns.env_stiffness > 0.0):
+            ap.error(f'--env-stiffness must be finite and > 0 N/m, got {ns.env_stiffness}')
+        if ns.force_setpoint is not None and not (math.isfinite(ns.force_setpoint)
+                                                  and ns.force_setpoint >= 0.0):
+            ap.error(f'--force-setpoint must be finite and >= 0 N, got {ns.force_setpoint}')
+        contact = contact_plan(ns.case, ns.env_stiffness, ns.force_setpoint)
+        ns.duration = contact['duration'] if ns.duration is None else ns.duration
+    ns.duration = 3.0 if ns.duration is None else ns.duration
     if not (math.isfinite(ns.duration) and ns.duration > STEP_TIME):
         ap.error(f'--duration must exceed the step time {STEP_TIME} s')
     if not 0 <= ns.rt_priority <= 99:
         ap.error(f'--rt-priority must be in 0..99, got {ns.rt_priority}')
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    names = ['C1', 'C2', 'C3'] if ns.controller == 'all' else [ns.controller]
+    names = (['C1', 'C2', 'C3'] if contact is None else ['C3', 'C4']) \
+        if ns.controller == 'all' else [ns.controller]
     root = Path(ns.out)
 
     def on_term(signum, frame):
@@ -325,7 +392,8 @@ def main(argv=None) -> int:
         for name in names:
             results[name] = run_one(ns.case, name, ns.duration, root / f'case{ns.case}_{name}',
                                     ns.mode, ns.profile, node, ns.rt_priority,
-                                    ns.low_latency, composed=not ns.processes)
+                                    ns.low_latency, composed=not ns.processes,
+                                    contact=contact)
     except (KeyboardInterrupt, ExternalShutdownException):
         print('\ninterrupted: every node stopped', file=sys.stderr)
         return 130
