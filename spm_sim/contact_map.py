@@ -37,7 +37,7 @@ def grid(quick: bool) -> list[Cell]:
     """Return the cells: k_e 1e2 ... 1e6 N/m (log), C4's K and zeta, C3 once per k_e."""
     n_env = 5 if quick else 9
     env = [float(x) for x in np.logspace(2.0, 6.0, n_env)]
-    ks = (200.0, 800.0) if quick else (100.0, 200.0, 400.0, 800.0)
+    ks = (200.0, 400.0, 800.0) if quick else (100.0, 200.0, 400.0, 800.0)
     zetas = (0.5, 1.0) if quick else (0.5, 0.7, 1.0, 1.5)
     cells = [Cell('C4', e, k, z) for e in env for k in ks for z in zetas]
     return cells + [Cell('C3', e) for e in env]

@@ -27,7 +27,7 @@ def parse_args(argv=None):
     """Parse the command line."""
     ap = argparse.ArgumentParser(prog='contact_map', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--quick', action='store_true', help='a coarse grid (5 x 2 x 2 + C3)')
+    ap.add_argument('--quick', action='store_true', help='a coarse grid (5 x 3 x 2 + C3)')
     ap.add_argument('--out', type=Path, default=Path('contact_map'))
     ap.add_argument('--scheduler', default=None,
                     help='address of an existing Dask scheduler, e.g. tcp://host:8786')

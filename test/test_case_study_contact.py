@@ -1,0 +1,31 @@
+"""case_study --case C over DDS (lockstep): C4 presses as in the ROS-free loop."""
+import json
+import subprocess
+
+import pytest
+
+pytest.importorskip('rclpy')
+from conftest import EXE_DIR  # noqa: E402
+from spm_sim.contact_case import run_contact_case  # noqa: E402
+
+#: issue 21's targets for C4's default gains
+TARGETS = {'contact_force_overshoot': 0.10, 'contact_settling_time': 0.3,
+           'contact_force_error': 0.01}
+
+
+@pytest.mark.skipif(not (EXE_DIR / 'case_study').exists(), reason='not built')
+def test_lockstep_case_c_meets_the_targets_and_matches_the_ros_free_loop(tmp_path):
+    res = subprocess.run([str(EXE_DIR / 'case_study'), '--case', 'C', '--controller', 'C4',
+                          '--mode', 'lockstep', '--env-stiffness', '1e4', '--out',
+                          str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    m = json.loads((tmp_path / 'caseC_C4' / 'metrics.json').read_text())
+    for key, bound in TARGETS.items():
+        assert m[key] <= bound, (key, m)
+    assert m['contact_losses'] == 0 and m['peak_contact_force'] <= m['max_contact_force'], m
+    ref = run_contact_case('C4', 1e4).metrics()
+    # the force set point reaches C4 when the plant's clock (100 Hz) shows press_time: a few
+    # ms late, with the robot at rest at the approach pose; the metrics count from the touch
+    assert abs(m['peak_contact_force'] - ref['peak_contact_force']) < 0.05 * 20.0, (m, ref)
+    assert abs(m['contact_settling_time'] - ref['contact_settling_time']) < 0.02, (m, ref)
+    assert abs(m['contact_force_error'] - ref['contact_force_error']) < 0.005, (m, ref)
