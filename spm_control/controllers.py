@@ -43,6 +43,7 @@ from .pid import Pid, PidConfig, PidGains
 from .trajectory import Reference
 
 CONTROLLER_NAMES = ('C1', 'C2', 'C3', 'C4')
+_ZERO3 = np.zeros(3)
 #: the guard trips at this fraction of max_contact_force (the momentum of the approach
 #: carries the force a little further before the hold takes effect).
 GUARD_FRACTION = 0.8
@@ -413,7 +414,7 @@ class ImpedanceForce(Controller):
             phi, phi_dot, ref.phi, ref.phi_dot, mass_matrix_of(phi, model.gv, model.mv),
             model.gv, self._stiffness, float(cfg.damping_ratio))
         f_n, push, tau_b = self._normal_loop(state, rot, lam_b, omega_b, tau_b, dt)
-        f_unsat = jinv_t @ (jw.T @ tau_b + grav)
+        f_unsat = imp.thrust_of(jinv_t, jw, tau_b, grav)
         thrust = self.saturate(f_unsat)
         saturated = np.abs(f_unsat) >= self.force_limit
         if np.any(saturated) and self._integrating:
@@ -433,36 +434,32 @@ class ImpedanceForce(Controller):
     def _normal_loop(self, state, rot, lam_b, omega_b, tau_b, dt):
         """Force loop along n: (sensed F_n [N], push u_n [N], torque [N m]); docs/c4.md."""
         cfg = self.config
-        n = self._normal
-        tip = rot @ self.tip_home
-        w = imp.lever_of(tip, n)
-        w2 = float(w @ w)
         self._integrating = False
         self._guard_active = False
         self._integral_before = self.integral
-        f_n = math.nan
-        if state.wrench is not None:
-            f_n = float(n @ (rot @ (self.sensor_home @ np.asarray(state.wrench[:3], float))))
+        has_sensor = state.wrench is not None
+        f_s = state.wrench[:3] if has_sensor else _ZERO3
+        f_n, s_tip, w, w2, m_n, v_push, tau_w = imp.normal_terms(
+            rot, self.tip_home, self.sensor_home, self._normal, f_s, lam_b, omega_b, tau_b)
+        f_n = float(f_n) if has_sensor else math.nan
         if w2 < 1e-12:                      # the normal through the tip's lever: no control
             return f_n, math.nan, tau_b
-        what = w / math.sqrt(w2)
+        rw = math.sqrt(w2)
         limit = self.max_contact_force
         f_d = min(self.force_setpoint, limit)
-        if f_d <= 0.0 or math.isnan(f_n):
+        if f_d <= 0.0 or not has_sensor:
             # pure impedance; the guard caps the impedance's own push along -n
-            push = -float(what @ tau_b) / math.sqrt(w2)
+            push = -tau_w / rw
             if push > limit and f_n > cfg.contact_threshold:     # in contact only
-                tau_b = tau_b + what * (push - limit) * math.sqrt(w2)
+                tau_b = tau_b + w * (push - limit)
                 self._guard_active = True
                 push = limit
             self.touched = False
             return f_n, push, tau_b
-        m_n = float(imp.normal_mass_of(w, lam_b))
-        v_push = -float(omega_b @ w)                        # tip speed towards the plane
-        depth = self.s_touch - float(n @ tip)
+        depth = self.s_touch - s_tip
         in_contact = f_n > cfg.contact_threshold
         if in_contact and not self.touched:                 # a touch: the ramp starts at 0
-            self.touched, self.t_touch, self.s_touch = True, state.t, float(n @ tip)
+            self.touched, self.t_touch, self.s_touch = True, state.t, s_tip
             self.f_touch = f_n
             depth = 0.0
         elif not in_contact and self.touched:               # contact lost
@@ -491,7 +488,7 @@ class ImpedanceForce(Controller):
         self._guard_active = self.force_setpoint > limit
         if f_n >= GUARD_FRACTION * limit and push > limit:
             push, self._guard_active = limit, True
-        tau_b = tau_b - what * float(what @ tau_b) - push * w
+        tau_b = tau_b - w * (tau_w / rw + push)
         return f_n, push, tau_b
 
     def reset(self, state, ref):

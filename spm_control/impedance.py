@@ -233,3 +233,30 @@ def impedance_terms(phi, phi_dot, phi_d, phi_d_dot, mass, gv, stiffness, zeta):
     omega_t = mat_vec(np.ascontiguousarray(rot.T), omega_rel)
     tau_t = elastic_torque_of(stiffness, e) - mat_vec(d_t, omega_t)
     return mat_vec(rot, tau_t), e, rot, jw, lam, omega
+
+
+@kernel
+def normal_terms(rot, tip_home, sensor_home, normal, force_s, lam, omega, tau):
+    """Return the force loop's geometry at one pose (docs/c4.md, "The force loop").
+
+    Returns (F_n [N] = n . (R S_0 F_s), n . p [m], w = p x n [m], |w|^2, m_n [kg],
+    v_push = -omega . w [m/s], tau . w / |w| [N m]); F_s the sensor force (spm_tool).
+    """
+    tip = mat_vec(rot, tip_home)
+    f_b = mat_vec(rot, mat_vec(sensor_home, force_s))
+    f_n = normal[0] * f_b[0] + normal[1] * f_b[1] + normal[2] * f_b[2]
+    s_tip = normal[0] * tip[0] + normal[1] * tip[1] + normal[2] * tip[2]
+    w = lever_of(tip, normal)
+    w2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+    if w2 < 1e-12:
+        return f_n, s_tip, w, w2, np.inf, 0.0, 0.0
+    m_n = normal_mass_of(w, lam)
+    v_push = -(omega[0] * w[0] + omega[1] * w[1] + omega[2] * w[2])
+    tau_w = (tau[0] * w[0] + tau[1] * w[1] + tau[2] * w[2]) / np.sqrt(w2)
+    return f_n, s_tip, w, w2, m_n, v_push, tau_w
+
+
+@kernel
+def thrust_of(jinv_t, jw, tau, grav):
+    """Thrusts f = J_A^-T (J_w^T tau + G) [N] (step 5 of docs/c4.md)."""
+    return mat_vec(jinv_t, generalized_force_of(jw, tau) + grav)
