@@ -14,4 +14,9 @@ echo "case study A: set point (-15, -15, -15) deg applied at t = 0.5 s, 3 s of s
 echo "animations of the robot (GIF per controller): results/animations/"
 "$exe/plot" results/caseA_C1/bag results/caseA_C2/bag results/caseA_C3/bag --labels C1 C2 C3 \
   --animate --out results/animations > /dev/null
-echo "results: $(ls -d results/caseA_* results/animations/*.gif | tr '\n' ' ')"
+echo "case study C: the tool presses on the plane (20 N), C3 and C4, at 1e3, 1e4, 1e5 N/m"
+for k in 1e3 1e4 1e5; do
+  "$exe/case_study" --case C --controller all --env-stiffness "$k" --out "results/caseC_k$k" \
+    --mode lockstep
+done
+echo "results: $(ls -d results/caseA_* results/caseC_k* results/animations/*.gif | tr '\n' ' ')"

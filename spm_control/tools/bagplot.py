@@ -71,6 +71,12 @@ class BagSignals:
         The force along the plane's normal n (base frame; robot.yaml's plane by default) is
         n . (R(phi) S_0 F_sensor), phi the DPK of the recorded strokes.
         """
+        f_n, f_abs = self.contact_forces(normal)
+        return contact_metrics(self.t, f_n, f_abs, f_d, press_time, release_time,
+                               max_contact_force)
+
+    def contact_forces(self, normal=None):
+        """(F_n along the plane's normal, |F|) [N] at the joint_states stamps, from tool_wrench."""
         from spm_control.controllers import tool_geometry
         tool = tool_geometry()
         n = np.asarray(tool['normal'] if normal is None else normal, dtype=float)
@@ -78,8 +84,7 @@ class BagSignals:
             else np.zeros((len(self.t), 3))
         f_n = np.array([n @ (kin.base_rotation(p) @ (tool['sensor'] @ f)) if np.all(
             np.isfinite(p)) else 0.0 for p, f in zip(self.phi, f_s)])
-        return contact_metrics(self.t, f_n, np.linalg.norm(f_s, axis=1), f_d, press_time,
-                               release_time, max_contact_force)
+        return f_n, np.linalg.norm(f_s, axis=1)
 
 
 def read_bag(path) -> BagSignals:
@@ -184,6 +189,31 @@ def plot_run(sig: BagSignals, out: Path, title: str = '') -> list[Path]:
            title=f'{title} motor thrusts F_t and gravity component F_g')
     files.append(_save(fig, ax, out / 'thrusts.png', fontsize=7, ncol=2))
     return files
+
+
+def plot_contact(sig: BagSignals, path: Path, f_d: float, max_contact_force: float,
+                 title: str = '') -> Path:
+    """Case C: the sensed normal force and the orientation against sim time (one figure)."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    f_n, _ = sig.contact_forces()
+    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    ax.plot(sig.t, f_n, label='F_n sensed')
+    ax.axhline(f_d, color='k', ls='--', lw=0.8, label=f'set force {f_d:g} N')
+    ax.axhline(max_contact_force, color='tab:red', ls=':', lw=0.8, label='max_contact_force')
+    ax.set_ylabel('force along the normal [N]')
+    ax.set_title(title)
+    ax.legend(loc='upper left', fontsize=8)
+    for i in range(3):
+        ax2.plot(sig.t, np.degrees(sig.phi[:, i]), label=f'phi_{i + 1}')
+    ax2.set_ylabel('orientation [deg]')
+    ax2.set_xlabel('sim time [s]')
+    ax2.legend(loc='upper left', fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
 
 
 def plot_comparison(runs: dict, out: Path) -> list[Path]:

@@ -336,7 +336,23 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
         metrics['recorder_counts'] = json.loads(counts_file.read_text())
     (out / 'metrics.json').write_text(json.dumps(metrics, indent=2))
     bagplot.plot_run(sig, out, f'case {case} {controller}')
+    if contact is not None:
+        bagplot.plot_contact(sig, out / 'contact_force.png', contact['force_setpoint'],
+                             metrics['max_contact_force'],
+                             f"case {case} {controller}, k_e {contact['env_stiffness']:g} N/m")
     return metrics
+
+
+def contact_table(results: dict) -> str:
+    """Markdown table of case C's contact metrics, one row per controller."""
+    keys = ('contact_force_overshoot', 'contact_settling_time', 'contact_force_error',
+            'contact_losses', 'peak_contact_force', 'max_contact_force')
+    lines = ['| run | k_e [N/m] | overshoot | settling [s] | force error | losses | peak [N] | '
+             'max [N] |', '|---|---|---|---|---|---|---|---|']
+    for name, m in results.items():
+        cells = [f"{m[k]:.4g}" if isinstance(m[k], float) else str(m[k]) for k in keys]
+        lines.append(f"| C {name} | {m['env_stiffness']:g} | " + ' | '.join(cells) + ' |')
+    return '\n'.join(lines) + '\n'
 
 
 def main(argv=None) -> int:
@@ -403,7 +419,8 @@ def main(argv=None) -> int:
     if len(results) > 1:
         sigs = {n: bagplot.read_bag(root / f'case{ns.case}_{n}' / 'bag') for n in results}
         bagplot.plot_comparison(sigs, root / f'case{ns.case}_comparison')
-    table = bagplot.metrics_table({f'{ns.case} {k}': v for k, v in results.items()})
+    table = bagplot.metrics_table({f'{ns.case} {k}': v for k, v in results.items()}) \
+        if contact is None else contact_table(results)
     root.mkdir(parents=True, exist_ok=True)
     (root / f'case{ns.case}_metrics.md').write_text(table)
     print(table, end='')
