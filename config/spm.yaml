@@ -36,6 +36,7 @@ spm_kinematics:
 spm_controller:
   ros__parameters:
     controller: C1              # C1 joint PID | C2 joint PID + gravity | C3 task PID + gravity
+                                # | C4 impedance in SO(3) + optional normal force loop
     mode: realtime              # the plant's mode: realtime | lockstep (no watchdog hold)
     # Table 1 of the paper, per axis.  C1/C2: K_P [N/m]; C3: K'_P [N m/rad] (task space).
     C1:
@@ -50,6 +51,25 @@ spm_controller:
       kp: [1000.0, 1000.0, 1000.0]
       ti: [100.0, 100.0, 100.0]
       td: [0.25, 0.25, 0.25]
+    # C4: impedance about phi_D in SO(3) with a force loop along a plane's normal (docs/c4.md).
+    C4:
+      stiffness: [400.0, 400.0, 400.0]  # K per tool axis [N m/rad]
+      damping_ratio: 1.0                # zeta of every impedance mode (task-space inertia)
+      # the normal of the plane C4 presses on (base frame, towards the free side);
+      # [0, 0, 0] = the environment's plane of robot.yaml.  The tool: robot.yaml.
+      contact_normal: [0.0, 0.0, 0.0]
+      force_bandwidth: 60.0             # natural frequency of the normal force loop [rad/s]
+      force_ti: 0.3                     # force integral time [s] (conditional integration)
+      force_ramp_time: 0.08             # force reference ramp from each touch [s]
+      approach_speed: 0.01              # tip speed towards the plane in free space [m/s]
+      contact_threshold: 0.2            # sensed normal force that means contact [N]
+      # the environment's stiffness until the touch measures it: the stiffest of case C, so
+      # a first touch of a stiff plane is damped; a softer one is measured within 0.05 mm
+      env_stiffness_prior: 100000.0     # [N/m]
+      stiffness_min_depth: 0.00005      # [m]
+    # contact guard of every controller [N] on the force/torque sensor: C1-C3 hold the last
+    # pose below half of it (tripped at 0.8 of it), C4 saturates its force demand
+    max_contact_force: 40.0
     derivative_filter_n: 10.0   # N of eq. (15)
     # conditional | back_calculation | off.  conditional by default: with the derivative kick
     # of a step (v ~ 1800 N against 184 N) back-calculation winds the integrator backwards by
@@ -89,5 +109,5 @@ spm_recorder:
     output: ''                  # bag directory; '' = spm_bag_<date>_<time>
     topics: [joint_states, force_command, controller_state, reference, setpoint,
              joint_setpoint, orientation, commander_status, controller_status, plant_status,
-             kinematics_status, robot_markers, /clock]
+             kinematics_status, robot_markers, tool_wrench, contact_force_setpoint, /clock]
     stats_file: ''              # write the message counts (JSON) here at exit

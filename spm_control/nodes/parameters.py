@@ -14,8 +14,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from spm_control.config import default_robot, node_parameters
-from spm_control.controllers import CONTROLLER_NAMES
+from spm_control.config import default_robot, load_yaml, node_parameters
+from spm_control.controllers import CONTROLLER_NAMES, PID_CONTROLLERS
 
 
 #: the thread_priority parameter of the nodes of the 1 kHz loop
@@ -27,7 +27,7 @@ LOOP_PRIORITY = ('SCHED_FIFO priority of the thread that runs the 1 kHz loop, se
 
 @dataclasses.dataclass(frozen=True)
 class Param:
-    """One parameter: ``kind`` is double, int, bool, string, double[3] or string[]."""
+    """One parameter: ``kind`` is double, int, bool, string, double[3], double[6] or string[]."""
 
     name: str
     kind: str
@@ -39,16 +39,77 @@ class Param:
     default: str | None = None        # 'robot:<section>.<field>' or 'robot:home_strokes'
 
 
+#: the environment the plant's tool touches (spm_sim.contact.Environment, robot.yaml
+#: ``environment``): settable at run time, validated together, applied at the next step
+ENVIRONMENT = [
+    Param('environment', 'string', 'what the tool tip touches: none (free space, the robot '
+          'of the paper) or plane (plane_point, plane_normal); checked: a plane not through '
+          'O and not penetrated by the tip at home', choices=('none', 'plane'),
+          default='robot:environment.kind'),
+    Param('plane_point', 'double[3]', 'a point of the plane, base frame [m]', -2.0, 2.0,
+          default='robot:environment.plane_point'),
+    Param('plane_normal', 'double[3]', 'unit normal of the plane towards the free side, '
+          'base frame', -1.0, 1.0, default='robot:environment.plane_normal'),
+    Param('env_stiffness', 'double', 'contact stiffness k [N/m^e]', 0.0, 1e8,
+          default='robot:environment.stiffness'),
+    Param('env_damping', 'double', 'contact damping lambda [N s/m^(e+1)] (hunt_crossley) or '
+          '[N s/m] (kelvin_voigt)', 0.0, 1e8, default='robot:environment.damping'),
+    Param('env_exponent', 'double', 'exponent e of the contact law [-] (1: linear, 1.5: '
+          'Hertz)', 1.0, 3.0, default='robot:environment.exponent'),
+    Param('env_model', 'string', 'damping of the contact law: hunt_crossley (lambda '
+          'delta^e delta_dot) or kelvin_voigt (lambda delta_dot)',
+          choices=('hunt_crossley', 'kelvin_voigt'), default='robot:environment.model'),
+    Param('env_friction', 'double', 'Coulomb friction coefficient mu of tip on plane [-]',
+          0.0, 10.0, default='robot:environment.friction'),
+    Param('env_slip_velocity', 'double', 'slip velocity v_s of the regularised friction '
+          '[m/s]', 1e-6, 1.0, default='robot:environment.slip_velocity'),
+    Param('sensor_noise', 'double[6]', 'F/T sensor white noise std on Fx Fy Fz [N] Tx Ty Tz '
+          '[N m], frame spm_tool (seeded by seed)', 0.0, 1e3,
+          default='robot:environment.sensor_noise'),
+    Param('sensor_bias', 'double[6]', 'F/T sensor bias on Fx Fy Fz [N] Tx Ty Tz [N m]',
+          -1e4, 1e4, default='robot:environment.sensor_bias'),
+]
+
+
 def _gains() -> list[Param]:
     units = {'C1': 'N/m', 'C2': 'N/m', 'C3': 'N m/rad'}
     out = []
-    for c in CONTROLLER_NAMES:
+    for c in PID_CONTROLLERS:
         out += [Param(f'{c}.kp', 'double[3]', f'{c} proportional gain per axis '
                       f'[{units[c]}], eq. (12)/(14); Table 1', 0.0, 1e7),
                 Param(f'{c}.ti', 'double[3]', f'{c} integral time per axis [s] (.inf: none)',
                       1e-6, math.inf),
                 Param(f'{c}.td', 'double[3]', f'{c} derivative time per axis [s]', 0.0, 1e3)]
     return out
+
+
+def _impedance() -> list[Param]:
+    """C4's parameters (docs/c4.md)."""
+    return [
+        Param('C4.stiffness', 'double[3]', 'C4 rotational stiffness K per tool axis '
+              '[N m/rad] about the reference orientation', 1e-3, 1e6),
+        Param('C4.damping_ratio', 'double', 'C4 damping ratio zeta of every impedance mode, '
+              'with the task-space inertia of the model (and of the normal force loop)',
+              1e-3, 10.0),
+        Param('C4.contact_normal', 'double[3]', 'normal of the plane C4 presses on, base '
+              'frame, towards the free side (normalised); [0, 0, 0] = the environment plane '
+              'of robot.yaml', -1.0, 1.0),
+        Param('C4.force_bandwidth', 'double', 'natural frequency of the normal force loop '
+              '[rad/s]', 0.1, 1e3),
+        Param('C4.force_ti', 'double', 'integral time of the force loop [s] (conditional '
+              'integration: in contact, after the ramp, within 5 % of the set point)',
+              1e-3, 1e3),
+        Param('C4.force_ramp_time', 'double', 'the force reference rises from 0 to the set '
+              'point over this long after each touch [s] (no slam on re-contact)', 0.0, 10.0),
+        Param('C4.approach_speed', 'double', 'tip speed towards the plane in free space '
+              'while a force is asked for [m/s]', 1e-4, 1.0),
+        Param('C4.contact_threshold', 'double', 'sensed normal force that means contact [N]',
+              1e-3, 1e3),
+        Param('C4.env_stiffness_prior', 'double', 'environment stiffness assumed until the '
+              'touch measures it [N/m]', 1.0, 1e9),
+        Param('C4.stiffness_min_depth', 'double', 'depth after a touch from which the '
+              'environment stiffness is measured [m]', 1e-7, 0.1),
+    ]
 
 
 TABLES: dict[str, list[Param]] = {
@@ -90,7 +151,8 @@ TABLES: dict[str, list[Param]] = {
               read_only=True),
         Param('encoder_noise', 'double', 'encoder noise standard deviation [m]', 0.0, 0.01,
               read_only=True),
-        Param('seed', 'int', 'encoder noise seed', 0, 2**31 - 1, read_only=True),
+        Param('seed', 'int', 'encoder and F/T sensor noise seed', 0, 2**31 - 1,
+              read_only=True),
         Param('low_latency', 'bool', 'hold /dev/cpu_dma_latency at 0 while running: idle CPUs '
               'poll instead of halting, so a 1 kHz message wakes its reader in microseconds '
               '(opt-in: costs power, needs root)', read_only=True),
@@ -106,16 +168,21 @@ TABLES: dict[str, list[Param]] = {
         Param('hold_start', 'bool', 'keep the start gate closed (no first state, sim time 0 '
               'not begun) until this is set false, e.g. `ros2 param set /spm_plant hold_start '
               'false`: what sets up the rest of a graph composed with the plant first'),
+        *ENVIRONMENT,
     ],
     'spm_controller': [
         Param('controller', 'string', 'C1 joint PID | C2 joint PID + gravity compensation | '
-              'C3 task-space PID + gravity compensation; switchable at run time',
-              choices=CONTROLLER_NAMES),
+              'C3 task-space PID + gravity compensation | C4 impedance in SO(3) with an '
+              'optional force loop; switchable at run time', choices=CONTROLLER_NAMES),
         Param('mode', 'string', 'the plant it drives: realtime (the watchdog holds the gravity '
               'thrust when joint_states stop) or lockstep (reliable feedback; the plant steps '
               'only on our answers, so a silence is only said, nothing is held)',
               choices=('realtime', 'lockstep'), read_only=True),
         *_gains(),
+        *_impedance(),
+        Param('max_contact_force', 'double', 'contact guard of every controller on the '
+              'force/torque sensor [N]: C1-C3 hold the last pose below half of it, C4 '
+              'saturates its force demand', 1e-3, 1e4),
         Param('derivative_filter_n', 'double', 'N of eq. (15)', 1e-3, 1e6),
         Param('force_limit', 'double', 'thrust limit [N], at most the motor limit', 1e-3,
               1e4, default='robot:motors.force_limit'),
@@ -184,6 +251,10 @@ def _robot_default(key: str):
     if key == 'home_strokes':
         return [robot.geometry.c] * 3
     section, field = key.split('.')
+    if section == 'environment':                 # not a robot field: read as written
+        value = load_yaml('robot.yaml')['environment'][field]
+        return [float(v) for v in value] if isinstance(value, list) else \
+            (value if isinstance(value, str) else float(value))
     return float(getattr(getattr(robot, section), field))
 
 
@@ -231,10 +302,11 @@ def coerce(p: Param, value):
 
     if p.kind == 'double':
         return number(value, 'value')
-    if p.kind == 'double[3]':
+    if p.kind in ('double[3]', 'double[6]'):
+        size = int(p.kind[7])
         if isinstance(value, (str, bytes)) or not hasattr(value, '__len__') \
-                or len(value) != 3:
-            raise ValueError(f'{p.name} must be a list of 3 numbers, got {value!r}')
+                or len(value) != size:
+            raise ValueError(f'{p.name} must be a list of {size} numbers, got {value!r}')
         return [number(v, f'element {i}') for i, v in enumerate(value)]
     if p.kind == 'int':
         if isinstance(value, bool) or not isinstance(value, int):

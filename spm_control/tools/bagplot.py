@@ -26,7 +26,7 @@ import numpy as np
 from spm_control import kinematics as kin
 from spm_control import visual
 from spm_control.config import default_robot
-from spm_control.metrics import step_metrics
+from spm_control.metrics import contact_metrics, step_metrics
 
 
 @dataclasses.dataclass
@@ -42,6 +42,8 @@ class BagSignals:
     segments: list           # reference segments (flat arrays)
     counts: dict             # messages per topic
     step_times: list = dataclasses.field(default_factory=list)   # [s], one per set point
+    wrench: np.ndarray | None = None   # tool_wrench at the joint_states stamps (n, 6), NaN
+    #                                    where none [N, N m], frame spm_tool
 
     def phi_d(self, until: float = math.inf) -> np.ndarray:
         """Return the set point in force at the last controller_state before ``until`` [rad]."""
@@ -72,13 +74,35 @@ class BagSignals:
             out.append(m)
         return out
 
+    def contact_metrics(self, f_d: float, press_time: float, release_time: float,
+                        max_contact_force: float, normal=None) -> dict:
+        """Case C's contact metrics (spm_control.metrics.contact_metrics) from tool_wrench.
+
+        The force along the plane's normal n (base frame; robot.yaml's plane by default) is
+        n . (R(phi) S_0 F_sensor), phi the DPK of the recorded strokes.
+        """
+        f_n, f_abs = self.contact_forces(normal)
+        return contact_metrics(self.t, f_n, f_abs, f_d, press_time, release_time,
+                               max_contact_force)
+
+    def contact_forces(self, normal=None):
+        """(F_n along the plane's normal, |F|) [N] at the joint_states stamps, from tool_wrench."""
+        from spm_control.controllers import tool_geometry
+        tool = tool_geometry()
+        n = np.asarray(tool['normal'] if normal is None else normal, dtype=float)
+        f_s = np.nan_to_num(self.wrench[:, :3]) if self.wrench is not None \
+            else np.zeros((len(self.t), 3))
+        f_n = np.array([n @ (kin.base_rotation(p) @ (tool['sensor'] @ f)) if np.all(
+            np.isfinite(p)) else 0.0 for p, f in zip(self.phi, f_s)])
+        return f_n, np.linalg.norm(f_s, axis=1)
+
 
 def read_bag(path) -> BagSignals:
-    """Read joint_states, controller_state and reference from a bag directory."""
+    """Read joint_states, controller_state, reference and tool_wrench from a bag directory."""
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
     store = get_typestore(Stores.ROS2_JAZZY)
-    js, cs, segs, counts, labels = [], [], [], {}, None
+    js, cs, segs, counts, labels, wr = [], [], [], {}, None, {}
     starts: dict[int, float] = {}            # reference seq -> t0 the controller followed
     received = []                            # (recorded [ns], sim time [s]) of joint_states
     seg_received = []                        # recorded [ns] of each reference segment
@@ -101,6 +125,11 @@ def read_bag(path) -> BagSignals:
                 status = json.loads(store.deserialize_cdr(raw, conn.msgtype).data)
                 if status.get('reference_t0', -1.0) >= 0 and status.get('reference_seq'):
                     starts.setdefault(int(status['reference_seq']), status['reference_t0'])
+            elif conn.topic.endswith('tool_wrench'):
+                m = store.deserialize_cdr(raw, conn.msgtype)
+                f, q = m.wrench.force, m.wrench.torque
+                wr[m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec] = \
+                    (f.x, f.y, f.z, q.x, q.y, q.z)
     if not js:
         raise ValueError(f'{path}: no joint_states in the bag')
     js = np.array(js)
@@ -108,6 +137,14 @@ def read_bag(path) -> BagSignals:
     js = js[order]
     keep = np.concatenate([[True], np.diff(js[:, 0]) > 0])      # re-sent states once
     js = js[keep]
+    wrench = None
+    if wr:
+        wrench = np.full((len(js), 6), np.nan)
+        for k, t in enumerate(js[:, 0]):
+            sec = int(t)
+            key = sec * 1_000_000_000 + int(round((t - sec) * 1e9))
+            if key in wr:
+                wrench[k] = wr[key]
     phi, hint = np.zeros((len(js), 3)), None
     for k, a in enumerate(js[:, 1:4]):
         try:
@@ -121,7 +158,7 @@ def read_bag(path) -> BagSignals:
         arr = arr[np.argsort(arr[:, 0], kind='stable')]
         state = {name: arr[:, i] for i, name in enumerate(labels)}
     return BagSignals(name=Path(path).name, t=js[:, 0], a=js[:, 1:4], effort=js[:, 4:7],
-                      phi=phi, state=state, segments=segs, counts=counts,
+                      phi=phi, state=state, segments=segs, counts=counts, wrench=wrench,
                       step_times=_step_times(segs, seg_received, starts, received))
 
 
@@ -198,6 +235,31 @@ def plot_run(sig: BagSignals, out: Path, title: str = '') -> list[Path]:
            title=f'{title} motor thrusts F_t and gravity component F_g')
     files.append(_save(fig, ax, out / 'thrusts.png', fontsize=7, ncol=2))
     return files
+
+
+def plot_contact(sig: BagSignals, path: Path, f_d: float, max_contact_force: float,
+                 title: str = '') -> Path:
+    """Case C: the sensed normal force and the orientation against sim time (one figure)."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    f_n, _ = sig.contact_forces()
+    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    ax.plot(sig.t, f_n, label='F_n sensed')
+    ax.axhline(f_d, color='k', ls='--', lw=0.8, label=f'set force {f_d:g} N')
+    ax.axhline(max_contact_force, color='tab:red', ls=':', lw=0.8, label='max_contact_force')
+    ax.set_ylabel('force along the normal [N]')
+    ax.set_title(title)
+    ax.legend(loc='upper left', fontsize=8)
+    for i in range(3):
+        ax2.plot(sig.t, np.degrees(sig.phi[:, i]), label=f'phi_{i + 1}')
+    ax2.set_ylabel('orientation [deg]')
+    ax2.set_xlabel('sim time [s]')
+    ax2.legend(loc='upper left', fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
 
 
 def plot_comparison(runs: dict, out: Path) -> list[Path]:
