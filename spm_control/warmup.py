@@ -43,7 +43,8 @@ def warm_up() -> bool:
         ctrl = controller_from_params(params, name)
         ctrl.reset(state, ref)
         ctrl.update(state, ref, 1e-3)
-        ctrl.pid.update(np.zeros(3), 1e-3, saturate=np.negative)
+        if ctrl.pid is not None:                  # C4 has no PID
+            ctrl.pid.update(np.zeros(3), 1e-3, saturate=np.negative)
     return True
 
 
