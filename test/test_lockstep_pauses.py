@@ -24,10 +24,11 @@ pytestmark = [pytest.mark.skipif(not (EXE_DIR / 'case_study').exists(), reason='
 WALL = ('wall_time', 'wall_per_sim_s', 'bag_counts', 'recorder_counts', 'plant_published')
 
 
-def case_b(out: Path, *extra: str, seed: int | None = None, which: str = 'all') -> dict:
-    """Case B, C3, 1 s, lockstep; paused at random (seed) unless seed is None."""
-    cmd = [str(EXE_DIR / 'case_study'), '--case', 'B', '--controller', 'C3', '--duration', '1.0',
-           '--out', str(out), *extra]
+def case_b(out: Path, *extra: str, seed: int | None = None, which: str = 'all',
+           case: str = 'B', controller: str = 'C3', duration: str = '1.0') -> dict:
+    """Case B, C3, 1 s, lockstep (or another); paused at random (seed) unless seed is None."""
+    cmd = [str(EXE_DIR / 'case_study'), '--case', case, '--controller', controller,
+           '--duration', duration, '--out', str(out), *extra]
     if seed is None:
         res = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
         code, made = res.returncode, []
@@ -40,10 +41,11 @@ def case_b(out: Path, *extra: str, seed: int | None = None, which: str = 'all') 
         text = log.read_text()[-3000:]
         assert made, 'the run ended before any pause: nothing was tested'
     assert code == 0, text
-    m = json.loads((out / 'caseB_C3' / 'metrics.json').read_text())
+    run = out / f'case{case}_{controller}'
+    m = json.loads((run / 'metrics.json').read_text())
     for key in WALL:
         m.pop(key, None)
-    m['bag'] = bag_digest(out / 'caseB_C3' / 'bag')
+    m['bag'] = bag_digest(run / 'bag')
     return m
 
 
@@ -68,3 +70,11 @@ def test_per_process_lockstep_run_is_unchanged_by_pauses(tmp_path):
     ref = case_b(tmp_path / 'ref', '--processes')
     _same(case_b(tmp_path / 'p21', '--processes', seed=21, which='all'), ref,
           'one process per node, pauses of every process, seed 21')
+
+
+def test_contact_case_events_act_at_their_sim_time_whatever_the_pauses(tmp_path):
+    """Case C, C4: the force set point goes in while the plant is frozen at its sim time."""
+    ref = case_b(tmp_path / 'ref', case='C', controller='C4', duration='2.8')
+    assert ref['contact_losses'] == 0 and ref['contact_force_error'] < 0.01, ref
+    _same(case_b(tmp_path / 'p31', seed=31, which='all', case='C', controller='C4',
+                 duration='2.8'), ref, 'case C, pauses of every process, seed 31')

@@ -158,8 +158,10 @@ TABLES: dict[str, list[Param]] = {
               '(opt-in: costs power, needs root)', read_only=True),
         Param('stats_file', 'string', 'write the final counters (JSON) here at exit; '
               "'' = none", read_only=True),
-        Param('stop_time', 'double', 'freeze the plant at this sim time [s]; 0 = never',
-              0.0, 1e9, read_only=True),
+        Param('stop_time', 'double', 'freeze the plant at this sim time [s]; 0 = never. '
+              'Settable: a later one (or 0) lets a frozen plant go on from where it stands, '
+              'so a runner can act at an exact sim time (case study C in lockstep)',
+              0.0, 1e9),
         Param('thread_priority', 'int', LOOP_PRIORITY, 0, 99, read_only=True),
         Param('start_after_subscribers', 'int', 'start (sim time 0, the first state) only once '
               'joint_states has this many subscribers and every other plant topic one, so '

@@ -47,7 +47,8 @@ from spm_control.config import CASES, STEP_TIME, contact_cases
 QUIET = 0.5
 #: the types of the messages a lockstep plant re-sends (and the controller answers again); a
 #: set point is also re-sent, until the commander has it
-RESENT = ('sensor_msgs/msg/JointState', 'std_msgs/msg/Float64MultiArray')
+RESENT = ('sensor_msgs/msg/JointState', 'std_msgs/msg/Float64MultiArray',
+          'geometry_msgs/msg/WrenchStamped')
 #: wall-clock diagnostics of controller_state: not part of what a deterministic run repeats
 WALL_FIELDS = ('loop_period', 'compute_time')
 
@@ -181,6 +182,8 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
     }
     if contact is not None:
         settings['spm_plant'].update(environment='plane', env_stiffness=contact['env_stiffness'])
+        if lockstep:                        # frozen at the first event (see the run below)
+            settings['spm_plant']['stop_time'] = contact['press_time']
         settings['spm_commander'].update(start_time=contact['approach_time'],
                                          profile='quintic',
                                          duration=contact['approach_duration'])
@@ -277,17 +280,29 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
         events = [] if contact is None else [
             (contact['press_time'], contact['force_setpoint'], contact['press']),
             (contact['release_time'], 0.0, contact['approach'])]
+        # lockstep: the plant freezes at each event's sim time (stop_time), the event goes in
+        # and is acknowledged, then the plant goes on - the event acts at an exact sim time
+        frozen_at = events[0][0] if lockstep and events else None    # the plant's stop_time
         while sim_time() < duration - 1e-9:
             if events and sim_time() >= events[0][0] - 1e-9:
                 _, force, goal = events.pop(0)
+                seq = status['controller_status'].get('reference_seq', 0)
                 if controller == 'C4':
                     pub_force.publish(Float64(data=force))
+                    spin_until(lambda: status['controller_status'].get(
+                        'contact_force_setpoint') == force, 60.0, 'the controller to take the '
+                        f'contact force set point {force} N')
                 else:                   # position control: a step to the goal, on receipt
                     future = set_commander.call_async(SetParameters.Request(parameters=[
                         Parameter('profile', value='step').to_parameter_msg(),
                         Parameter('start_time', value=-1.0).to_parameter_msg()]))
                     spin_until(future.done, 30.0, 'the commander\'s parameters')
                     pub.publish(Vector3(x=goal[0], y=goal[1], z=goal[2]))
+                    spin_until(lambda: status['controller_status'].get('reference_seq', 0)
+                               > seq, 60.0, 'the controller to take the set point')
+                if frozen_at is not None:
+                    frozen_at = events[0][0] if events else duration
+                    set_parameter(set_plant, 'stop_time', frozen_at, spin_until)
             spin_until(lambda: True, 0.002 if events else 1.0, 'progress')
             if time.monotonic() - t_wall > 120.0 + 20.0 * duration:
                 raise TimeoutError(f'sim time stuck at {sim_time():.3f} s')
@@ -351,6 +366,17 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
                              metrics['max_contact_force'],
                              f"case {case} {controller}, k_e {contact['env_stiffness']:g} N/m")
     return metrics
+
+
+def set_parameter(client, name: str, value, spin_until) -> None:
+    """Set one parameter through ``client`` (a SetParameters client); RuntimeError if refused."""
+    spin_until(client.service_is_ready, 60.0, f'{client.srv_name}')
+    future = client.call_async(SetParameters.Request(
+        parameters=[Parameter(name, value=value).to_parameter_msg()]))
+    spin_until(future.done, 30.0, f'{client.srv_name} to set {name}')
+    result = future.result().results[0]
+    if not result.successful:
+        raise RuntimeError(f'{name} = {value} refused: {result.reason}')
 
 
 def contact_table(results: dict) -> str:

@@ -167,6 +167,14 @@ class PlantNode(Node):
             self.plant.set_environment(environment_of(p))     # from the next step on
         if any(n in SENSOR_PARAMETERS for n in names):
             self.plant.set_sensor(sensor_of(p))
+        stop = p['stop_time']
+        if 'stop_time' in names and self._stopped and (
+                stop == 0.0 or self.plant.time < stop - 1e-9):
+            self._stopped = False                  # frozen: go on from where it stands
+            self._wall0, self._steps_at_wall0 = time.monotonic(), self.stats['steps']
+            self.get_logger().info(f'stop_time {stop} s: the plant goes on from '
+                                   f'{self.plant.time:.4f} s')
+            self.publish_state()                   # the frozen state again: answered, stepped
         self.get_logger().info('parameters applied: ' + ', '.join(
             f'{n}={p[n]}' for n in names))
 
