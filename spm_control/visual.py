@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from . import kinematics as kin
-from .config import Geometry, default_geometry
+from .config import Geometry, Tool, default_geometry, default_robot
 
 #: RGBA colours (0..1) of the parts and of the states.
 COLOURS = {
@@ -45,6 +45,10 @@ COLOURS = {
     'saturated': (1.00, 0.50, 0.00, 1.0),
     'stop': (0.90, 0.10, 0.10, 1.0),
     'text': (1.0, 1.0, 1.0, 1.0),
+    'tool': (0.85, 0.85, 0.90, 1.0),
+    'tool_tip': (0.95, 0.30, 0.60, 1.0),
+    'contact_force': (1.00, 0.20, 0.60, 1.0),
+    'environment': (0.55, 0.65, 0.85, 0.35),
 }
 #: platform axes x1, y1, z1 drawn red, green, blue (the viewers' convention).
 AXIS_COLOURS = ((0.9, 0.15, 0.15, 1.0), (0.15, 0.8, 0.15, 1.0), (0.2, 0.35, 0.95, 1.0))
@@ -52,6 +56,9 @@ AXIS_LENGTH = 0.15          # [m] drawn length of the platform axes
 SATURATION_RATIO = 0.999    # |thrust| >= this x limit counts as saturated
 STROKE_STOP_TOL = 5e-4      # [m] a stroke this close to a_lo / a_hi is on its stop
 ANGLE_STOP_TOL = math.radians(0.2)   # [rad] likewise for the passive joints
+FORCE_SCALE = 0.004         # [m/N] drawn length of the contact force (25 N: 0.1 m)
+FORCE_MAX_LENGTH = 0.3      # [m] the force arrow is drawn at most this long
+PLANE_SIZE = 0.4            # [m] side of the square drawn for a plane
 
 
 def view_frame(geom: Geometry | None = None) -> np.ndarray:
@@ -233,6 +240,63 @@ def robot_parts(pose: RobotPose, saturated=(False,) * 3, at_stop=(False,) * 3,
     ]
 
 
+def _tool(tool: Tool | None) -> Tool | None:
+    return default_robot().tool if tool is None else tool
+
+
+def tool_parts(pose: RobotPose, tool: Tool | None = None, contact_force=None,
+               geom: Geometry | None = None) -> list[Part]:
+    """The stylus (flange to tip) turning with the platform, its tip, the contact force.
+
+    ``contact_force`` [N] is the force on the tip in the base frame O (None: no contact); it
+    is drawn from the tip, FORCE_SCALE m per N, at most FORCE_MAX_LENGTH long.
+    """
+    tool = _tool(tool)
+    if tool is None:
+        return []
+    q = (default_geometry() if geom is None else geom).user_frame
+    w = view_frame(geom)
+    flange, tip = tool.flange_home(q) @ w, tool.tip_home(q) @ w
+    tip_now = pose.rotation @ tip
+    f = np.zeros(3) if contact_force is None else np.asarray(contact_force, float) @ w
+    length = FORCE_SCALE * float(np.linalg.norm(f))
+    if length > FORCE_MAX_LENGTH:
+        f = f * (FORCE_MAX_LENGTH / length)
+    return [
+        Part('tool', 'lines', np.array([flange, tip]), _colours(COLOURS['tool'], 2), 0.012,
+             rotation=pose.rotation),
+        Part('tool_tip', 'spheres', np.zeros((1, 3)), _colours(COLOURS['tool_tip'], 1),
+             0.02, position=tip_now),
+        Part('contact_force', 'lines', np.array([np.zeros(3), FORCE_SCALE * f]),
+             _colours(COLOURS['contact_force'], 2), 0.01, position=tip_now),
+    ]
+
+
+def environment_parts(environment, tool: Tool | None = None,
+                      geom: Geometry | None = None) -> list[Part]:
+    """The plane of ``environment`` (spm_sim.contact.Environment or None): a square patch.
+
+    Centred where the tool tip at home projects onto the plane, PLANE_SIZE on a side; an
+    environment that is none (or None) draws nothing.
+    """
+    if environment is None or environment.kind != 'plane':
+        return []
+    q = (default_geometry() if geom is None else geom).user_frame
+    w = view_frame(geom)
+    n, p = np.asarray(environment.normal, float), np.asarray(environment.point, float)
+    tool = _tool(tool)
+    tip = np.zeros(3) if tool is None else tool.tip_home(q)
+    centre = tip - (n @ (tip - p)) * n
+    u = np.cross(n, q[:, 0] if abs(n @ q[:, 0]) < 0.9 else q[:, 1])
+    u /= np.linalg.norm(u)
+    v = np.cross(n, u)
+    c = 0.5 * PLANE_SIZE
+    corners = np.array([centre + c * (su * u + sv * v)
+                        for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1))]) @ w
+    tri = corners[[0, 1, 2, 0, 2, 3]]
+    return [Part('environment', 'triangles', tri, _colours(COLOURS['environment'], 6), 1.0)]
+
+
 def ghost_parts(phi_d, geom: Geometry | None = None) -> list[Part]:
     """Draw the set point: a translucent platform (and axes) at ``phi_d`` [rad]."""
     w = view_frame(geom)
@@ -248,25 +312,29 @@ def status_text(pose: RobotPose, effort, notes) -> str:
 
 
 def robot_scene(phi, effort=(0.0, 0.0, 0.0), force_limit: float = math.inf,
-                geom: Geometry | None = None) -> list[Part]:
+                geom: Geometry | None = None, contact_force=None) -> list[Part]:
     """Draw the moving parts at ``phi`` [rad], coloured by the thrusts ``effort`` [N]; a status.
 
-    Saturation is judged against ``force_limit`` [N], stops against ``config/robot.yaml``.
+    Saturation is judged against ``force_limit`` [N], stops against ``config/robot.yaml``;
+    the tool and its ``contact_force`` [N, base frame] by :func:`tool_parts`.
     """
     pose = robot_pose(phi, geom)
     saturated, at_stop, notes = leg_status(pose, effort, force_limit, geom)
     top = np.array([0.0, 0.0, 0.35])
-    return robot_parts(pose, saturated, at_stop, geom) + [
+    return robot_parts(pose, saturated, at_stop, geom) + \
+        tool_parts(pose, contact_force=contact_force, geom=geom) + [
         Part('status', 'text', np.zeros((1, 3)), _colours(COLOURS['text'], 1), 0.03,
              position=top, text=status_text(pose, effort, notes))]
 
 
 def scene(phi, effort=(0.0, 0.0, 0.0), force_limit: float = math.inf, phi_d=None,
-          geom: Geometry | None = None) -> list[Part]:
-    """Every part of the view: the base, the robot (:func:`robot_scene`) and the ghost.
+          geom: Geometry | None = None, environment=None, contact_force=None) -> list[Part]:
+    """Every part of the view: the base, the robot (:func:`robot_scene`), ghost and plane.
 
     ``phi`` [rad] the measured orientation, ``effort`` [N] the applied thrusts,
-    ``phi_d`` [rad] the set point (None: no ghost).
+    ``phi_d`` [rad] the set point (None: no ghost), ``environment`` what the tool touches
+    (None: nothing drawn), ``contact_force`` [N, base frame] on the tool tip.
     """
     ghost = [] if phi_d is None else ghost_parts(phi_d, geom)
-    return base_parts(geom) + robot_scene(phi, effort, force_limit, geom) + ghost
+    return base_parts(geom) + robot_scene(phi, effort, force_limit, geom, contact_force) \
+        + ghost + environment_parts(environment, geom=geom)

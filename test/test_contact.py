@@ -298,3 +298,22 @@ def test_pure_python_path_equals_the_compiled_one():
         runs.append(np.array(json.loads(res.stdout)))
     assert np.abs(runs[0][:, 3:]).max() > 10.0, 'no contact in the run'
     np.testing.assert_allclose(runs[1], runs[0], rtol=1e-9, atol=1e-9)
+
+
+def test_scene_draws_the_tool_at_the_tip_the_force_and_the_plane():
+    from spm_control import visual
+    phi = _wall_depth_pose(0.002)
+    env = Environment.plane()
+    force = contact_force(phi, np.zeros(3), env)
+    parts = {p.ns: p for p in visual.scene(phi, environment=env, contact_force=force)}
+    w = visual.view_frame()
+    np.testing.assert_allclose(parts['tool_tip'].world_points()[0], tool_tip(phi) @ w,
+                               atol=1e-12)
+    np.testing.assert_allclose(parts['tool'].world_points()[1], tool_tip(phi) @ w, atol=1e-12)
+    arrow = parts['contact_force'].world_points()
+    np.testing.assert_allclose(arrow[1] - arrow[0], visual.FORCE_SCALE * force @ w,
+                               atol=1e-12)
+    n = np.asarray(env.normal) @ w
+    corners = parts['environment'].world_points() - np.asarray(env.point) @ w
+    np.testing.assert_allclose(corners @ n, 0.0, atol=1e-12)
+    assert 'environment' not in {p.ns for p in visual.scene(phi)}

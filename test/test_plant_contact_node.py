@@ -133,3 +133,49 @@ def test_environment_parameters_refused_with_reasons_and_applied_live(
     np.testing.assert_allclose([w.wrench.force.x, w.wrench.force.y, w.wrench.torque.z],
                                [1.0, 2.0, 0.3])
     assert 'parameters refused' in proc.log() and 'environment refused' in proc.log()
+
+
+def test_visualizer_draws_the_tool_the_plane_and_the_sensed_force(start_node, ros_node):
+    from rclpy.qos import DurabilityPolicy
+    from visualization_msgs.msg import Marker, MarkerArray
+    from spm_control import visual
+    from spm_control.nodes.messages import joint_state_bytes, wrench_stamped_bytes
+    from spm_sim.contact import tool_tip
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    proc = start_node('visualizer', ['--ros-args', '-p', 'rate_hz:=50.0'])
+    got = []
+    ros_node.create_subscription(MarkerArray, 'robot_markers', got.append, RELIABLE)
+    js = ros_node.create_publisher(JointState, 'joint_states', RELIABLE)
+    wr = ros_node.create_publisher(WrenchStamped, 'tool_wrench', RELIABLE)
+    st = ros_node.create_publisher(String, 'plant_status', latched)
+    env = Environment.plane()
+    st.publish(String(data=json.dumps({'environment': 'plane', 'plane_point': list(env.point),
+                                       'plane_normal': list(env.normal)})))
+    phi = _press_pose(0.002)
+    f_s, t_s = sensor_wrench(phi, contact_force(phi, np.zeros(3), env))
+    state = joint_state_bytes(1000, 'run:x', kin.ipk(phi).tolist(), [0.0] * 3, [0.0] * 3)
+    wrench = wrench_stamped_bytes(1000, 'spm_tool', f_s.tolist(), t_s.tolist())
+
+    def drawn():
+        js.publish(state)
+        wr.publish(wrench)
+        return any({'tool', 'tool_tip', 'contact_force', 'environment'}
+                   <= {m.ns for m in arr.markers} and
+                   next(m for m in arr.markers if m.ns == 'contact_force').points[1].x != 0.0
+                   for arr in got[-3:])
+    assert ros_node.spin_until(drawn, 30.0), proc.log()
+    ms = {m.ns: m for m in got[-1].markers}
+    w = visual.view_frame()
+    tip = ms['tool_tip'].pose.position
+    np.testing.assert_allclose([tip.x, tip.y, tip.z], tool_tip(phi) @ w, atol=1e-9)
+    force = ms['contact_force'].points[1]
+    want = visual.FORCE_SCALE * contact_force(phi, np.zeros(3), env) @ w
+    np.testing.assert_allclose([force.x, force.y, force.z], want, rtol=1e-6, atol=1e-9)
+    n = np.asarray(env.normal) @ w                # the plane's corners lie on the plane
+    for p in ms['environment'].points:
+        assert abs(n @ (np.array([p.x, p.y, p.z]) - np.asarray(env.point) @ w)) < 1e-9
+    st.publish(String(data=json.dumps({'environment': 'none'})))
+    assert ros_node.spin_until(lambda: any(
+        m.ns == 'environment' and m.action == Marker.DELETE for arr in got[-5:]
+        for m in arr.markers), 20.0), 'the plane was not removed'

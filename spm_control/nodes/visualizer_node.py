@@ -5,23 +5,31 @@ callback per 1 kHz message), finds the orientation by DPK (tracking, as the cont
 asks :mod:`spm_control.visual` for the parts of the drawing and turns them into markers in
 frame ``spm_base`` (origin O, z up; see that module).  The set point's ghost comes from the
 latched ``reference`` segment (its goal), or from ``setpoint`` until a reference arrives.
+The tool turns with the platform; the plane the plant's tool touches (``plant_status``:
+``environment``, ``plane_point``, ``plane_normal``) and the newest ``tool_wrench`` (the F/T
+sensor, drawn as the force on the tip) are drawn with it.
 """
 from __future__ import annotations
 
+import json
+import types
+
 import numpy as np
-from geometry_msgs.msg import Point, Pose, Vector3
+from geometry_msgs.msg import Point, Pose, Vector3, WrenchStamped
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
-from std_msgs.msg import ColorRGBA, Float64MultiArray
+from std_msgs.msg import ColorRGBA, Float64MultiArray, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from spm_control import kinematics as kin
 from spm_control import visual
+from spm_control.config import default_robot
+from spm_control.nodes import wire
 from spm_control.nodes.messages import MessageError, joint_state_arrays, vector3_array
 from spm_control.nodes.parameter_binding import NodeParameters
 from spm_control.nodes.process import run_node
-from spm_control.nodes.qos import REFERENCE_QOS, RELIABLE_QOS, SENSOR_QOS
+from spm_control.nodes.qos import REFERENCE_QOS, RELIABLE_QOS, SENSOR_QOS, STATUS_QOS
 from spm_control.trajectory import Segment
 from spm_control.warmup import warm_up
 
@@ -117,6 +125,16 @@ class VisualizerNode(Node):
         self.create_subscription(Float64MultiArray, 'reference', self.on_reference,
                                  REFERENCE_QOS)
         self.create_subscription(Vector3, 'setpoint', self.on_setpoint, RELIABLE_QOS)
+        # the tool's F/T sensor (1 kHz, kept raw like joint_states) and the environment
+        self._latest_wrench = None
+        self._environment = None         # (kind, point, normal) drawn
+        self._environment_markers = []
+        robot = default_robot()
+        self._sensor_axes = None if robot.tool is None else \
+            robot.tool.sensor_axes(robot.geometry.user_frame)
+        self.create_subscription(WrenchStamped, 'tool_wrench', self._keep_wrench, SENSOR_QOS,
+                                 raw=True)
+        self.create_subscription(String, 'plant_status', self.on_plant_status, STATUS_QOS)
         self._timer = self.create_timer(1.0 / self.params.values['rate_hz'], self.on_tick)
         self.get_logger().info(
             f'robot_markers in frame {self.frame_id} at {self.params.values["rate_hz"]:.1f} Hz, '
@@ -133,6 +151,43 @@ class VisualizerNode(Node):
 
     def _keep_state(self, data: bytes) -> None:
         self._latest_state = data
+
+    def _keep_wrench(self, data: bytes) -> None:
+        self._latest_wrench = data
+
+    def on_plant_status(self, msg: String) -> None:
+        """Draw the plane the plant's tool touches (a new one replaces the old)."""
+        try:
+            st = json.loads(msg.data)
+            env = (st.get('environment', 'none'), tuple(st.get('plane_point', (0, 0, 0))),
+                   tuple(st.get('plane_normal', (0, 0, 1))))
+        except (ValueError, TypeError, AttributeError) as exc:
+            self.get_logger().warning(f'plant_status not read: {exc}',
+                                      throttle_duration_sec=1.0)
+            return
+        if env == self._environment:
+            return
+        self._environment = env
+        parts = visual.environment_parts(types.SimpleNamespace(kind=env[0], point=env[1],
+                                                               normal=env[2]))
+        if parts:
+            self._environment_markers = [part_marker(p, Marker().header) for p in parts]
+        else:                            # none: remove the plane drawn before
+            gone = Marker(ns='environment', id=0, action=Marker.DELETE)
+            self._environment_markers = [gone]
+
+    def _contact_force(self):
+        """Force on the tip [N, base frame] that the newest tool_wrench reads, or None."""
+        data = self._latest_wrench
+        if data is None or self._sensor_axes is None or self._phi is None:
+            return None
+        try:
+            force = np.array(wire.decode_wrench_stamped(data)[3])
+        except wire.WireError:
+            return None
+        if not np.all(np.isfinite(force)):
+            return None
+        return kin.base_rotation(self._phi) @ self._sensor_axes @ force
 
     def on_reference(self, msg: Float64MultiArray) -> None:
         try:
@@ -180,14 +235,18 @@ class VisualizerNode(Node):
         header.stamp = self.get_clock().now().to_msg()
         try:
             moving = [self._moving.update(p, header)
-                      for p in visual.robot_scene(self._phi, self._effort, self.force_limit)]
+                      for p in visual.robot_scene(self._phi, self._effort, self.force_limit,
+                                                  contact_force=self._contact_force())]
         except ValueError as exc:
             self.get_logger().warning(f'no markers: {exc}', throttle_duration_sec=1.0)
             return
-        for m in self._base_markers + self._ghost_markers:
+        env = self._environment_markers
+        for m in self._base_markers + self._ghost_markers + env:
             m.header = header
         self._pub.publish(MarkerArray(markers=self._base_markers + moving
-                                      + self._ghost_markers))
+                                      + self._ghost_markers + env))
+        if env and env[0].action == Marker.DELETE:
+            self._environment_markers = []        # deleted once
 
 
 def main(args=None) -> int:
