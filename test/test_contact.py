@@ -317,3 +317,44 @@ def test_scene_draws_the_tool_at_the_tip_the_force_and_the_plane():
     corners = parts['environment'].world_points() - np.asarray(env.point) @ w
     np.testing.assert_allclose(corners @ n, 0.0, atol=1e-12)
     assert 'environment' not in {p.ns for p in visual.scene(phi)}
+
+
+def test_a_bag_with_plant_status_and_tool_wrench_animates_the_plane_and_the_force(tmp_path):
+    rosbag2 = pytest.importorskip('rosbags.rosbag2')
+    from rosbags.typesys import Stores, get_typestore
+    from spm_control.tools import bagplot
+    store = get_typestore(Stores.ROS2_JAZZY)
+    T = store.types
+    env = Environment.plane()
+    phi = _wall_depth_pose(0.002)
+    f_s, _ = sensor_wrench(phi, contact_force(phi, np.zeros(3), env))
+    bag = tmp_path / 'bag'
+    writer = rosbag2.Writer(bag, version=9, storage_plugin=rosbag2.StoragePlugin.MCAP)
+    with writer:
+        c_js = writer.add_connection('/joint_states', 'sensor_msgs/msg/JointState',
+                                     typestore=store)
+        c_w = writer.add_connection('/tool_wrench', 'geometry_msgs/msg/WrenchStamped',
+                                    typestore=store)
+        c_st = writer.add_connection('/plant_status', 'std_msgs/msg/String', typestore=store)
+        status = json.dumps({'environment': 'plane', 'plane_point': list(env.point),
+                             'plane_normal': list(env.normal)})
+        writer.write(c_st, 1, store.serialize_cdr(T['std_msgs/msg/String'](data=status),
+                                                  'std_msgs/msg/String'))
+        for k in range(5):
+            stamp = T['builtin_interfaces/msg/Time'](sec=0, nanosec=k * 10**7)
+            header = T['std_msgs/msg/Header'](stamp=stamp, frame_id='spm_tool')
+            js = T['sensor_msgs/msg/JointState'](header=header, name=['a1', 'a2', 'a3'],
+                                                 position=kin.ipk(phi), velocity=np.zeros(3),
+                                                 effort=np.zeros(3))
+            writer.write(c_js, 10 + k, store.serialize_cdr(js, 'sensor_msgs/msg/JointState'))
+            vec = T['geometry_msgs/msg/Vector3']
+            w = T['geometry_msgs/msg/WrenchStamped'](header=header, wrench=T[
+                'geometry_msgs/msg/Wrench'](force=vec(x=f_s[0], y=f_s[1], z=f_s[2]),
+                                            torque=vec(x=0.0, y=0.0, z=0.0)))
+            writer.write(c_w, 11 + k, store.serialize_cdr(w, 'geometry_msgs/msg/WrenchStamped'))
+    sig = bagplot.read_bag(bag)
+    assert sig.environment.kind == 'plane' and sig.wrench.shape == (5, 4)
+    np.testing.assert_allclose(bagplot._contact_force_at(sig, 4),
+                               contact_force(phi, np.zeros(3), env), atol=1e-9)
+    files = bagplot.animate_run(sig, tmp_path / 'anim', max_frames=2)
+    assert files[0].stat().st_size > 0

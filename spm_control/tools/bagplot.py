@@ -8,7 +8,8 @@ Usage: ``plot BAG [BAG ...] --out DIR [--step-time 0.5] [--labels C1 C2 C3] [--a
 
 ``--animate`` also writes ``DIR/<label>.gif`` per bag (and ``.mp4`` where ``ffmpeg`` is on
 PATH): the robot moving in 3D (the drawing of :mod:`spm_control.visual`, frame ``spm_base``,
-z up), beside its orientation and thrust traces with a moving time cursor.
+z up), beside its orientation and thrust traces with a moving time cursor; with the plane of
+the bag's ``plant_status`` and the force that its ``tool_wrench`` (when recorded) reads.
 """
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ import math
 import shutil
 import sys
 import time
+import types
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +43,8 @@ class BagSignals:
     state: dict              # controller_state fields -> arrays (100 Hz)
     segments: list           # reference segments (flat arrays)
     counts: dict             # messages per topic
+    wrench: np.ndarray | None = None     # tool_wrench: rows t [s], F_s (3) [N], sensor frame
+    environment: object | None = None    # the last plant_status's plane (kind, point, normal)
 
     def step_time(self, default: float = 0.5) -> float:
         """t0 of the first reference segment with t0 >= 0, else ``default``."""
@@ -68,7 +72,7 @@ def read_bag(path) -> BagSignals:
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
     store = get_typestore(Stores.ROS2_JAZZY)
-    js, cs, segs, counts, labels = [], [], [], {}, None
+    js, cs, segs, counts, labels, wr, env = [], [], [], {}, None, [], None
     with Reader(Path(path)) as reader:
         for conn, _, raw in reader.messages():
             counts[conn.topic] = counts.get(conn.topic, 0) + 1
@@ -82,6 +86,12 @@ def read_bag(path) -> BagSignals:
                 cs.append(np.asarray(m.data))
             elif conn.topic.endswith('/reference'):
                 segs.append(np.asarray(store.deserialize_cdr(raw, conn.msgtype).data))
+            elif conn.topic.endswith('tool_wrench'):
+                m = store.deserialize_cdr(raw, conn.msgtype)
+                f = m.wrench.force
+                wr.append([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, f.x, f.y, f.z])
+            elif conn.topic.endswith('plant_status'):
+                env = _environment_of(store.deserialize_cdr(raw, conn.msgtype).data) or env
     if not js:
         raise ValueError(f'{path}: no joint_states in the bag')
     js = np.array(js)
@@ -101,8 +111,37 @@ def read_bag(path) -> BagSignals:
         arr = np.array(cs)
         arr = arr[np.argsort(arr[:, 0], kind='stable')]
         state = {name: arr[:, i] for i, name in enumerate(labels)}
+    wrench = None
+    if wr:
+        wrench = np.array(wr)
+        wrench = wrench[np.argsort(wrench[:, 0], kind='stable')]
     return BagSignals(name=Path(path).name, t=js[:, 0], a=js[:, 1:4], effort=js[:, 4:7],
-                      phi=phi, state=state, segments=segs, counts=counts)
+                      phi=phi, state=state, segments=segs, counts=counts, wrench=wrench,
+                      environment=env)
+
+
+def _environment_of(text: str):
+    """Return the plane of a plant_status (JSON) as kind, point, normal; None when none."""
+    try:
+        st = json.loads(text)
+        if st.get('environment') != 'plane':
+            return None
+        return types.SimpleNamespace(kind='plane', point=tuple(st['plane_point']),
+                                     normal=tuple(st['plane_normal']))
+    except (ValueError, KeyError, TypeError, AttributeError):
+        return None
+
+
+def _contact_force_at(sig: BagSignals, k: int):
+    """Force on the tip [N, base frame] that the bag's tool_wrench reads at sample k, or None."""
+    tool = default_robot().tool
+    if sig.wrench is None or tool is None or not np.all(np.isfinite(sig.phi[k])):
+        return None
+    j = int(np.searchsorted(sig.wrench[:, 0], sig.t[k], side='right')) - 1
+    if j < 0:
+        return None
+    axes = tool.sensor_axes(default_robot().geometry.user_frame)
+    return kin.base_rotation(sig.phi[k]) @ axes @ sig.wrench[j, 1:4]
 
 
 def _interp(t, ts, values):
@@ -288,7 +327,7 @@ def animate_run(sig: BagSignals, out: Path, label: str = '', fps: float = 20.0,
     idx = np.clip(np.searchsorted(sig.t, times, side='right') - 1, 0, sig.t.size - 1)
     fig = plt.figure(figsize=(8.0, 3.6))
     ax3 = fig.add_axes([-0.04, 0.02, 0.56, 0.98], projection='3d')
-    ax3.set(xlim=(-0.4, 0.4), ylim=(-0.4, 0.4), zlim=(-0.38, 0.22))
+    ax3.set(xlim=(-0.4, 0.4), ylim=(-0.4, 0.4), zlim=(-0.36, 0.28))   # the tool tip: 0.25
     ax3.set_box_aspect((1.0, 1.0, 0.75), zoom=1.15)
     ax3.view_init(elev=14, azim=-62)
     ax3.set_axis_off()
@@ -316,7 +355,9 @@ def animate_run(sig: BagSignals, out: Path, label: str = '', fps: float = 20.0,
         j = idx[k]
         if np.all(np.isfinite(sig.phi[j])):
             robot.update(visual.scene(sig.phi[j], sig.effort[j], limit,
-                                      _setpoint_at(sig, times[k])))
+                                      _setpoint_at(sig, times[k]),
+                                      environment=sig.environment,
+                                      contact_force=_contact_force_at(sig, j)))
         for c in cursors:
             c.set_xdata([times[k], times[k]])
         if progress:
