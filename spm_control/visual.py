@@ -246,7 +246,7 @@ def _tool(tool: Tool | None) -> Tool | None:
 
 def tool_parts(pose: RobotPose, tool: Tool | None = None, contact_force=None,
                geom: Geometry | None = None) -> list[Part]:
-    """The stylus (flange to tip) turning with the platform, its tip, the contact force.
+    """Draw the stylus (flange to tip) turning with the platform, its tip, the contact force.
 
     ``contact_force`` [N] is the force on the tip in the base frame O (None: no contact); it
     is drawn from the tip, FORCE_SCALE m per N, at most FORCE_MAX_LENGTH long.
@@ -274,7 +274,7 @@ def tool_parts(pose: RobotPose, tool: Tool | None = None, contact_force=None,
 
 def environment_parts(environment, tool: Tool | None = None,
                       geom: Geometry | None = None) -> list[Part]:
-    """The plane of ``environment`` (spm_sim.contact.Environment or None): a square patch.
+    """Draw the plane of ``environment`` (spm_sim.contact.Environment or None), a square.
 
     Centred where the tool tip at home projects onto the plane, PLANE_SIZE on a side; an
     environment that is none (or None) draws nothing.

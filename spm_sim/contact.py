@@ -23,6 +23,7 @@ import numpy as np
 
 from spm_control import contact_law as cl
 from spm_control import kinematics as kin
+from spm_control._jit import kernel
 from spm_control.config import ConfigError, RobotModel, Tool, default_robot, load_yaml
 from spm_control.dynamics import mass_matrix_of
 
@@ -269,28 +270,38 @@ def contact_substep(phi, v, dt, ev, gv, mv, fraction) -> float:
     delta_r^(e-1) [N/m], c' the contact damping at delta_r plus the friction's mu F_n / v_s
     [N s/m], delta_r = delta + |v_n| dt + 0.1 mm the depth the step can reach.
     """
+    return float(_contact_substep(phi, v, float(dt), ev, gv, mv, float(fraction)))
+
+
+@kernel
+def _contact_substep(phi, v, dt, ev, gv, mv, fraction):
+    """Kernel of :func:`contact_substep`."""
     if ev[cl.EV_KIND] != cl.KIND_PLANE:
         return dt
     force, depth, tip, jt = cl.contact_state(phi, v, gv, ev)
     n = ev[cl.EV_NORMAL:cl.EV_NORMAL + 3]
     vt = jt @ v
-    gap = float(n @ (tip - ev[cl.EV_POINT:cl.EV_POINT + 3]))
-    speed = float(np.sqrt(vt @ vt))
+    gap = 0.0
+    for i in range(3):
+        gap += n[i] * (tip[i] - ev[cl.EV_POINT + i])
+    speed = np.sqrt(vt @ vt)
     if gap > 2.0 * speed * dt + 1e-4:
         return dt
     mass = mass_matrix_of(phi, gv, mv)
-    mobility = jt @ np.linalg.solve(mass, jt.T)
-    m_eff = 1.0 / max(float(np.linalg.eigvalsh(0.5 * (mobility + mobility.T))[-1]), 1e-300)
+    minv_jt = np.linalg.solve(mass, np.ascontiguousarray(jt.T))
+    mobility = jt @ minv_jt
+    mobility = 0.5 * (mobility + mobility.T)
+    m_eff = 1.0 / max(np.linalg.eigvalsh(mobility)[-1], 1e-300)
     k, lam, e = ev[cl.EV_K], ev[cl.EV_LAM], ev[cl.EV_EXP]
-    delta_r = depth + abs(float(n @ vt)) * dt + 1e-4
+    delta_r = depth + abs(n @ vt) * dt + 1e-4
     stiff = e * k * delta_r ** (e - 1.0)
     damp = lam if ev[cl.EV_MODEL] == cl.MODEL_KELVIN_VOIGT else lam * delta_r ** e
-    fn = max(float(n @ force), 0.0) + stiff * (delta_r - depth)
+    fn = max(n @ force, 0.0) + stiff * (delta_r - depth)
     damp += ev[cl.EV_MU] * fn / ev[cl.EV_VS]
     h = dt
     if stiff > 0.0:
-        h = min(h, fraction * math.sqrt(m_eff / stiff))
-    if damp > 0.0:                     # RK4 is stable to h c / m = 2.78: 10 f = 0.5 keeps 5x
+        h = min(h, fraction * np.sqrt(m_eff / stiff))
+    if damp > 0.0:                     # RK4 is stable to h c / m = 2.78: 10 f = 0.2 keeps 14x
         h = min(h, 10.0 * fraction * m_eff / damp)
     return max(h, dt / MAX_SUBSTEPS)
 

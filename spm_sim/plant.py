@@ -395,6 +395,7 @@ def _warm_kernels(plant: SpmPlant) -> None:
     cl.contact_potential(phi, plant._gv, ev)
     cl.tip_and_jacobian(phi, plant._gv, ev[cl.EV_TIP:cl.EV_TIP + 3])
     cl.sensor_wrench_of(phi, plant._gv, phi, plant._sensor_axes, plant._sensor_arm)
+    contact_substep(phi, phi.copy(), 1e-3, ev, plant._gv, plant._mv, 0.02)
     plant.model.kinetic_energy(phi, phi)
     plant.model.potential_energy(phi)
     kin.dpk(kin.check_strokes(np.full(3, plant.geometry.c), plant.geometry), geom=plant.geometry)
