@@ -27,6 +27,9 @@ spm_plant:
     stop_time: 0.0              # [s of sim time] freeze the plant then; 0 = never
     start_after_subscribers: 0  # lockstep start gate: joint_states subscribers to wait for
     hold_start: false           # true: the start gate stays closed until set false (ros2 param)
+    # The environment the tool touches (environment, plane_point, plane_normal, env_stiffness,
+    # env_damping, env_exponent, env_model, env_friction, env_slip_velocity, sensor_noise,
+    # sensor_bias) is physical: its defaults are robot.yaml's `environment:` section.
 
 spm_kinematics:
   ros__parameters:
