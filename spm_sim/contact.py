@@ -114,7 +114,12 @@ class Environment:
 
     @classmethod
     def plane(cls, point=None, normal=None, **params) -> 'Environment':
-        """Return a validated plane through ``point`` with unit ``normal`` (config defaults)."""
+        """Return a validated plane through ``point`` with unit ``normal`` (config defaults).
+
+        ``params``: any field of Environment; ``mu`` is accepted for ``friction``.
+        """
+        if 'mu' in params:
+            params['friction'] = params.pop('mu')
         changes = dict(params, kind='plane')
         if point is not None:
             changes['point'] = _vec3('plane_point', point)

@@ -222,6 +222,12 @@ def test_sensor_reads_the_contact_wrench_at_the_flange_with_bias_and_seeded_nois
     assert abs(t[2]) < 1e-12 and abs(f[2]) < 0.2 * np.linalg.norm(f)
 
 
+def test_plane_takes_mu_for_friction():
+    assert Environment.plane(mu=0.7).friction == 0.7
+    with pytest.raises(InvalidEnvironment, match='env_friction'):
+        Environment.plane(mu=-0.7)
+
+
 def test_environment_takes_effect_at_the_next_step():
     plant = SpmPlant()
     plant.reset_orientation(_wall_depth_pose(0.001))
