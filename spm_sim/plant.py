@@ -126,6 +126,8 @@ class SpmPlant:
         env.validate(self.tool, self.geometry.user_frame)
         self.environment = env
         self._ev = env.vector(self.tool, self.geometry.user_frame)
+        if env.active:
+            _warm_contact_kernels(self)
         if hasattr(self, 'phi'):
             self._update_contact()
 
@@ -388,6 +390,25 @@ def _warm_kernels(plant: SpmPlant) -> None:
     stop_margins_many(np.zeros((1, 3)), plant._gv)
     mass_matrix_of(phi, plant._gv, plant._mv)
     substeps(phi, phi.copy(), phi.copy(), 1e-4, 1, plant._gv, plant._mv, plant._fric)
+    plant.model.kinetic_energy(phi, phi)
+    plant.model.potential_energy(phi)
+    kin.dpk(kin.check_strokes(np.full(3, plant.geometry.c), plant.geometry), geom=plant.geometry)
+
+
+_WARM_CONTACT = []
+
+
+def _warm_contact_kernels(plant: SpmPlant) -> None:
+    """Call the contact's kernels once per process, when an environment is first active.
+
+    Free space loads none of them (a plant's construction, which a composed graph waits
+    for, stays as short as without a tool); setting a plane pays the loading once, before
+    the next step.
+    """
+    if _WARM_CONTACT:
+        return
+    _WARM_CONTACT.append(True)
+    phi = np.zeros(3)
     ev = plant.environment.replace(kind='plane').vector(plant.tool,
                                                         plant.geometry.user_frame)
     substeps_in(phi, phi.copy(), phi.copy(), 1e-4, 1, plant._gv, plant._mv, plant._fric, ev)
@@ -396,9 +417,6 @@ def _warm_kernels(plant: SpmPlant) -> None:
     cl.tip_and_jacobian(phi, plant._gv, ev[cl.EV_TIP:cl.EV_TIP + 3])
     cl.sensor_wrench_of(phi, plant._gv, phi, plant._sensor_axes, plant._sensor_arm)
     contact_substep(phi, phi.copy(), 1e-3, ev, plant._gv, plant._mv, 0.02)
-    plant.model.kinetic_energy(phi, phi)
-    plant.model.potential_energy(phi)
-    kin.dpk(kin.check_strokes(np.full(3, plant.geometry.c), plant.geometry), geom=plant.geometry)
 
 
 def warm_up() -> bool:
@@ -408,6 +426,7 @@ def warm_up() -> bool:
     plant.step(np.zeros(3), 1e-3)
     plant.measured()
     plant.limit_values()
+    _warm_contact_kernels(plant)
     return True
 
 
