@@ -8,7 +8,8 @@ Usage: ``plot BAG [BAG ...] --out DIR [--step-time 0.5] [--labels C1 C2 C3] [--a
 
 ``--animate`` also writes ``DIR/<label>.gif`` per bag (and ``.mp4`` where ``ffmpeg`` is on
 PATH): the robot moving in 3D (the drawing of :mod:`spm_control.visual`, frame ``spm_base``,
-z up), beside its orientation and thrust traces with a moving time cursor.
+z up), beside its orientation and thrust traces with a moving time cursor; with the plane of
+the bag's ``plant_status`` and the force that its ``tool_wrench`` (when recorded) reads.
 """
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ import math
 import shutil
 import sys
 import time
+import types
 from pathlib import Path
 
 import numpy as np
@@ -44,6 +46,7 @@ class BagSignals:
     step_times: list = dataclasses.field(default_factory=list)   # [s], one per set point
     wrench: np.ndarray | None = None   # tool_wrench at the joint_states stamps (n, 6), NaN
     #                                    where none [N, N m], frame spm_tool
+    environment: object | None = None    # the last plant_status's plane (kind, point, normal)
 
     def phi_d(self, until: float = math.inf) -> np.ndarray:
         """Return the set point in force at the last controller_state before ``until`` [rad]."""
@@ -102,7 +105,7 @@ def read_bag(path) -> BagSignals:
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
     store = get_typestore(Stores.ROS2_JAZZY)
-    js, cs, segs, counts, labels, wr = [], [], [], {}, None, {}
+    js, cs, segs, counts, labels, wr, env = [], [], [], {}, None, {}, None
     starts: dict[int, float] = {}            # reference seq -> t0 the controller followed
     received = []                            # (recorded [ns], sim time [s]) of joint_states
     seg_received = []                        # recorded [ns] of each reference segment
@@ -130,6 +133,8 @@ def read_bag(path) -> BagSignals:
                 f, q = m.wrench.force, m.wrench.torque
                 wr[m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec] = \
                     (f.x, f.y, f.z, q.x, q.y, q.z)
+            elif conn.topic.endswith('plant_status'):
+                env = _environment_of(store.deserialize_cdr(raw, conn.msgtype).data) or env
     if not js:
         raise ValueError(f'{path}: no joint_states in the bag')
     js = np.array(js)
@@ -159,6 +164,7 @@ def read_bag(path) -> BagSignals:
         state = {name: arr[:, i] for i, name in enumerate(labels)}
     return BagSignals(name=Path(path).name, t=js[:, 0], a=js[:, 1:4], effort=js[:, 4:7],
                       phi=phi, state=state, segments=segs, counts=counts, wrench=wrench,
+                      environment=env,
                       step_times=_step_times(segs, seg_received, starts, received))
 
 
@@ -186,6 +192,28 @@ def _step_times(segs, seg_received, starts, received) -> list[float]:
             k = int(np.searchsorted(rec, when, side='right')) - 1
             out.append(float(sim[max(k, 0)]))
     return sorted(out)
+
+
+def _environment_of(text: str):
+    """Return the plane of a plant_status (JSON) as kind, point, normal; None when none."""
+    try:
+        st = json.loads(text)
+        if st.get('environment') != 'plane':
+            return None
+        return types.SimpleNamespace(kind='plane', point=tuple(st['plane_point']),
+                                     normal=tuple(st['plane_normal']))
+    except (ValueError, KeyError, TypeError, AttributeError):
+        return None
+
+
+def _contact_force_at(sig: BagSignals, k: int):
+    """Force on the tip [N, base frame] that the bag's tool_wrench reads at sample k, or None."""
+    tool = default_robot().tool
+    if sig.wrench is None or tool is None or not np.all(np.isfinite(sig.phi[k])) \
+            or not np.all(np.isfinite(sig.wrench[k, :3])):
+        return None
+    axes = tool.sensor_axes(default_robot().geometry.user_frame)
+    return kin.base_rotation(sig.phi[k]) @ axes @ sig.wrench[k, :3]
 
 
 def _interp(t, ts, values):
@@ -396,7 +424,7 @@ def animate_run(sig: BagSignals, out: Path, label: str = '', fps: float = 20.0,
     idx = np.clip(np.searchsorted(sig.t, times, side='right') - 1, 0, sig.t.size - 1)
     fig = plt.figure(figsize=(8.0, 3.6))
     ax3 = fig.add_axes([-0.04, 0.02, 0.56, 0.98], projection='3d')
-    ax3.set(xlim=(-0.4, 0.4), ylim=(-0.4, 0.4), zlim=(-0.38, 0.22))
+    ax3.set(xlim=(-0.4, 0.4), ylim=(-0.4, 0.4), zlim=(-0.36, 0.28))   # the tool tip: 0.25
     ax3.set_box_aspect((1.0, 1.0, 0.75), zoom=1.15)
     ax3.view_init(elev=14, azim=-62)
     ax3.set_axis_off()
@@ -424,7 +452,9 @@ def animate_run(sig: BagSignals, out: Path, label: str = '', fps: float = 20.0,
         j = idx[k]
         if np.all(np.isfinite(sig.phi[j])):
             robot.update(visual.scene(sig.phi[j], sig.effort[j], limit,
-                                      _setpoint_at(sig, times[k])))
+                                      _setpoint_at(sig, times[k]),
+                                      environment=sig.environment,
+                                      contact_force=_contact_force_at(sig, j)))
         for c in cursors:
             c.set_xdata([times[k], times[k]])
         if progress:
