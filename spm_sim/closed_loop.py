@@ -241,13 +241,16 @@ class _Loop:
 def run_case(case: str = 'A', controller: str = 'C1', duration: float = 3.0, dt: float = 1e-3,
              step_time: float = STEP_TIME, params: dict | None = None, profile: str = 'step',
              profile_duration: float = 0.0, plant: SpmPlant | None = None, *,
-             model: RigidBodyModel | None = None, compiled: bool = True) -> Run:
+             model: RigidBodyModel | None = None, compiled: bool = True,
+             phi_d: np.ndarray | None = None) -> Run:
     """Run one case study without ROS and return its signals.
 
     params: spm_controller parameters over spm.yaml's; plant: the true robot (default the
     nominal one, with the controller's thrust limit); model: the controller's model of the
     robot (default the nominal one of robot.yaml), which may differ from the plant's;
-    compiled=False takes every step through the Python objects (the kernel's fallback).
+    compiled=False takes every step through the Python objects (the kernel's fallback);
+    phi_d: the set point [rad] (default the case's, config/cases.yaml; ``case`` then only names
+    the run).
     """
     p = dict(node_parameters('spm_controller'))
     p.setdefault('force_limit', default_robot().motors.force_limit)   # physics: robot.yaml
@@ -255,7 +258,7 @@ def run_case(case: str = 'A', controller: str = 'C1', duration: float = 3.0, dt:
     ctrl = controller_from_params(p, controller, model)
     plant = plant or SpmPlant(force_limit=p['force_limit'])
     plant.reset()
-    phi_d = set_point(case)
+    phi_d = set_point(case) if phi_d is None else np.array(phi_d, dtype=float)
     sampler = ReferenceSampler(ctrl.geom)
     home = np.zeros(3)
     sampler.hold(home)

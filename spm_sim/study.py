@@ -25,15 +25,19 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
+import json
 import math
+import sys
+from importlib import metadata
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from spm_control import kinematics as kin
-from spm_control.config import RobotModel, default_robot, node_parameters
+from spm_control.config import (RobotModel, case_studies, default_robot, node_parameters)
 from spm_control.dynamics import RigidBodyModel
-from spm_sim.closed_loop import CASES, STEP_TIME, run_case, set_point
+from spm_sim.closed_loop import CASES, STEP_TIME, run_case
 from spm_sim.plant import SpmPlant
 
 CONTROLLERS = ('C1', 'C2', 'C3')
@@ -48,6 +52,130 @@ class StudyError(ValueError):
 
 
 # ---------------------------------------------------------------------------------------
+# the physics a run depends on, sent with every task (a worker never reads its config/)
+# ---------------------------------------------------------------------------------------
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Physics:
+    """The nominal robot, the cases and the controller parameters of a study, as data.
+
+    Read once where the study starts (:func:`physics_from_config`) and sent with every task,
+    so every worker simulates the same robot whatever its own ``config/`` holds.  ``cases``:
+    {name: phi_D [deg] (3,)}; ``step_time`` [s]; ``params``: the ``spm_controller``
+    parameters (spm.yaml) with the thrust limit ``force_limit`` [N] of robot.yaml.
+    """
+
+    robot: RobotModel
+    cases: dict
+    step_time: float
+    params: dict
+
+    def set_point(self, case: str) -> np.ndarray:
+        """Set point phi_D [rad] of ``case``."""
+        if case not in self.cases:
+            raise ValueError(f'case must be one of {sorted(self.cases)}, got {case!r}')
+        return np.radians(np.asarray(self.cases[case], dtype=float))
+
+    def with_gains(self, controller: str, gains: dict) -> 'Physics':
+        """Return a copy whose ``controller`` has the gains {kp, ti, td: (3,)} instead."""
+        params = dict(self.params)
+        params[controller] = {k: [float(x) for x in gains[k]] for k in ('kp', 'ti', 'td')}
+        return dataclasses.replace(self, params=params)
+
+    def as_plain(self) -> dict:
+        """Return everything as JSON-ready lists, numbers and strings (the hashed content)."""
+        return {'robot': _plain(self.robot), 'cases': _plain(self.cases),
+                'step_time': float(self.step_time), 'params': _plain(self.params)}
+
+    def digest(self) -> str:
+        """SHA-256 of :meth:`as_plain` (floats in full precision, keys sorted)."""
+        text = json.dumps(self.as_plain(), sort_keys=True, separators=(',', ':'))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _plain(x):
+    """Dataclasses, arrays, tuples, dicts as plain JSON values (floats exact)."""
+    if dataclasses.is_dataclass(x):
+        return {f.name: _plain(getattr(x, f.name)) for f in dataclasses.fields(x)}
+    if isinstance(x, np.ndarray):
+        return _plain(x.tolist())
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, (bool, str)) or x is None:
+        return x
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    return float(x)
+
+
+def physics_from_config() -> Physics:
+    """Return the physics of ``config/`` (robot.yaml, cases.yaml, spm.yaml's controller)."""
+    robot = default_robot()
+    cases, step_time = case_studies()
+    params = dict(node_parameters('spm_controller'))
+    params.setdefault('force_limit', robot.motors.force_limit)
+    return Physics(robot=robot, cases=dict(cases), step_time=float(step_time), params=params)
+
+
+#: packages whose versions must be the same wherever a study runs (besides dask's own)
+CHECKED_PACKAGES = ('spm_control', 'numpy', 'numba', 'llvmlite', 'scipy')
+
+
+def package_version() -> str | None:
+    """Version of the installed spm_control distribution (None when it is not installed)."""
+    try:
+        return metadata.version('spm_control')
+    except metadata.PackageNotFoundError:
+        return None
+
+
+@functools.lru_cache(maxsize=None)
+def environment() -> dict:
+    """Return what a result may depend on here: Python, package versions, the code.
+
+    ``code``: SHA-256 of the source files of spm_control and spm_sim (relative path and
+    bytes, sorted), so two installs of one version with different code differ too.
+    """
+    import spm_control
+    import spm_sim
+    versions = {}
+    for name in CHECKED_PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    h = hashlib.sha256()
+    for pkg in (spm_control, spm_sim):
+        root = Path(pkg.__file__).resolve().parent
+        for f in sorted(root.rglob('*.py')):
+            h.update(f'{pkg.__name__}/{f.relative_to(root).as_posix()}\n'.encode())
+            h.update(f.read_bytes())
+    return {'python': '.'.join(map(str, sys.version_info[:3])), 'packages': versions,
+            'code': h.hexdigest()}
+
+
+class EnvironmentMismatch(RuntimeError):
+    """A worker's Python, packages or code differ from the client's."""
+
+
+def environment_differences(mine: dict, theirs: dict) -> list[str]:
+    """Return 'what: theirs != mine' for every item of ``theirs`` that differs from ``mine``."""
+    out = []
+    if theirs.get('python') != mine.get('python'):
+        out.append(f'python {theirs.get("python")} (client: {mine.get("python")})')
+    for name, v in mine.get('packages', {}).items():
+        w = theirs.get('packages', {}).get(name)
+        if w != v:
+            out.append(f'{name} {w or "missing"} (client: {v or "missing"})')
+    if theirs.get('code') != mine.get('code'):
+        out.append(f'code sha256 {str(theirs.get("code"))[:12]} (client: '
+                   f'{str(mine.get("code"))[:12]}): another version of spm_control/spm_sim')
+    return out
+
+
+# ---------------------------------------------------------------------------------------
 # factors: what each one changes between the nominal robot and the plant's robot
 # ---------------------------------------------------------------------------------------
 
@@ -58,6 +186,7 @@ class Perturbation:
     robot: RobotModel
     plant: dict = dataclasses.field(default_factory=dict)
     params: dict = dataclasses.field(default_factory=dict)
+    nominal_params: dict = dataclasses.field(default_factory=dict)   # the controllers'
 
 
 def _uniform(rng, level, n=3):
@@ -112,7 +241,7 @@ def _friction(p: Perturbation, rng, level, controller):
 
 
 def _gains(p: Perturbation, rng, level, controller):
-    nominal = node_parameters('spm_controller')[controller]
+    nominal = p.nominal_params[controller]
     p.params[controller] = {k: (np.asarray(nominal[k], dtype=float)
                                 * (1.0 + _uniform(rng, level))).tolist()
                             for k in ('kp', 'ti', 'td')}
@@ -197,11 +326,23 @@ def seed_of(factor: str, level: float, draw: int) -> int:
     return int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], 'big') >> 1
 
 
-def perturbation(factor: str, level: float, seed: int, controller: str) -> Perturbation:
-    """Return the perturbed robot, plant arguments and gains of one draw (level 0: nominal)."""
-    p = Perturbation(robot=default_robot())
-    if level != 0.0:
-        FACTORS[factor].apply(p, np.random.default_rng(seed), float(level), controller)
+def perturbation(factor: str, level: float, seed: int, controller: str,
+                 physics: Physics | None = None) -> Perturbation:
+    """Return the perturbed robot, plant arguments and gains of one draw (level 0: nominal).
+
+    physics: the nominal robot and gains (default :func:`physics_from_config`).
+    """
+    return combined_perturbation([(factor, level, seed)], controller, physics)
+
+
+def combined_perturbation(draws, controller: str, physics: Physics | None = None
+                          ) -> Perturbation:
+    """Apply several factors' draws, ``[(factor, level, seed), ...]`` in order, to one robot."""
+    physics = physics or physics_from_config()
+    p = Perturbation(robot=physics.robot, nominal_params=physics.params)
+    for factor, level, seed in draws:
+        if level != 0.0:
+            FACTORS[factor].apply(p, np.random.default_rng(seed), float(level), controller)
     return p
 
 
@@ -312,7 +453,7 @@ COLUMNS = ('case', 'controller', 'factor', 'level', 'unit', 'draw', 'seed',
            'off_stops', 'stable', 'reason')
 
 
-def run_one(spec: RunSpec) -> dict:
+def run_one(spec: RunSpec, physics: Physics | None = None) -> dict:
     """Run one spec and return its row (COLUMNS); a failure is a row with its reason.
 
     ``true_error_deg``: angle between the plant's real final pose and the set point;
@@ -325,7 +466,8 @@ def run_one(spec: RunSpec) -> dict:
     step; thrust_ripple [N]: largest standard deviation of an applied thrust over the last
     STEADY_WINDOW (what noise and quantisation cost the drives); off_stops: no hard stop
     touched; stable: finished, off the stops and at rest (every axis within
-    STEADY_FRACTION of the step over the last STEADY_WINDOW).
+    STEADY_FRACTION of the step over the last STEADY_WINDOW).  physics: the nominal robot,
+    cases and gains (default :func:`physics_from_config`, i.e. this machine's config/).
     """
     row = {'case': spec.case, 'controller': spec.controller, 'factor': spec.factor,
            'level': spec.level, 'unit': FACTORS[spec.factor].unit, 'draw': spec.draw,
@@ -333,27 +475,53 @@ def run_one(spec: RunSpec) -> dict:
     row.update({c: math.nan for c in COLUMNS if c not in row})
     row.update(settled=False, off_stops=False, stable=False, reason='')
     try:
-        row.update(_measure(spec))
+        physics = physics or physics_from_config()
+        p = perturbation(spec.factor, spec.level, spec.seed, spec.controller, physics)
+        row.update(measure(spec.case, spec.controller, p, physics, spec.duration, spec.dt))
     except Exception as exc:          # a failing run is data: recorded, never raised
         row['reason'] = f'{type(exc).__name__}: {exc}'.replace('\n', ' ')
     return row
 
 
-def run_batch(specs) -> list[dict]:
-    """Run several specs in one task (fewer, longer Dask tasks): their rows, in order."""
-    return [run_one(spec) for spec in specs]
+@functools.lru_cache(maxsize=8)
+def _model(robot: RobotModel) -> RigidBodyModel:
+    """Return the controllers' rigid-body model of the nominal robot (once per robot)."""
+    return RigidBodyModel(robot)
 
 
-def _measure(spec: RunSpec) -> dict:
-    p = perturbation(spec.factor, spec.level, spec.seed, spec.controller)
-    plant = SpmPlant(robot=p.robot, **p.plant)       # the thrust limit: robot.yaml
-    run = run_case(spec.case, spec.controller, duration=spec.duration, dt=spec.dt,
-                   params=p.params, plant=plant)
-    m = run.metrics()
-    phi_d = set_point(spec.case)
+def check_environment(expect: dict | None) -> None:
+    """Raise EnvironmentMismatch when this process differs from ``expect`` (environment())."""
+    if expect is not None:
+        diff = environment_differences(expect, environment())
+        if diff:
+            raise EnvironmentMismatch('this worker differs from the client: ' + '; '.join(diff))
+
+
+def run_batch(specs, physics: Physics | None = None, expect: dict | None = None) -> list[dict]:
+    """Run several specs in one task (fewer, longer Dask tasks): their rows, in order.
+
+    expect: the client's :func:`environment`; a worker that differs raises
+    EnvironmentMismatch before any run (its numbers would not be the client's).
+    """
+    check_environment(expect)
+    return [run_one(spec, physics) for spec in specs]
+
+
+def measure(case: str, controller: str, p: Perturbation, physics: Physics, duration: float,
+            dt: float = 1e-3) -> dict:
+    """Run ``controller`` (nominal model, gains p.params over physics') on the plant p.robot.
+
+    Returns the measured columns of :data:`COLUMNS` (see :func:`run_one`).
+    """
+    plant = SpmPlant(robot=p.robot, **p.plant)       # the thrust limit: the robot's
+    phi_d = physics.set_point(case)
+    params = {**physics.params, **p.params}
+    run = run_case(case, controller, duration=duration, dt=dt, step_time=physics.step_time,
+                   params=params, plant=plant, model=_model(physics.robot), phi_d=phi_d)
+    m = run.metrics(physics.step_time)
     a_meas, _ = plant.measured()
-    believed = kin.dpk(a_meas, hint=phi_d)            # the nominal robot's view
-    after = run.t >= STEP_TIME
+    believed = kin.dpk(a_meas, geom=physics.robot.geometry, hint=phi_d)   # the nominal view
+    after = run.t >= physics.step_time
     sat = np.any(np.abs(run.thrust[after]) >= plant.force_limit * (1.0 - 1e-12), axis=1)
     late = run.t >= run.t[-1] - STEADY_WINDOW
     window = run.phi[late]
@@ -373,7 +541,7 @@ def _measure(spec: RunSpec) -> dict:
             'phi_x': float(run.phi[-1, 0]), 'phi_y': float(run.phi[-1, 1]),
             'phi_z': float(run.phi[-1, 2]),
             'settling_time': m['settling_time'], 'overshoot': m['overshoot'],
-            'peak_force': m['peak_force'], 'time_saturated': float(sat.sum() * spec.dt),
+            'peak_force': m['peak_force'], 'time_saturated': float(sat.sum() * dt),
             'thrust_ripple': float(run.thrust[late].std(axis=0).max()),
             'settled': m['settled'], 'off_stops': stop is None,
             'stable': not reasons, 'reason': '; '.join(reasons)}

@@ -22,10 +22,8 @@ workers need this package importable).  Writes into ``--out``:
 from __future__ import annotations
 
 import argparse
-import contextlib
 import csv
 import json
-import logging
 import math
 import os
 import re
@@ -35,6 +33,7 @@ import time
 import uuid
 from pathlib import Path
 
+from spm_control.tools.cluster import ClusterError, check_cluster, dask_client
 from spm_sim import study as core
 
 QUICK = {'levels': '0,1', 'draws': 2}
@@ -109,24 +108,6 @@ def parse_args(argv=None):
 # running on Dask
 # ---------------------------------------------------------------------------------------
 
-@contextlib.contextmanager
-def dask_client(scheduler: str | None, workers: int):
-    """Yield a Client of the given scheduler, or of an embedded LocalCluster on 127.0.0.1.
-
-    The embedded cluster (processes, one thread each, no dashboard) is closed on leaving,
-    also on an error or Ctrl-C.
-    """
-    from distributed import Client, LocalCluster
-    if scheduler:
-        with Client(scheduler, timeout='30s') as client:
-            yield client
-        return
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                      host='127.0.0.1', dashboard_address=None,
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
-        yield client
-
-
 class Progress:
     """A one-line text progress bar on stderr (a line per 10 % when stderr is no terminal)."""
 
@@ -158,6 +139,9 @@ class Progress:
         self.stream.flush()
 
 
+#: exit code when some runs failed (their rows, with the reason, are written)
+EXIT_RUNS_FAILED = 3
+
 #: runs per Dask task at most (a run is ~0.1-0.2 s: fewer round trips to the scheduler)
 BATCH = 4
 
@@ -167,12 +151,14 @@ def batch_size(runs: int, cores: int) -> int:
     return max(1, min(BATCH, runs // (8 * max(cores, 1))))
 
 
-def run_all(specs, scheduler=None, workers=1, progress=True):
-    """Run every distinct spec once on Dask.
+def run_all(specs, scheduler=None, workers=1, progress=True, physics=None):
+    """Run every distinct spec once on Dask, after checking every worker (check_cluster).
 
-    Returns (rows, timing): one row per spec in the order of ``specs``; the seconds to
-    start the cluster (``cluster_start_s``) and from the first submission to the last
-    result (``runs_wall_s``).
+    physics: the robot, cases and gains sent with every task (default: this machine's
+    config/).  Returns (rows, timing): one row per spec in the order of ``specs``; the
+    seconds to start the cluster (``cluster_start_s``), to check it (``check_s``) and from
+    the first submission to the last result (``runs_wall_s``).  Raises ClusterError before
+    any run when a worker differs.
     """
     from distributed import as_completed
     unique = {}
@@ -183,14 +169,21 @@ def run_all(specs, scheduler=None, workers=1, progress=True):
     bar = Progress(len(reps), progress)
     timing = {}
     t0 = time.monotonic()
+    physics = physics or core.physics_from_config()
     with dask_client(scheduler, workers) as client:
         timing['cluster_start_s'] = time.monotonic() - t0
         t1 = time.monotonic()
+        checked = check_cluster(client)
+        timing['check_s'] = time.monotonic() - t1
+        t1 = time.monotonic()
         token = uuid.uuid4().hex[:12]          # keys unique on a shared scheduler
-        size = batch_size(len(reps), sum(client.nthreads().values()) or workers)
+        nthreads = client.nthreads()
+        size = batch_size(len(reps), sum(nthreads.get(w, 0) for w in checked) or workers)
         batches = [reps[i:i + size] for i in range(0, len(reps), size)]
         keys = [f'spm-study-{token}-{i}' for i in range(len(batches))]
-        futures = client.map(core.run_batch, batches, key=keys)
+        futures = client.map(core.run_batch, batches, key=keys, physics=physics,
+                             expect=core.environment(), workers=checked,
+                             allow_other_workers=False, pure=False)
         which = {f.key: b for f, b in zip(futures, batches)}
         for fut in as_completed(futures):
             batch = which[fut.key]
@@ -266,8 +259,8 @@ def response_table(summary: dict) -> str:
     out = ['| nominal | true error [deg] | settling [s] | overshoot [%] | peak thrust [N] |',
            '|---|---|---|---|---|']
     for key, n in summary['nominal'].items():
-        out.append(f'| {key} | {n["true_error_deg"]:.3f} | {n["settling_time"]:.2f} | '
-                   f'{100 * n["overshoot"]:.1f} | {n["peak_force"]:.0f} |')
+        out.append(f'| {key} | {_fmt(n["true_error_deg"])} | {_fmt(n["settling_time"], 2)} | '
+                   f'{_fmt(n["overshoot"], 1, 100)} | {_fmt(n["peak_force"], 0)} |')
     out += ['', '| factor (full scale) | case | '
             + ' | '.join(f'{c} settling [s] / overshoot [%] / ripple [N]' for c in ctrls)
             + ' |', '|' + '---|' * (2 + len(ctrls))]
@@ -277,16 +270,18 @@ def response_table(summary: dict) -> str:
             cells = []
             for c in ctrls:
                 v = e['controllers'].get(c)
-                cells.append('-' if v is None or v['settling_p95_s'] is None else
-                             f'{v["settling_p95_s"]:.2f} / {100 * v["overshoot_p95"]:.1f} / '
-                             f'{v["ripple_p95_N"]:.2f}')
+                cells.append('-' if v is None else
+                             f'{_fmt(v["settling_p95_s"], 2)} / '
+                             f'{_fmt(v["overshoot_p95"], 1, 100)} / '
+                             f'{_fmt(v["ripple_p95_N"], 2)}')
             out.append(f'| {factor} ({e["level"] * mult:.3g} {unit}) | {case} | '
                        + ' | '.join(cells) + ' |')
     return '\n'.join(out) + '\n'
 
 
-def _fmt(x) -> str:
-    return 'n/a' if x is None else f'{x:.3f}'
+def _fmt(x, digits: int = 3, scale: float = 1.0) -> str:
+    """``x * scale`` with ``digits`` decimals; 'n/a' for None (no finite value: failed runs)."""
+    return 'n/a' if x is None else f'{x * scale:.{digits}f}'
 
 
 COLOURS = {'C1': 'tab:blue', 'C2': 'tab:orange', 'C3': 'tab:green'}
@@ -363,12 +358,18 @@ def plot_overview(summary: dict, path: Path) -> None:
     plt.close(fig)
 
 
-def write_outputs(rows, ns, wall: float, run_timing: dict) -> dict:
+def provenance(physics) -> dict:
+    """Return what the numbers depend on besides the options: package version, physics."""
+    return {'package_version': core.package_version(), 'physics_sha256': physics.digest()}
+
+
+def write_outputs(rows, ns, wall: float, run_timing: dict, physics=None) -> dict:
     """runs.csv, summary.json, table.md, timing.json and the figures into ``ns.out``."""
     options = {'factors': ns.factor_names, 'level_fractions': ns.level_fractions,
                'draws': ns.draws, 'cases': ns.case_names, 'controllers': ns.controller_names,
                'duration': ns.duration, 'dt': core.RunSpec.dt}
     summary = core.summarise(rows, options)
+    summary['provenance'] = provenance(physics or core.physics_from_config())
     write_csv(rows, ns.out / 'runs.csv')
     (ns.out / 'summary.json').write_text(json.dumps(summary, indent=1) + '\n')
     (ns.out / 'table.md').write_text(
@@ -380,6 +381,7 @@ def write_outputs(rows, ns, wall: float, run_timing: dict) -> dict:
     workers = ns.workers if ns.scheduler is None else None
     runs_wall = run_timing['runs_wall_s']
     timing = {'wall_s': round(wall, 2), 'cluster_start_s': round(run_timing['cluster_start_s'], 2),
+              'check_s': round(run_timing.get('check_s', 0.0), 2),
               'runs_wall_s': round(runs_wall, 2), 'runs': len(rows), 'distinct_runs': distinct,
               'runs_per_task': run_timing.get('runs_per_task'),
               'workers': workers, 'scheduler': ns.scheduler or 'embedded LocalCluster',
@@ -406,19 +408,31 @@ def main(argv=None) -> int:
         raise KeyboardInterrupt
     signal.signal(signal.SIGTERM, on_term)        # kill PID closes the cluster too
     t0 = time.monotonic()
+    physics = core.physics_from_config()
     try:
-        rows, run_timing = run_all(ns.specs, ns.scheduler, ns.workers, not ns.no_progress)
+        rows, run_timing = run_all(ns.specs, ns.scheduler, ns.workers, not ns.no_progress,
+                                   physics)
     except KeyboardInterrupt:
         print('\nstudy: interrupted, the cluster is closed', file=sys.stderr)
         return 130
+    except ClusterError as exc:
+        print(f'study: {exc}\nstudy: nothing was run; no results written', file=sys.stderr)
+        return 2
     except OSError as exc:
         print(f'study: cannot reach the Dask scheduler: {exc}', file=sys.stderr)
         return 1
-    timing = write_outputs(rows, ns, time.monotonic() - t0, run_timing)
-    print(sensitivity_table(json.loads((ns.out / 'summary.json').read_text())), end='')
+    timing = write_outputs(rows, ns, time.monotonic() - t0, run_timing, physics)
+    summary = json.loads((ns.out / 'summary.json').read_text())
+    print(sensitivity_table(summary), end='')
     print(f'study: {timing["runs"]} rows in {timing["wall_s"]} s, '
           f'{timing["sim_s_per_wall_s"]} simulated s per wall s; results in {ns.out}',
           file=sys.stderr)
+    if summary['failed']:
+        reasons = sorted({r['reason'][:160] for r in rows
+                          if not math.isfinite(r['true_error_deg'])})
+        print(f'study: {summary["failed"]} of {summary["runs"]} runs failed (rows with their '
+              'reason in runs.csv):\n  ' + '\n  '.join(reasons[:5]), file=sys.stderr)
+        return EXIT_RUNS_FAILED
     return 0
 
 
