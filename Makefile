@@ -14,16 +14,17 @@ EXE     ?= kinematics
 ARGS    ?=
 PKG_SRC := $(shell find spm_control spm_sim config launch -type f \( -name '*.py' -o -name '*.yaml' \) 2>/dev/null) setup.py setup.cfg package.xml
 
-.PHONY: help setup run test demo bench soak chaos study lint clean
+.PHONY: help setup run test demo bench soak chaos study tune lint clean
 help:
 	@echo "make setup | make test | make demo | make bench | make soak | make chaos | make run EXE=<name> ARGS='...' | make clean"
 	@echo "make study    the full sensitivity study of C1/C2/C3 (Dask); results/study/ (STUDY_ARGS='--quick' for a short one)"
+	@echo "make tune     robust gains of C1/C2/C3 (Optuna on Dask), tuned.yaml and validation; results/tune/ (TUNE_ARGS)"
 
 $(STAMP_V): requirements.txt
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip 2>&1 | grep -v "is ignored" || true
 	$(PY) -m pip install --quiet -r requirements.txt 2>&1 | grep -v "is ignored" || true
-	$(PY) -c "import rclpy, numpy, scipy, yaml, rosbags, mcap, matplotlib, colcon_core, numba, hypothesis, pytest, dask, distributed"
+	$(PY) -c "import rclpy, numpy, scipy, yaml, rosbags, mcap, matplotlib, colcon_core, numba, hypothesis, pytest, dask, distributed, optuna"
 	touch $@
 
 $(STAMP_B): $(STAMP_V) $(PKG_SRC)
@@ -60,6 +61,9 @@ soak: setup
 
 study: setup
 	$(ENV) install/spm_control/lib/spm_control/study --out results/study $(STUDY_ARGS)
+
+tune: setup
+	$(ENV) install/spm_control/lib/spm_control/tune --out results/tune $(TUNE_ARGS)
 
 lint: setup
 	$(ENV) $(PY) -m pytest -q test/test_lint.py

@@ -36,6 +36,7 @@ setup(
             'visualizer = spm_control.nodes:visualizer',
             'graph = spm_control.nodes:graph',
             'study = spm_control.tools.study:main',
+            'tune = spm_control.tools.tune:main',
         ],
     },
 )
