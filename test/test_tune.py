@@ -1,0 +1,129 @@
+"""tune: the cost and its constraints, the draws, tuned.yaml, determinism, the node reads it."""
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from spm_control.tools import tune as tool
+from spm_sim import study
+from spm_sim import tune
+
+ROOT = Path(__file__).resolve().parents[1]
+GOOD = {'settling_time': 1.0, 'believed_error_deg': 0.02, 'overshoot': 0.05,
+        'time_saturated': 0.2, 'stable': True, 'off_stops': True}
+
+
+def test_cost_is_settling_plus_weighted_error_and_overshoot():
+    cost, ok = tune.run_cost(GOOD, 4.0, 0.5)
+    assert ok and cost == pytest.approx(1.0 + 10.0 * 0.02 + 10.0 * 0.05), cost
+
+
+@pytest.mark.parametrize('change', [{'stable': False}, {'off_stops': False},
+                                    {'time_saturated': 0.26 * 3.5},
+                                    {'settling_time': math.nan}])
+def test_a_violated_constraint_is_penalised(change):
+    cost, ok = tune.run_cost({**GOOD, **change}, 4.0, 0.5)
+    assert not ok and cost >= tune.PENALTY, (change, cost)
+
+
+def test_robust_cost_is_the_95th_percentile():
+    costs = list(range(1, 21))
+    assert tune.robust_cost(costs) == pytest.approx(np.percentile(costs, 95))
+
+
+def test_search_spaces_hold_table_1_and_every_controller():
+    physics = study.physics_from_config()
+    assert set(tune.SEARCH_SPACES) == set(study.CONTROLLERS)
+    for c, space in tune.SEARCH_SPACES.items():
+        t1 = tune.table1_gains(c, physics)
+        for k, (lo, hi) in space.items():
+            assert 0 < lo < t1[k] < hi, (c, k, lo, t1[k], hi)
+
+
+def test_draws_reuse_the_study_seeds_and_validation_draws_are_apart():
+    d = tune.draw_index(3, 7)
+    assert d < tune.VALIDATION_BASE and tune.draw_index(9999, 99999) < tune.VALIDATION_BASE
+    factors = tune.draw_factors(d)
+    assert [f for f, _, _ in factors] == list(tune.TUNE_FACTORS)
+    for f, level, seed in factors:
+        assert level == study.FACTORS[f].full_scale
+        assert seed == study.seed_of(f, level, d)
+    with pytest.raises(tune.TuneError, match='seed must be'):
+        tune.draw_index(10_000, 0)
+
+
+def test_evaluate_is_the_study_measure_on_the_combined_draw():
+    physics = study.physics_from_config()
+    gains = tune.table1_gains('C2', physics)
+    rows = tune.evaluate('C2', gains, 'B', [None, 5], physics, 2.5)
+    nominal = study.run_one(study.RunSpec('B', 'C2', 'mass', 0.0, 0, duration=2.5), physics)
+    assert rows[0]['settling_time'] == nominal['settling_time'], (rows[0], nominal)
+    assert rows[1]['settling_time'] != rows[0]['settling_time']
+    assert all(r['feasible'] for r in rows), rows
+
+
+def test_gains_are_rounded_and_written_as_doubles():
+    assert tune.round_gain(131234.5678) == 131200.0
+    assert tune.round_gain(0.0401449) == 0.04014
+    for x in (1e-05, 25000.0, 2e5, 0.5):
+        text = tool._yaml_float(x)
+        assert float(text) == x and ('.' in text.split('e')[0]), text
+
+
+def _tuned_yaml(tmp_path, gains):
+    class NS:
+        seed, trials, batch, draws, case_names, controllers = 0, 1, 1, 1, ['A'], list(gains)
+    path = tmp_path / 'tuned.yaml'
+    path.write_text(tool.tuned_yaml(gains, NS))
+    return path
+
+
+def test_tuned_yaml_is_a_params_file_of_the_controller(tmp_path):
+    import yaml
+    gains = {'C1': {'kp': 131100.0, 'ti': 0.3717, 'td': 0.04014}}
+    data = yaml.safe_load(_tuned_yaml(tmp_path, gains).read_text())
+    assert data['spm_controller']['ros__parameters']['C1'] == {
+        'kp': [131100.0] * 3, 'ti': [0.3717] * 3, 'td': [0.04014] * 3}
+
+
+def test_the_controller_node_starts_with_tuned_yaml(start_node, ros_node, tmp_path):
+    pytest.importorskip('rclpy')
+    from rcl_interfaces.srv import GetParameters
+    gains = {'C1': {'kp': 131100.0, 'ti': 0.3717, 'td': 0.04014},
+             'C3': {'kp': 2345.0, 'ti': 1e-05 * 1e5, 'td': 0.005}}
+    path = _tuned_yaml(tmp_path, gains)
+    proc = start_node('controller', ['--ros-args', '--params-file', str(path)])
+    cli = ros_node.create_client(GetParameters, 'spm_controller/get_parameters')
+    assert cli.wait_for_service(timeout_sec=30.0), proc.log()
+    names = [f'{c}.{k}' for c in gains for k in ('kp', 'ti', 'td')]
+    fut = cli.call_async(GetParameters.Request(names=names))
+    assert ros_node.spin_until(fut.done, 20.0), proc.log()
+    got = {n: list(v.double_array_value) for n, v in zip(names, fut.result().values)}
+    for c, g in gains.items():
+        for k, v in g.items():
+            assert got[f'{c}.{k}'] == [v] * 3, (c, k, got, proc.log())
+    assert proc.alive(), proc.log()
+
+
+def _tune(out: Path, workers: int):
+    cmd = [sys.executable, '-m', 'spm_control.tools.tune', '--controller', 'C2', '--quick',
+           '--trials', '6', '--batch', '3', '--duration', '2.5', '--workers', str(workers),
+           '--out', str(out)]
+    res = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout + res.stderr
+    return res
+
+
+@pytest.mark.slow
+def test_quick_tune_is_the_same_on_1_and_2_workers(tmp_path):
+    _tune(tmp_path / 'one', 1)
+    _tune(tmp_path / 'two', 2)
+    for name in ('tuned.yaml', 'trials.csv', 'summary.json', 'validation.md'):
+        assert (tmp_path / 'one' / name).read_bytes() == (tmp_path / 'two' / name).read_bytes()
+    for name in ('history.png', 'tradeoff.png', 'timing.json'):
+        assert (tmp_path / 'two' / name).stat().st_size > 0, name
+    trials = (tmp_path / 'two' / 'trials.csv').read_text().splitlines()
+    assert len(trials) == 1 + 6 and trials[1].startswith('C2,0,15000.0,100.0,0.2,True'), trials
