@@ -3,8 +3,10 @@
     ros2 launch spm_control spm.launch.py controller:=C2 mode:=lockstep use_sim_time:=false
     ros2 launch spm_control spm.launch.py visualize:=false      # without robot_markers
     ros2 launch spm_control spm.launch.py composed:=false       # one process per node
+    ros2 launch spm_control spm.launch.py params_file:=results/tune/tuned.yaml   # tuned gains
 
-All nodes read config/spm.yaml; the arguments override what they name.  By default plant,
+All nodes read config/spm.yaml, then ``params_file`` (default: spm.yaml again), e.g. the
+``tuned.yaml`` of ``tune``; the arguments override what they name.  By default plant,
 kinematics, controller and commander are composed in one process (``graph``: the 1 kHz loop
 wakes no other process); the recorder and the visualizer run in their own.  The composed
 process has no ``name=`` (it would rename every node in it).  The plant is the clock source,
@@ -26,6 +28,7 @@ def generate_launch_description():
     controller = LaunchConfiguration('controller')
     mode = LaunchConfiguration('mode')
     use_sim_time = LaunchConfiguration('use_sim_time')
+    extra = LaunchConfiguration('params_file')
     lockstep = PythonExpression(["'", mode, "' == 'lockstep'"])
     # opt-in: the 1 kHz loop's two processes at a real-time priority (needs CAP_SYS_NICE)
     priority = LaunchConfiguration('rt_priority')
@@ -38,6 +41,9 @@ def generate_launch_description():
     return LaunchDescription([
         DeclareLaunchArgument('controller', default_value='C1', description='C1 | C2 | C3'),
         DeclareLaunchArgument('mode', default_value='realtime', description='realtime | lockstep'),
+        DeclareLaunchArgument('params_file', default_value=params,
+                              description='a params file read after spm.yaml by the controller '
+                                          '(and the composed graph), e.g. tune\'s tuned.yaml'),
         DeclareLaunchArgument('use_sim_time', default_value='false',
                               description='controller, commander, kinematics on /clock'),
         DeclareLaunchArgument('record', default_value='false',
@@ -56,9 +62,10 @@ def generate_launch_description():
         # composed: every override reaches every node in the process that declares it
         Node(package='spm_control', executable='graph', prefix=rt_prefix,
              arguments=['--nodes', 'plant,kinematics,controller,commander'],
-             parameters=[params, {'mode': mode, 'controller': controller,
-                                  'use_sim_time': use_sim_time, 'feedback_reliable': lockstep,
-                                  'watchdog_timeout': watchdog}],
+             parameters=[params, extra, {'mode': mode, 'controller': controller,
+                                         'use_sim_time': use_sim_time,
+                                         'feedback_reliable': lockstep,
+                                         'watchdog_timeout': watchdog}],
              output='screen', condition=IfCondition(composed)),
         Node(package='spm_control', executable='plant', name='spm_plant', prefix=rt_prefix,
              parameters=[params, {'mode': mode}], output='screen', condition=apart),
@@ -68,9 +75,10 @@ def generate_launch_description():
              condition=apart),
         Node(package='spm_control', executable='controller', name='spm_controller',
              prefix=rt_prefix,
-             parameters=[params, {'controller': controller, 'use_sim_time': use_sim_time,
-                                  'feedback_reliable': lockstep,
-                                  'watchdog_timeout': watchdog}],
+             parameters=[params, extra, {'controller': controller,
+                                         'use_sim_time': use_sim_time,
+                                         'feedback_reliable': lockstep,
+                                         'watchdog_timeout': watchdog}],
              output='screen', condition=apart),
         Node(package='spm_control', executable='commander', name='spm_commander',
              parameters=[params, {'use_sim_time': use_sim_time}], output='screen',

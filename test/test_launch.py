@@ -54,6 +54,9 @@ def test_launch_file_builds_description(monkeypatch):
         return
     args = {e.args[0]: e.kwargs['default_value'] for e in desc
             if type(e).__name__ == 'DeclareLaunchArgument'}
+    # params_file (tune's tuned.yaml): read after spm.yaml by the controller, spm.yaml again
+    # by default
+    assert args.pop('params_file').endswith('share/spm_control/config/spm.yaml')
     assert args == {'controller': 'C1', 'mode': 'realtime', 'use_sim_time': 'false',
                     'record': 'false', 'bag': 'spm_bag', 'visualize': 'true',
                     'rt_priority': '0', 'composed': 'true'}
@@ -72,6 +75,9 @@ def test_launch_file_builds_description(monkeypatch):
     assert nodes['controller']['name'] == 'spm_controller'
     params_file = nodes['plant']['parameters'][0]
     assert params_file.endswith('share/spm_control/config/spm.yaml')
+    for exe in ('graph', 'controller'):
+        extra = nodes[exe]['parameters'][1]
+        assert extra.args[0] == 'params_file', (exe, nodes[exe]['parameters'])
 
 
 def test_every_launched_executable_is_installed_by_setup_py():
