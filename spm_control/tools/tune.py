@@ -47,7 +47,7 @@ from spm_sim import study as core
 from spm_sim import tune as tcore
 
 QUICK = {'trials': 8, 'batch': 4, 'draws': 2, 'cases': 'A', 'validation_draws': 3}
-FULL = {'trials': 64, 'batch': 8, 'draws': 6, 'cases': 'A,B', 'validation_draws': 20}
+FULL = {'trials': 48, 'batch': 8, 'draws': 4, 'cases': 'A,B', 'validation_draws': 16}
 EXIT_RUNS_FAILED = 3
 
 
