@@ -366,30 +366,38 @@ def plot_history(records, path: Path) -> None:
 
 
 def plot_tradeoff(records, path: Path) -> None:
-    """p50 settling time against p50 peak thrust of every trial; Table 1 and the best marked."""
+    """p50 settling time against p50 peak thrust and p95 time at the limit, every trial.
+
+    Table 1 (star) and the tuned gains (diamond) marked; x: a trial with an infeasible draw.
+    A step saturates every drive at once, so the peak is mostly the 184 N limit and the time
+    spent there (right) is where trials differ.
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(8, 5))
-    for c, recs in records.items():
-        col = COLOURS.get(c)
-        ok = [r for r in recs if r['feasible_fraction'] == 1.0]
-        bad = [r for r in recs if r['feasible_fraction'] < 1.0]
-        ax.plot([r['peak_force_p50'] for r in ok], [r['settling_p50'] for r in ok], 'o',
-                color=col, alpha=0.5, ms=4, label=f'{c} trials (all draws feasible)')
-        ax.plot([r['peak_force_p50'] for r in bad], [r['settling_p50'] for r in bad], 'x',
-                color=col, alpha=0.5, ms=4)
-        t1 = [r for r in recs if r['table1']][:1]
-        b = best_of(recs)
-        ax.plot([r['peak_force_p50'] for r in t1], [r['settling_p50'] for r in t1], '*',
-                color=col, ms=16, mec='k', label=f'{c} Table 1')
-        ax.plot([b['peak_force_p50']], [b['settling_p50']], 'D', color=col, ms=9, mec='k',
-                label=f'{c} tuned')
-    ax.set_xlabel('peak thrust, p50 over draws [N]')
-    ax.set_ylabel('settling time, p50 over draws [s]')
-    ax.set_title('every trial (x: some draw infeasible)', fontsize=9)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.8), sharey=True)
+    for ax, key, label in ((axes[0], 'peak_force_p50', 'peak thrust, p50 over draws [N]'),
+                           (axes[1], 'saturated_p95',
+                            'time with a thrust at the limit, p95 over draws [s]')):
+        for c, recs in records.items():
+            col = COLOURS.get(c)
+            ok = [r for r in recs if r['feasible_fraction'] == 1.0]
+            bad = [r for r in recs if r['feasible_fraction'] < 1.0]
+            ax.plot([r[key] for r in ok], [r['settling_p50'] for r in ok], 'o', color=col,
+                    alpha=0.5, ms=4, label=f'{c} trials')
+            ax.plot([r[key] for r in bad], [r['settling_p50'] for r in bad], 'x', color=col,
+                    alpha=0.5, ms=4)
+            t1 = [r for r in recs if r['table1']][:1]
+            b = best_of(recs)
+            ax.plot([r[key] for r in t1], [r['settling_p50'] for r in t1], '*', color=col,
+                    ms=16, mec='k', label=f'{c} Table 1')
+            ax.plot([b[key]], [b['settling_p50']], 'D', color=col, ms=9, mec='k',
+                    label=f'{c} tuned')
+        ax.set_xlabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel('settling time, p50 over draws [s]')
+    axes[1].legend(fontsize=7)
+    fig.suptitle('every trial (x: some draw infeasible)', fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
