@@ -37,6 +37,7 @@ setup(
             'graph = spm_sim.nodes:graph',
             'study = spm_control.tools.study:main',
             'contact_map = spm_control.tools.contact_map:main',
+            'tune = spm_control.tools.tune:main',
         ],
     },
 )

@@ -3,8 +3,10 @@
     ros2 launch spm_control spm.launch.py controller:=C2 mode:=lockstep use_sim_time:=false
     ros2 launch spm_control spm.launch.py visualize:=false      # without robot_markers
     ros2 launch spm_control spm.launch.py composed:=false       # one process per node
+    ros2 launch spm_control spm.launch.py params_file:=results/tune/tuned.yaml   # tuned gains
 
-All nodes read config/spm.yaml; the arguments override what they name.  By default plant,
+All nodes read config/spm.yaml, then ``params_file`` (default: spm.yaml again), e.g. the
+``tuned.yaml`` of ``tune``; the arguments override what they name.  By default plant,
 kinematics, controller and commander are composed in one process (``graph``: the 1 kHz loop
 wakes no other process); the recorder and the visualizer run in their own.  The composed
 process has no ``name=`` (it would rename every node in it).  The plant is the clock source,
@@ -27,6 +29,7 @@ def generate_launch_description():
     controller = LaunchConfiguration('controller')
     mode = LaunchConfiguration('mode')
     use_sim_time = LaunchConfiguration('use_sim_time')
+    extra = LaunchConfiguration('params_file')
     lockstep = PythonExpression(["'", mode, "' == 'lockstep'"])
     # the 1 kHz loop's thread at a real-time priority: thread_priority of plant and
     # controller (default: spm.yaml's); not permitted, they warn once and run as before
@@ -48,6 +51,9 @@ def generate_launch_description():
     return LaunchDescription([
         DeclareLaunchArgument('controller', default_value='C1', description='C1 | C2 | C3'),
         DeclareLaunchArgument('mode', default_value='realtime', description='realtime | lockstep'),
+        DeclareLaunchArgument('params_file', default_value=params,
+                              description='a params file read after spm.yaml by the controller '
+                                          '(and the composed graph), e.g. tune\'s tuned.yaml'),
         DeclareLaunchArgument('use_sim_time', default_value='false',
                               description='controller, commander, kinematics on /clock'),
         DeclareLaunchArgument('record', default_value='false',
@@ -67,10 +73,11 @@ def generate_launch_description():
         # composed: every override reaches every node in the process that declares it
         Node(package='spm_control', executable='graph',
              arguments=['--nodes', loop_nodes],
-             parameters=[params, {'mode': mode, 'controller': controller,
-                                  'thread_priority': priority,
-                                  'use_sim_time': use_sim_time, 'feedback_reliable': lockstep,
-                                  'output': LaunchConfiguration('bag')}],
+             parameters=[params, extra, {'mode': mode, 'controller': controller,
+                                         'thread_priority': priority,
+                                         'use_sim_time': use_sim_time,
+                                         'feedback_reliable': lockstep,
+                                         'output': LaunchConfiguration('bag')}],
              output='screen', condition=IfCondition(composed)),
         Node(package='spm_control', executable='plant', name='spm_plant',
              parameters=[params, {'mode': mode, 'thread_priority': priority}], output='screen',
@@ -80,9 +87,10 @@ def generate_launch_description():
                                   'feedback_reliable': lockstep}], output='screen',
              condition=apart),
         Node(package='spm_control', executable='controller', name='spm_controller',
-             parameters=[params, {'controller': controller, 'use_sim_time': use_sim_time,
-                                  'thread_priority': priority,
-                                  'mode': mode, 'feedback_reliable': lockstep}],
+             parameters=[params, extra, {'controller': controller,
+                                         'use_sim_time': use_sim_time,
+                                         'thread_priority': priority,
+                                         'mode': mode, 'feedback_reliable': lockstep}],
              output='screen', condition=apart),
         Node(package='spm_control', executable='commander', name='spm_commander',
              parameters=[params, {'use_sim_time': use_sim_time}], output='screen',
