@@ -1,4 +1,4 @@
-# spm_control: set-up, run, test, demo and benchmarks (docs/interface.md).
+# spm_control: set-up, run, test, demo and benchmarks (README.md; docs/running.md, docs/testing.md).
 SHELL := /bin/bash
 .DEFAULT_GOAL := help
 
@@ -14,9 +14,9 @@ EXE     ?= kinematics
 ARGS    ?=
 PKG_SRC := $(shell find spm_control spm_sim config launch -type f \( -name '*.py' -o -name '*.yaml' \) 2>/dev/null) setup.py setup.cfg package.xml
 
-.PHONY: help setup run test demo bench soak chaos study lint clean
+.PHONY: help setup run test check demo bench soak chaos study lint clean
 help:
-	@echo "make setup | make test | make demo | make bench | make soak | make chaos | make run EXE=<name> ARGS='...' | make clean"
+	@echo "make setup | make test | make check | make lint | make demo | make bench | make soak | make chaos | make run EXE=<name> ARGS='...' | make clean"
 	@echo "make study    the full sensitivity study of C1/C2/C3 (Dask); results/study/ (STUDY_ARGS='--quick' for a short one)"
 
 $(STAMP_V): requirements.txt
@@ -45,6 +45,10 @@ run: | $(STAMP_B)
 
 test: setup
 	$(ENV) bash scripts/run_tests.sh
+
+# the fast loop: everything not marked slow (docs/testing.md), the 15 slowest tests printed
+check: setup
+	$(ENV) bash scripts/run_tests.sh -m "not slow"
 
 demo: setup
 	$(ENV) bash scripts/demo.sh

@@ -39,7 +39,7 @@ RECOVERY_S = 5.0
 LIMIT = 184.0
 
 
-#: the loop's opt-ins (README, Benchmarks), where permitted: set by run()
+#: the loop's opt-ins (docs/benchmarks.md), where permitted: set by run()
 OPT_IN = {'on': False}
 
 

@@ -3,7 +3,7 @@
 # values here are the nodes' operating settings.  Every default of every node is here, once:
 # the nodes read this file (installed with the package) for their defaults, so they behave the
 # same with or without --params-file.  Types, ranges and descriptions of every parameter:
-# spm_control/nodes/parameters.py (README, "Parameters").
+# spm_control/nodes/parameters.py (docs/interface.md, "Parameters").
 spm_plant:
   ros__parameters:
     mode: realtime              # realtime (wall clock at rate_hz) | lockstep (one step per command)

@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# Runs the whole suite; fails when pytest ran no test (exit 5) or anything failed.
+# Runs the whole suite (make test), or with pytest arguments a part of it (make check: -m "not slow");
+# fails when pytest ran no test (exit 5) or anything failed.  Prints the 15 slowest tests.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 export SPM_REQUIRE_ROS=1        # the ROS tests must run: a missing rclpy fails, never skips
 # The core again without the JIT (NUMBA_DISABLE_JIT=1): the kernels as plain Python.  The
 # closed-loop case studies (test_controllers.py, a minute as plain Python) run compiled only;
-# their Python path (compiled=False) is compared with the kernel there.
+# their Python path (compiled=False) is compared with the kernel there.  Only the whole suite
+# (no arguments) has this second pass.
 CORE_TESTS=(test/test_kinematics.py test/test_dynamics.py test/test_pid.py
             test/test_plant.py test/test_metrics.py)
 run() {
@@ -17,7 +19,7 @@ run() {
   fi
   return "$rc"
 }
-run python -m pytest -q -p no:cacheprovider -rs "$@" test
+run python -m pytest -q -p no:cacheprovider -rs --durations=15 "$@" test
 rc=$?
 if [ "$#" -eq 0 ]; then
   echo "run_tests: core tests with NUMBA_DISABLE_JIT=1" >&2

@@ -56,7 +56,7 @@ def test_the_step_saturates_the_actuators(runs):
 
 
 def test_measured_trends_reported_in_readme(runs):
-    """The comparison of README (our model): C2 and C3 settle before C1, none overshoots much."""
+    """docs/paper.md (our model): C2 and C3 settle before C1, none overshoots much."""
     m = {k: r.metrics() for k, r in runs.items()}
     for case in 'AB':
         assert m[(case, 'C2')]['settling_time'] < m[(case, 'C1')]['settling_time']

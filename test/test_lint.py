@@ -11,7 +11,8 @@ CORE = ['spm_control/warmup.py', 'spm_control/_jit.py',
         'spm_control/config.py', 'spm_control/kinematics.py', 'spm_control/dynamics.py',
         'spm_control/pid.py', 'spm_control/controllers.py', 'spm_control/trajectory.py',
         'spm_control/metrics.py', 'spm_control/visual.py', 'spm_control/tools/bagplot.py',
-        'spm_sim/plant.py', 'spm_sim/closed_loop.py']
+        'spm_sim/plant.py', 'spm_sim/closed_loop.py', 'spm_control/interface.py',
+        'spm_control/docs_tables.py']
 
 
 def _run(args):

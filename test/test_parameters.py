@@ -1,4 +1,4 @@
-"""One table per node: defaults from config/, checks, and the README generated from it."""
+"""One table per node: defaults from config/, checks, and docs/interface.md generated from it."""
 import math
 import re
 from pathlib import Path
@@ -11,13 +11,13 @@ from spm_control.nodes.parameters import TABLES, Param, coerce, defaults, markdo
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_readme_tables_are_generated_from_the_code():
-    readme = (ROOT / 'README.md').read_text()
+def test_docs_tables_are_generated_from_the_code():
+    page = (ROOT / 'docs' / 'interface.md').read_text()
     for node in TABLES:
-        m = re.search(rf'<!-- parameters:{node} -->\n(.*?)<!-- /parameters -->', readme, re.S)
-        assert m, f'README has no table of {node}'
+        m = re.search(rf'<!-- generated:parameters:{node} -->\n(.*?)<!-- end -->', page, re.S)
+        assert m, f'docs/interface.md has no table of {node}'
         assert m.group(1) == markdown_table(node), \
-            f'README table of {node} is stale: python -m spm_control.nodes.parameters'
+            f'table of {node} is stale: python -m spm_control.docs_tables --write'
 
 
 @pytest.mark.parametrize('node', sorted(TABLES))

@@ -87,6 +87,17 @@ def test_docs_stand_alone():
             assert (path.parent / target).exists(), f'{path.name} links to missing {target}'
 
 
+def test_the_readme_is_an_index():
+    """At most 200 lines, the two commands, and one line for every page of docs/."""
+    text = (ROOT / 'README.md').read_text()
+    assert len(text.splitlines()) <= 200, len(text.splitlines())
+    for command in ('make demo', 'make test', 'make check'):
+        assert f'`{command}`' in text, command
+    for page in sorted((ROOT / 'docs').glob('*.md')):
+        lines = [ln for ln in text.splitlines() if f'](docs/{page.name})' in ln]
+        assert lines, f'README has no line for docs/{page.name}'
+
+
 def test_images_in_docs_are_small():
     """Figures and animations shipped with the docs stay light (< 1.5 MB each)."""
     for path in sorted((ROOT / 'docs').iterdir()):

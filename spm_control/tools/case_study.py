@@ -200,7 +200,7 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
                 return
         raise TimeoutError(f'timed out after {timeout} s waiting for {what}')
 
-    # the loop (plant and controller): opt-in real-time priority (README, Benchmarks)
+    # the loop (plant and controller): opt-in real-time priority (docs/benchmarks.md)
     loop = {'prefix': ['chrt', '-f', str(rt_priority)] if rt_priority > 0 else []}
     try:
         if composed:

@@ -10,12 +10,12 @@ workers need this package importable).  Writes into ``--out``:
   summary.json   percentiles per case/controller/factor/level and the sensitivity at full
                  scale; byte-identical for the same options (no timings, whatever the
                  number of workers)
-  table.md       the sensitivity table of the README
+  table.md       the sensitivity tables of docs/study.md
   timing.json    wall time, workers and throughput of this invocation
   <factor>.png   true and believed final error against the factor's size, per controller
   overview.png   increase of the true error at full scale, every factor and controller
 
-    study --quick --out /tmp/study          # a few minutes: every factor at 0 and full scale
+    study --quick --out /tmp/study          # every factor at 0 and full scale: < 1 min idle
     study                                   # the full default (make study)
     study --factors encoder_offset,mass --levels 0,0.5,1 --draws 4 --cases A --controllers C1,C3
 """

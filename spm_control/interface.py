@@ -1,0 +1,216 @@
+"""The ROS interface of the graph as data: topics, services and executables, without ROS.
+
+One row per topic (name, type, writer QoS, publisher, readers, rate, content), per service and
+per executable.  From these tables the pages of ``docs/`` are generated
+(``python -m spm_control.docs_tables --write``), a fast test keeps the pages equal to them, a
+ROS test starts the composed graph and checks that every topic and service it has is here
+with the same type and writer QoS (and that every row of a node it runs is there), and a
+test checks the executables against ``setup.py``.  Adding a topic is adding one ``Topic``.
+
+Names are relative (a namespace or a remap moves them all) except ``/clock``.
+"""
+from __future__ import annotations
+
+import ast
+import dataclasses
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@dataclasses.dataclass(frozen=True)
+class Qos:
+    """A QoS profile as the graph writes it: reliability, durability, history depth."""
+
+    reliability: str = 'reliable'      # reliable | best_effort
+    durability: str = 'volatile'       # volatile | transient_local
+    depth: int = 10
+
+    def __str__(self) -> str:
+        words = [self.reliability.replace('_', ' ')]
+        if self.durability != 'volatile':
+            words.append(self.durability.replace('_', ' '))
+        return ', '.join(words + [f'depth {self.depth}'])
+
+
+#: the profiles of spm_control.nodes.common (a test compares them)
+SENSOR = Qos('best_effort', depth=1)                 # what a 1 kHz loop reads
+STREAM = Qos(depth=1000)                             # what the 1 kHz streams are written with
+RELIABLE = Qos()                                     # requests, low-rate topics
+STATUS = Qos(durability='transient_local', depth=1)  # latched: the newest to a late reader
+LOCKSTEP = Qos(durability='transient_local', depth=1000)   # a lockstep graph: a complete bag
+REFERENCE = STATUS                                   # the latched trajectory segment
+
+#: who else reads: 'user' (you, a script, ``ros2 topic``), 'all' (any node or tool)
+USER = 'user'
+
+
+@dataclasses.dataclass(frozen=True)
+class Topic:
+    """One topic: ``lockstep`` is the writer's QoS in a lockstep graph when it differs."""
+
+    name: str
+    type: str
+    publisher: str                     # node name, or 'user'
+    readers: tuple
+    qos: Qos
+    rate: str
+    content: str
+    lockstep: Qos | None = None        # plant mode:=lockstep, others feedback_reliable:=true
+    read: Qos | None = None            # the loop's readers, when not the writer's profile
+
+
+LOOP_READ = 'the loop reads best effort, depth 1 (newest wins)'
+
+TOPICS: tuple[Topic, ...] = (
+    Topic('joint_states', 'sensor_msgs/msg/JointState', 'spm_plant',
+          ('spm_controller', 'spm_kinematics', 'spm_visualizer', 'all'), STREAM,
+          '`rate_hz` (1 kHz)', 'names `a1 a2 a3`; position = measured strokes [m], velocity '
+          '[m/s], effort = applied thrust [N]; stamp = sim time; `header.frame_id` = '
+          '`run:<id>`, the plant run (new at every start and reset)', LOCKSTEP, SENSOR),
+    Topic('force_command', 'std_msgs/msg/Float64MultiArray', 'spm_controller', ('spm_plant',),
+          STREAM, 'one per `joint_states`', '3 thrusts [N], never beyond `force_limit`, never '
+          'NaN; `layout.dim[0].label` = `stamp:<ns> controller:<id>` (the state it answers, '
+          'the sender); a command without it (typed by hand) is obeyed when no controller '
+          'drives the plant', LOCKSTEP, SENSOR),
+    Topic('/clock', 'rosgraph_msgs/msg/Clock', 'spm_plant', ('all',), RELIABLE,
+          '`clock_rate_hz` (100 Hz of sim time)', 'sim time (`publish_clock`); always the '
+          'last one at `stop_time`', LOCKSTEP),
+    Topic('plant_status', 'std_msgs/msg/String', 'spm_plant', ('all',), STATUS,
+          '`status_rate_hz` (1 Hz of wall time), on reset', 'JSON: `steps`, `fresh_steps` '
+          '(steps that had a command answering their state), `braked_steps`, '
+          '`missed_fraction` (of the unbraked steps), `brake`, `sim_time` [s] (what '
+          '`case_study` waits on), `mode`, `run`, `owner` (the controller in charge), '
+          '`refused_foreign`, `refused_controllers`, `handovers`, `timeouts`, `resets`, '
+          '`stale`, `commands`, `refused`, `resends`, `published`, `last_published_time`, '
+          '`latency_ms_p50`/`latency_ms_p99` (wall time from a state to its command, last '
+          '20 000 commands), `latency_window`'),
+    Topic('setpoint', 'geometry_msgs/msg/Vector3', USER, ('spm_commander', 'spm_visualizer'),
+          RELIABLE, 'any', 'target phi [rad] (x, y, z = phi_x, phi_y, phi_z)'),
+    Topic('joint_setpoint', 'std_msgs/msg/Float64MultiArray', USER, ('spm_commander',),
+          RELIABLE, 'any', 'target strokes a1, a2, a3 [m] (the DPK branch nearest the last '
+          'goal)'),
+    Topic('reference', 'std_msgs/msg/Float64MultiArray', 'spm_commander',
+          ('spm_controller', 'spm_visualizer'), REFERENCE, 'one per accepted set point '
+          '(coalesced at `publish_rate_hz`, 50 Hz)', 'one trajectory segment, latched: '
+          '`seq, t0, duration, space (0 task, 1 joint), profile (0 step, 1 quintic, 2 '
+          'trapezoid), start(3), goal(3)`; the controller samples it at each update'),
+    Topic('commander_status', 'std_msgs/msg/String', 'spm_commander', ('all',), STATUS,
+          'after every set point', 'JSON: `seq` (of the last accepted set point), `refused` '
+          '(a count), `goal_phi`, `last` (`accepted` with `seq`/`space`/`goal`/`profile`/'
+          '`duration`/`t0`, or `topic`/`reason` of a refusal)'),
+    Topic('orientation', 'geometry_msgs/msg/Vector3', 'spm_kinematics', ('spm_commander',
+          'all'), RELIABLE, '`orientation_rate_hz` (100 Hz of sim time)', 'phi [rad] by DPK '
+          '(tracking) of the first `joint_states` of every 10 ms of sim time', LOCKSTEP),
+    Topic('ipk_request', 'geometry_msgs/msg/Vector3', USER, ('spm_kinematics',), RELIABLE,
+          'any', 'phi [rad]; answered on `ipk_response`'),
+    Topic('ipk_response', 'std_msgs/msg/Float64MultiArray', 'spm_kinematics', (USER,),
+          RELIABLE, 'one per request', 'strokes [m]; empty `data` when unreachable (the '
+          'reason on `kinematics_status`)'),
+    Topic('dpk_request', 'std_msgs/msg/Float64MultiArray', USER, ('spm_kinematics',),
+          RELIABLE, 'any', 'strokes a1, a2, a3 [m]; answered on `dpk_response`'),
+    Topic('dpk_response', 'std_msgs/msg/Float64MultiArray', 'spm_kinematics', (USER,),
+          RELIABLE, 'one per request', 'every real solution, k x 3 (layout dims `[k, 3]`, '
+          'dim 0 labelled `solutions(<n> feasible)`), feasible first; empty when none'),
+    Topic('kinematics_status', 'std_msgs/msg/String', 'spm_kinematics', ('all',), STATUS,
+          'per refused request', 'JSON: `refused` (a count), `topic`, `reason` of the last '
+          'refused request'),
+    Topic('controller_state', 'std_msgs/msg/Float64MultiArray', 'spm_controller', ('all',),
+          RELIABLE, '`state_rate_hz` (100 Hz of sim time)', 'the signals of Figs. 11-15, '
+          'fields in `layout.dim[0].label`: `t, controller, a_d(3), a(3), joint_error(3), '
+          'phi_d(3), phi(3), task_error(3), gravity(3), thrust_unsat(3), thrust(3), '
+          'integral(3), saturated(3), singularity, loop_period, compute_time, watchdog, '
+          'invalid_messages`', LOCKSTEP),
+    Topic('controller_status', 'std_msgs/msg/String', 'spm_controller', ('all',), STATUS,
+          'on every change', 'JSON: `controller`, `id`, `reference_seq` (the last accepted '
+          "segment's `seq`: what `case_study` waits for), `goal`, `run` (the plant run "
+          'followed), `watchdog`, `invalid_messages`, `event` (what happened last, in words)'),
+    Topic('robot_markers', 'visualization_msgs/msg/MarkerArray', 'spm_visualizer',
+          ('RViz2', 'Foxglove'), RELIABLE, '`rate_hz` (30 Hz)', 'the robot in 3D, frame '
+          '`spm_base`; the platform marker (`ns: platform`) has the platform rotation as its '
+          'pose orientation ([namespaces](#robot_markers))'),
+    Topic('recorder_status', 'std_msgs/msg/String', 'spm_recorder', ('all',), STATUS,
+          '5 Hz of wall time', 'JSON: `bag` (its directory), `counts` (messages written per '
+          'topic so far: what `case_study` waits for before it stops the recorder)'),
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class Service:
+    """One service of the graph (the nodes' standard parameter services aside)."""
+
+    name: str
+    type: str
+    server: str
+    does: str
+
+
+SERVICES: tuple[Service, ...] = (
+    Service('reset', 'std_srvs/srv/Trigger', 'spm_plant', 'back to `initial_strokes` at rest, '
+            'sim time 0, a new run, brakes on until the next command'),
+)
+
+#: what every rclpy node has besides the rows above (not listed per node)
+STANDARD_TOPICS = ('/rosout', '/parameter_events')
+STANDARD_SERVICES = ('describe_parameters', 'get_parameter_types', 'get_parameters',
+                     'get_type_description', 'list_parameters', 'set_parameters',
+                     'set_parameters_atomically')
+
+
+@dataclasses.dataclass(frozen=True)
+class Executable:
+    """One executable installed to ``<prefix>/lib/spm_control/`` (a setup.py entry point)."""
+
+    name: str
+    node: str                          # its node's name, '' for a tool
+    role: str
+
+
+EXECUTABLES: tuple[Executable, ...] = (
+    Executable('plant', 'spm_plant', 'the simulated robot (package `spm_sim`)'),
+    Executable('kinematics', 'spm_kinematics', 'orientation from `joint_states`; IPK/DPK '
+               'over topics'),
+    Executable('controller', 'spm_controller', 'C1 / C2 / C3, switchable at run time'),
+    Executable('commander', 'spm_commander', 'turns set points into reference segments'),
+    Executable('visualizer', 'spm_visualizer', 'the robot in 3D on `robot_markers` (RViz2, '
+               'Foxglove)'),
+    Executable('record', 'spm_recorder', 'writes a rosbag2 bag (MCAP) of the graph\'s topics, '
+               'for machines without `ros2 bag`'),
+    Executable('graph', 'several', '`graph [--nodes plant,kinematics,controller,commander]`: '
+               'those nodes (any of the six above) composed in one process, one thread; what '
+               '`ros2 launch` starts unless `composed:=false`'),
+    Executable('case_study', '', 'one experiment end to end: bag, figures, metrics (the nodes '
+               'composed in one process; `--processes`: one each)'),
+    Executable('plot', '', 'figures and metrics from bags; `plot BAG --animate --out DIR` '
+               'writes `DIR/<label>.gif` (and `.mp4` where ffmpeg is installed)'),
+    Executable('kinematics_cli', '', 'IPK, DPK and Jacobians on the command line'),
+    Executable('study', '', 'the Monte Carlo sensitivity study (`--quick`, `--scheduler '
+               'tcp://HOST:PORT`, `--out DIR`): `runs.csv`, `summary.json`, figures'),
+)
+
+
+def node_names() -> list[str]:
+    """Return every node that publishes, reads or serves something in the tables."""
+    nodes = {t.publisher for t in TOPICS} | {r for t in TOPICS for r in t.readers}
+    nodes |= {s.server for s in SERVICES}
+    return sorted(n for n in nodes if n.startswith('spm_'))
+
+
+def published_by(node: str) -> list[Topic]:
+    """Return the topics ``node`` publishes."""
+    return [t for t in TOPICS if t.publisher == node]
+
+
+def read_by(node: str) -> list[Topic]:
+    """Return the topics ``node`` subscribes to (a recorder reads what its parameter names)."""
+    return [t for t in TOPICS if node in t.readers]
+
+
+def entry_points(setup_py: Path = ROOT / 'setup.py') -> dict[str, str]:
+    """Return name -> 'module:function' of the console scripts that ``setup.py`` declares."""
+    tree = ast.parse(setup_py.read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.keyword) and node.arg == 'entry_points':
+            scripts = ast.literal_eval(node.value)['console_scripts']
+            return dict((s.split('=')[0].strip(), s.split('=')[1].strip()) for s in scripts)
+    raise ValueError(f'{setup_py} declares no entry_points')
