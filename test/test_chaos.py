@@ -9,6 +9,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'benchmarks'))
 import chaos  # noqa: E402
 
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]   # a chaos round on a loaded machine
+
+
 def test_short_chaos_run_on_a_loaded_machine(tmp_path):
     rep = chaos.run(rounds=1, seed=7, load=True, determinism=0, out_dir=tmp_path)
     events = rep['rounds'][0]['events']

@@ -14,6 +14,8 @@ from std_msgs.msg import Float64MultiArray, String  # noqa: E402
 from spm_control import kinematics as kin  # noqa: E402
 from spm_control.trajectory import Segment  # noqa: E402
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]   # a node process per test
+
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)

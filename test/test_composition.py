@@ -15,6 +15,8 @@ from std_srvs.srv import Trigger  # noqa: E402
 from conftest import EXE_DIR, wait_interpreters_started  # noqa: E402
 from spm_control.tools.case_study import bag_digest  # noqa: E402
 
+pytestmark = pytest.mark.ros   # every test here starts ROS node processes
+
 PHI_B = np.radians([15.0, 0.0, 0.0])
 BAD_LOG = ('Traceback', 'Failed to publish log message', 'SystemError', 'KeyboardInterrupt',
            'Segmentation')
@@ -30,6 +32,7 @@ def _set(ros_node, node_name, name, kind, **value):
     return fut.result().results[0]
 
 
+@pytest.mark.slow     # a realtime graph, a set point reached
 def test_composed_graph_keeps_every_node_s_face(start_node, ros_node, graph_io):
     """Four nodes, one process: names, per-node parameters, services, a switch, a reset."""
     proc = start_node('graph', ['--ros-args', '-p', 'controller:=C2'])
@@ -67,6 +70,7 @@ def test_composed_graph_keeps_every_node_s_face(start_node, ros_node, graph_io):
     assert not any(b in proc.log() for b in BAD_LOG), proc.log()[-2000:]
 
 
+@pytest.mark.slow     # Ctrl-C rounds
 def test_composed_graph_ctrl_c_is_clean(start_node, graph_io, tmp_path):
     """SIGINT at a random moment of start-up or run, 6 times: exit 0, no traceback."""
     rng = random.Random('composed-ctrl-c')
@@ -91,6 +95,7 @@ def test_unknown_node_is_refused_with_a_clear_error():
     assert "unknown ['robot']" in res.stderr and 'plant' in res.stderr
 
 
+@pytest.mark.slow     # two case studies
 def test_composed_lockstep_case_study_is_the_processes_one(tmp_path):
     """The same case study, composed and one process per node: the same bag, bit for bit."""
     out = {}

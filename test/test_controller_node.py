@@ -15,6 +15,8 @@ from spm_control import dynamics as dyn  # noqa: E402
 from spm_control import kinematics as kin  # noqa: E402
 from spm_control.nodes.common import parse_command_label  # noqa: E402
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]   # a node process per test
+
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 

@@ -22,6 +22,8 @@ from spm_control.nodes.controller_node import ControllerNode  # noqa: E402
 from spm_control.nodes.kinematics_node import KinematicsNode  # noqa: E402
 from spm_sim.nodes.plant_node import PlantNode  # noqa: E402
 
+pytestmark = pytest.mark.ros   # every test here runs ROS nodes in this process
+
 FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64)
 ARRAYS = st.lists(st.one_of(FLOATS, st.sampled_from([0.49, 0.5, 0.0, 1e-9])), max_size=14)
 NAMES = st.lists(st.sampled_from(['a1', 'a2', 'a3', 'x', '']), max_size=4)

@@ -19,6 +19,8 @@ from spm_control.tools import bagplot  # noqa: E402
 from spm_control.tools.case_study import bag_digest  # noqa: E402
 from spm_control import kinematics as kin  # noqa: E402
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]   # graphs, recording, case studies
+
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,

@@ -105,6 +105,7 @@ def _policy(value) -> str:
 
 
 @pytest.mark.ros
+@pytest.mark.slow
 @pytest.mark.parametrize('mode', sorted(MODES))
 def test_the_running_graph_has_the_tables_interface(start_node, ros_node, tmp_path, mode):
     proc = start_node('graph', ['--nodes', ALL_NODES, '--ros-args',

@@ -12,6 +12,8 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from spm_control import kinematics as kin  # noqa: E402
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]   # a node process per test
+
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 

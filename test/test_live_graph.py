@@ -23,6 +23,8 @@ from spm_control import kinematics as kin  # noqa: E402
 from conftest import wait_interpreters_started  # noqa: E402
 from spm_control.nodes.common import parse_command_label  # noqa: E402
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]   # the live graph as users drive it
+
 PHI_B = np.radians([15.0, 0.0, 0.0])
 HOME = np.full(3, 0.49)
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)

@@ -12,6 +12,8 @@ from std_srvs.srv import Trigger  # noqa: E402
 
 from spm_control import dynamics as dyn  # noqa: E402
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]   # a node process per test
+
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 HOLD = dyn.gravity_forces(np.zeros(3))
 
@@ -128,9 +130,12 @@ def _reset(ros_node, states):
 def test_reset_service_returns_home_and_restarts_time(start_node, ros_node, plant_io):
     states, cmd = plant_io
     _start(start_node, ros_node, states, 'on_command_loss:=free')
+    assert ros_node.spin_until(lambda: cmd.get_subscription_count() > 0, 30.0)
     cmd.publish(Float64MultiArray(data=[0.0, 0.0, 0.0]))
-    ros_node.spin_until(lambda: False, 0.8)
-    assert np.array(states[-1].position).min() > 0.5
+    # the brakes are released by that command and the robot falls: wait for the fall in the
+    # data (a busy machine simulates 0.8 s of wall time as far less sim time)
+    assert ros_node.spin_until(lambda: np.array(states[-1].position).min() > 0.5, 30.0), \
+        states[-1]
     first = _reset(ros_node, states)
     np.testing.assert_allclose(first.position, [0.49] * 3, atol=2e-4)
     assert _stamp(first) < 0.05

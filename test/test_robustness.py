@@ -15,6 +15,8 @@ from spm_control import dynamics as dyn  # noqa: E402
 from spm_control import kinematics as kin  # noqa: E402
 from spm_control.nodes.common import parse_command_label  # noqa: E402
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]   # kills, restarts, garbage
+
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 LIMIT = 184.0
 PHI_B = np.radians([15.0, 0.0, 0.0])

@@ -148,6 +148,7 @@ def _study(out: Path, workers: int):
     return res
 
 
+@pytest.mark.slow     # two Dask clusters
 def test_tiny_study_on_dask_is_deterministic(tmp_path):
     _study(tmp_path / 'one', 1)
     _study(tmp_path / 'two', 2)

@@ -12,6 +12,8 @@ from spm_control import kinematics as kin  # noqa: E402
 from spm_control import visual  # noqa: E402
 from spm_control.trajectory import Segment  # noqa: E402
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]   # a node process per test
+
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
