@@ -128,42 +128,50 @@ def test_the_running_graph_has_the_tables_interface(start_node, ros_node, tmp_pa
     expected_rec = recorded & in_graph
     ros_node.spin_until(lambda: expected_rec <= set(by_node(
         ros_node.get_subscriber_names_and_types_by_node, 'spm_recorder')), 30.0)
-    problems = []
-    for node in sorted(want):
-        pubs = by_node(ros_node.get_publisher_names_and_types_by_node, node)
-        subs = by_node(ros_node.get_subscriber_names_and_types_by_node, node)
-        srvs = {name.rsplit('/', 1)[-1]: types for name, types
-                in ros_node.get_service_names_and_types_by_node(node, '/')
-                if name.rsplit('/', 1)[-1] not in itf.STANDARD_SERVICES}
-        table_pubs = {'/' + t.name.lstrip('/'): [t.type] for t in itf.published_by(node)}
-        table_subs = {'/' + t.name.lstrip('/'): [t.type] for t in itf.read_by(node)}
-        if node == 'spm_recorder':     # what it records of the graph, and perhaps more of it
-            table_subs = {k: [rows[k].type] for k in set(subs) & recorded & set(rows)
-                          | expected_rec}
-        table_srvs = {s.name: [s.type] for s in itf.SERVICES if s.server == node}
-        for what, real, table in (('publishes', pubs, table_pubs),
-                                  ('subscribes to', subs, table_subs),
-                                  ('serves', srvs, table_srvs)):
-            if real != table:
-                problems.append(f'{node} {what} {sorted(real.items())}, the table says '
-                                f'{sorted(table.items())}')
-        for topic in pubs:
-            row = rows.get(topic)
-            qos = row and ((row.lockstep or row.qos) if mode == 'lockstep' else row.qos)
-            for info in ros_node.get_publishers_info_by_topic(topic):
-                if info.node_name != node or qos is None:
-                    continue
-                real = (_policy(info.qos_profile.reliability),
-                        _policy(info.qos_profile.durability))
-                if real != (qos.reliability, qos.durability):
-                    problems.append(f'{node} writes {topic} {real}, the table says {qos}')
-    # every topic anyone has in this graph is a row (or a standard one, or this test's own)
-    for topic, types in ros_node.get_topic_names_and_types():
-        if topic in itf.STANDARD_TOPICS or topic not in rows and not any(
-                i.node_name in want for i in ros_node.get_publishers_info_by_topic(topic)
-                + ros_node.get_subscriptions_info_by_topic(topic)):
-            continue
-        if topic not in rows or [rows[topic].type] != types:
-            problems.append(f'{topic} {types} is not in the table as such')
+
+    def differences() -> list[str]:
+        """What the graph has that the tables do not say, or the other way round."""
+        problems = []
+        for node in sorted(want):
+            pubs = by_node(ros_node.get_publisher_names_and_types_by_node, node)
+            subs = by_node(ros_node.get_subscriber_names_and_types_by_node, node)
+            srvs = {name.rsplit('/', 1)[-1]: types for name, types
+                    in ros_node.get_service_names_and_types_by_node(node, '/')
+                    if name.rsplit('/', 1)[-1] not in itf.STANDARD_SERVICES}
+            table_pubs = {'/' + t.name.lstrip('/'): [t.type] for t in itf.published_by(node)}
+            table_subs = {'/' + t.name.lstrip('/'): [t.type] for t in itf.read_by(node)}
+            if node == 'spm_recorder':     # what it records of the graph, and perhaps more of it
+                table_subs = {k: [rows[k].type] for k in set(subs) & recorded & set(rows)
+                              | expected_rec}
+            table_srvs = {s.name: [s.type] for s in itf.SERVICES if s.server == node}
+            for what, real, table in (('publishes', pubs, table_pubs),
+                                      ('subscribes to', subs, table_subs),
+                                      ('serves', srvs, table_srvs)):
+                if real != table:
+                    problems.append(f'{node} {what} {sorted(real.items())}, the table says '
+                                    f'{sorted(table.items())}')
+            for topic in pubs:
+                row = rows.get(topic)
+                qos = row and ((row.lockstep or row.qos) if mode == 'lockstep' else row.qos)
+                for info in ros_node.get_publishers_info_by_topic(topic):
+                    if info.node_name != node or qos is None:
+                        continue
+                    real = (_policy(info.qos_profile.reliability),
+                            _policy(info.qos_profile.durability))
+                    if real != (qos.reliability, qos.durability):
+                        problems.append(f'{node} writes {topic} {real}, the table says {qos}')
+        # every topic anyone has in this graph is a row (or a standard one, or this test's own)
+        for topic, types in ros_node.get_topic_names_and_types():
+            if topic in itf.STANDARD_TOPICS or topic not in rows and not any(
+                    i.node_name in want for i in ros_node.get_publishers_info_by_topic(topic)
+                    + ros_node.get_subscriptions_info_by_topic(topic)):
+                continue
+            if topic not in rows or [rows[topic].type] != types:
+                problems.append(f'{topic} {types} is not in the table as such')
+        return problems
+
+    # discovery of the endpoints may lag behind the names: wait for agreement, bounded
+    ros_node.spin_until(lambda: not differences(), 30.0)
+    problems = differences()
     assert not problems, '\n'.join(problems)
     assert proc.stop() == 0, proc.log()[-2000:]
