@@ -18,7 +18,7 @@ import numpy as np
 
 from spm_control._jit import kernel
 from spm_control.config import CASES, STEP_TIME, case_set_point, controller_parameters
-from spm_control.controllers import (CONTROLLER_NAMES, ControlOutput, RobotState,
+from spm_control.controllers import (PID_CONTROLLERS, ControlOutput, RobotState,
                                      controller_from_params, damped_inverse_t)
 from spm_control.dynamics import RigidBodyModel, gravity_and_jacobian
 from spm_control.kinematics import (DPK_FOUND, DPK_MAX_STEP, dpk_select, mat_vec,
@@ -255,6 +255,9 @@ def run_case(case: str = 'A', controller: str = 'C1', duration: float = 3.0, dt:
     the run).
     """
     p = {**controller_parameters(), **(params or {})}     # the closed loop's edge: once
+    if controller not in PID_CONTROLLERS:
+        raise ValueError(f'run_case runs {PID_CONTROLLERS} on cases A/B, got {controller!r} '
+                         '(C4 presses a plane: spm_sim.contact_case)')
     ctrl = controller_from_params(p, controller, model)
     plant = plant or SpmPlant(force_limit=p['force_limit'])
     plant.reset()
@@ -290,7 +293,7 @@ def main(argv=None) -> int:
     print(f'{"case":4} {"ctrl":4} {"settle[s]":>9} {"overshoot":>9} {"peakF[N]":>8} '
           f'{"final[deg]":>10} {"impulse[Ns]":>11}')
     for case in CASES:
-        for name in CONTROLLER_NAMES:
+        for name in PID_CONTROLLERS:          # C4 against a plane: spm_sim.contact_case
             m = run_case(case, name, duration=ns.duration).metrics()
             print(f'{case:4} {name:4} {m["settling_time"]:9.3f} {m["overshoot"]:9.3f} '
                   f'{m["peak_force"]:8.1f} {math.degrees(m["final_error"]):10.3f} '

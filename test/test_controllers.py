@@ -56,7 +56,7 @@ def test_the_step_saturates_the_actuators(runs):
 
 
 def test_measured_trends_reported_in_readme(runs):
-    """The comparison of README (our model): C2 and C3 settle before C1, none overshoots much."""
+    """docs/paper.md (our model): C2 and C3 settle before C1, none overshoots much."""
     m = {k: r.metrics() for k, r in runs.items()}
     for case in 'AB':
         assert m[(case, 'C2')]['settling_time'] < m[(case, 'C1')]['settling_time']
@@ -188,11 +188,11 @@ def test_the_core_merges_no_default_again():
 
 
 def test_one_tuple_names_the_controllers():
-    from spm_control.controllers import CONTROLLER_CLASSES, CONTROLLER_NAMES
+    from spm_control.controllers import CONTROLLER_CLASSES, CONTROLLER_NAMES, PID_CONTROLLERS
     from spm_control.nodes import parameters
     from spm_sim import study
     assert tuple(CONTROLLER_CLASSES) == CONTROLLER_NAMES
     assert parameters.CONTROLLER_NAMES is CONTROLLER_NAMES
-    assert study.CONTROLLER_NAMES is CONTROLLER_NAMES
+    assert study.PID_CONTROLLERS is PID_CONTROLLERS      # the study runs the PIDs
     assert {p.choices for p in parameters.TABLES['spm_controller']
             if p.name == 'controller'} == {CONTROLLER_NAMES}

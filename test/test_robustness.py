@@ -16,6 +16,8 @@ from spm_control import kinematics as kin  # noqa: E402
 from spm_control.config import default_robot  # noqa: E402
 from spm_control.nodes.command_label import parse_command_label  # noqa: E402
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]   # kills, restarts, garbage
+
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 LIMIT = default_robot().motors.force_limit          # [N] robot.yaml
 PHI_B = np.radians([15.0, 0.0, 0.0])
