@@ -239,22 +239,22 @@ def _geometry(geom):
     return default_robot().geometry if geom is None else geom
 
 
-def tool_tip(phi, geom=None, tool: Tool | None = None) -> np.ndarray:
-    """Tool-tip position [m], base frame, at user-frame Cardan angles phi [rad]."""
+def tip_and_jacobian(phi, geom=None, tool: Tool | None = None):
+    """(r_t [m], J_t [m/rad]): the tool tip, base frame, and d r_t / d phi at phi [rad]."""
     geom = _geometry(geom)
     tool = default_tool() if tool is None else tool
     phi = kin.as_vector3(phi, 'phi')
-    return cl.tip_and_jacobian(phi, kin.geometry_vector(geom),
-                               tool.tip_home(geom.user_frame))[0]
+    return cl.tip_and_jacobian(phi, kin.geometry_vector(geom), tool.tip_home(geom.user_frame))
+
+
+def tool_tip(phi, geom=None, tool: Tool | None = None) -> np.ndarray:
+    """Tool-tip position [m], base frame, at user-frame Cardan angles phi [rad]."""
+    return tip_and_jacobian(phi, geom, tool)[0]
 
 
 def tip_jacobian(phi, geom=None, tool: Tool | None = None) -> np.ndarray:
     """J_t = d r_t / d phi [m/rad] (3 x 3, rank 2): r_t_dot = J_t phi_dot, Q = J_t^T F."""
-    geom = _geometry(geom)
-    tool = default_tool() if tool is None else tool
-    phi = kin.as_vector3(phi, 'phi')
-    return cl.tip_and_jacobian(phi, kin.geometry_vector(geom),
-                               tool.tip_home(geom.user_frame))[1]
+    return tip_and_jacobian(phi, geom, tool)[1]
 
 
 def contact_force(phi, phi_dot, env: Environment, geom=None,

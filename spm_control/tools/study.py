@@ -85,6 +85,12 @@ def parse_args(argv=None):
                              ns.controller_names, duration=ns.duration)
     except core.StudyError as exc:
         ap.error(str(exc))
+    check_cluster_and_out(ap, ns)
+    return ns
+
+
+def check_cluster_and_out(ap, ns) -> None:
+    """Check --scheduler / --workers (set ns.workers) and make --out; ap.error with the reason."""
     if ns.scheduler is not None:
         if not SCHEDULER_RE.match(ns.scheduler):
             ap.error(f'--scheduler must look like tcp://HOST:PORT, got {ns.scheduler!r}')
@@ -101,7 +107,6 @@ def parse_args(argv=None):
         probe.unlink()
     except OSError as exc:
         ap.error(f'--out {str(ns.out)!r} is not a writable folder: {exc}')
-    return ns
 
 
 # ---------------------------------------------------------------------------------------

@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from spm_control.tools.cluster import ClusterError, check_cluster, dask_client
-from spm_control.tools.study import SCHEDULER_RE, _csv_list, provenance
+from spm_control.tools.study import _csv_list, check_cluster_and_out, provenance
 from spm_sim import study as core
 from spm_sim import tune as tcore
 
@@ -100,19 +100,7 @@ def parse_args(argv=None):
     if not (math.isfinite(ns.duration) and ns.duration > physics.step_time
             + core.STEADY_WINDOW):
         ap.error(f'--duration must exceed {physics.step_time + core.STEADY_WINDOW} s')
-    if ns.scheduler is not None:
-        if not SCHEDULER_RE.match(ns.scheduler):
-            ap.error(f'--scheduler must look like tcp://HOST:PORT, got {ns.scheduler!r}')
-        if ns.workers is not None:
-            ap.error('--workers applies to the embedded cluster only, not with --scheduler')
-    ns.workers = ns.workers if ns.workers is not None else (os.cpu_count() or 1)
-    if ns.workers < 1:
-        ap.error(f'--workers must be >= 1, got {ns.workers}')
-    ns.out = Path(ns.out)
-    try:
-        ns.out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        ap.error(f'--out {str(ns.out)!r} is not a writable folder: {exc}')
+    check_cluster_and_out(ap, ns)
     ns.physics = physics
     return ns
 
