@@ -76,7 +76,7 @@ TOPICS: tuple[Topic, ...] = (
     Topic('/clock', 'rosgraph_msgs/msg/Clock', 'spm_plant', ('all',), RELIABLE,
           '`clock_rate_hz` (100 Hz of sim time)', 'sim time (`publish_clock`); always the '
           'last one at `stop_time`', LOCKSTEP),
-    Topic('plant_status', 'std_msgs/msg/String', 'spm_plant', ('all',), STATUS,
+    Topic('plant_status', 'std_msgs/msg/String', 'spm_plant', ('spm_visualizer', 'all'), STATUS,
           '`status_rate_hz` (1 Hz of wall time), on reset', 'JSON: `steps`, `fresh_steps` '
           '(steps that had a command answering their state), `braked_steps`, '
           '`missed_fraction` (of the unbraked steps), `brake`, `sim_time` [s] (what '

@@ -11,7 +11,7 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 hypothesis = pytest.importorskip('hypothesis')
-from geometry_msgs.msg import Vector3  # noqa: E402
+from geometry_msgs.msg import Vector3, WrenchStamped  # noqa: E402
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
@@ -61,6 +61,15 @@ def _good_state(sec, nsec=0):
     return serialize_message(msg)          # the 1 kHz subscriptions are raw
 
 
+def _state_and_reading(controller, sec, nsec=0) -> None:
+    """A good state and the sensor reading of its stamp, as the plant sends them."""
+    controller.on_joint_states(_good_state(sec, nsec))
+    reading = WrenchStamped()
+    reading.header.stamp.sec, reading.header.stamp.nanosec = sec, nsec
+    reading.header.frame_id = 'spm_tool'
+    controller.on_tool_wrench(reading)
+
+
 def _check_force(msgs, answers_sec, answers_nsec=0):
     """Every command is 3 finite thrusts within the limit; one answers the good state."""
     answered = set()
@@ -82,7 +91,7 @@ def test_controller_joint_states(nodes, names, pos, vel, sec, nsec):
     msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
     made['controller'].on_joint_states(serialize_message(msg))
     fresh = next(FRESH)
-    made['controller'].on_joint_states(_good_state(fresh, nsec))
+    _state_and_reading(made['controller'], fresh, nsec)
     _check_force(sent['controller'], fresh, nsec)
 
 
@@ -94,7 +103,7 @@ def test_controller_joint_states_bytes(nodes, data, cut):
     made['controller'].on_joint_states(data)
     made['controller'].on_joint_states(_good_state(next(FRESH))[:cut])
     fresh = next(FRESH)
-    made['controller'].on_joint_states(_good_state(fresh))
+    _state_and_reading(made['controller'], fresh)
     _check_force(sent['controller'], fresh)
 
 
@@ -104,7 +113,7 @@ def test_controller_reference(nodes, data):
     made, sent = nodes
     made['controller'].on_reference(Float64MultiArray(data=data))
     fresh = next(FRESH)
-    made['controller'].on_joint_states(_good_state(fresh))
+    _state_and_reading(made['controller'], fresh)
     _check_force(sent['controller'], fresh)
 
 

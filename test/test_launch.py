@@ -93,7 +93,8 @@ def test_launch_file_builds_description(monkeypatch):
     assert nodes['controller']['name'] == 'spm_controller'
     # rt_priority is the loop nodes' thread_priority (default: spm.yaml's), no chrt prefix
     for exe in ('graph', 'plant', 'controller'):
-        assert nodes[exe]['parameters'][1]['thread_priority'].args[0] == 'rt_priority', exe
+        overrides = next(p for p in nodes[exe]['parameters'] if isinstance(p, dict))
+        assert overrides['thread_priority'].args[0] == 'rt_priority', exe
         assert 'prefix' not in nodes[exe], exe
     params_file = nodes['plant']['parameters'][0]
     assert params_file.endswith('share/spm_control/config/spm.yaml')

@@ -25,6 +25,11 @@ DOUBLE = {'double': ParameterType.PARAMETER_DOUBLE,
 NO_INTEGER = {('spm_plant', 'initial_strokes')}
 
 
+def _no_integer(node, p) -> bool:
+    """True when no integer can be a valid value of p (the node's checks, or its range)."""
+    return (node, p.name) in NO_INTEGER or (p.lo is not None and math.ceil(p.lo) > p.hi)
+
+
 def test_every_node_with_doubles_is_covered():
     with_doubles = {n for n, t in TABLES.items() if any(p.kind in DOUBLE for p in t)}
     assert with_doubles == set(EXE)
@@ -90,7 +95,7 @@ def test_an_integer_for_a_double_is_stored_as_a_double(node, start_node, ros_nod
             assert stored == _integers(p, values[p.name]), p.name
             continue
         ok, reason, sent = outcome[p.name]
-        if (node, p.name) in NO_INTEGER:
+        if _no_integer(node, p):
             assert not ok and reason, (p.name, reason)
             assert stored == values[p.name], p.name                 # the old value kept
         else:

@@ -36,7 +36,7 @@ def test_robust_cost_is_the_95th_percentile():
 
 def test_search_spaces_hold_table_1_and_every_controller():
     physics = study.physics_from_config()
-    assert set(tune.SEARCH_SPACES) == set(study.CONTROLLERS)
+    assert set(tune.SEARCH_SPACES) == set(study.PID_CONTROLLERS)
     for c, space in tune.SEARCH_SPACES.items():
         t1 = tune.table1_gains(c, physics)
         for k, (lo, hi) in space.items():
