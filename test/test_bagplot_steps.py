@@ -15,6 +15,8 @@ from std_msgs.msg import String  # noqa: E402
 
 from spm_control.tools import bagplot  # noqa: E402
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)

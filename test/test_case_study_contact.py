@@ -8,6 +8,8 @@ pytest.importorskip('rclpy')
 from conftest import EXE_DIR  # noqa: E402
 from spm_sim.contact_case import run_contact_case  # noqa: E402
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
 #: issue 21's targets for C4's default gains
 TARGETS = {'contact_force_overshoot': 0.10, 'contact_settling_time': 0.3,
            'contact_force_error': 0.01}

@@ -114,6 +114,7 @@ def test_failed_runs_give_rows_tables_and_exit_code_3(tmp_path, capsys, monkeypa
     assert 'n/a' in (tmp_path / 'table.md').read_text()
 
 
+@pytest.mark.slow
 def test_summary_records_the_physics_and_the_package_version(tmp_path):
     physics = study.physics_from_config()
     gains = {'kp': [1.0] * 3, 'ti': [2.0] * 3, 'td': [0.1] * 3}

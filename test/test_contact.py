@@ -295,6 +295,7 @@ print(json.dumps(out))
 """
 
 
+@pytest.mark.slow
 def test_pure_python_path_equals_the_compiled_one():
     runs = []
     for jit_off in ('0', '1'):

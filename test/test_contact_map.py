@@ -8,6 +8,7 @@ from spm_control.tools import contact_map as tool  # noqa: E402
 from spm_sim import contact_map as core  # noqa: E402
 
 
+@pytest.mark.slow
 def test_map_is_byte_identical_and_names_its_columns(tmp_path, monkeypatch):
     cells = [core.Cell('C4', 1e4, 400.0, 1.0), core.Cell('C4', 1e2, 400.0, 1.0),
              core.Cell('C3', 1e4)]

@@ -18,7 +18,8 @@ from spm_control.tools.case_study import bag_digest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'benchmarks'))
 import pauses  # noqa: E402
 
-pytestmark = [pytest.mark.skipif(not (EXE_DIR / 'case_study').exists(), reason='not built')]
+pytestmark = [pytest.mark.ros, pytest.mark.slow,
+              pytest.mark.skipif(not (EXE_DIR / 'case_study').exists(), reason='not built')]
 
 #: what differs between two runs of one command by design: wall-clock measurements
 WALL = ('wall_time', 'wall_per_sim_s', 'bag_counts', 'recorder_counts', 'plant_published')

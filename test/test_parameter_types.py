@@ -16,6 +16,8 @@ from rcl_interfaces.srv import (DescribeParameters, GetParameters,  # noqa: E402
 
 from spm_control.nodes.parameters import TABLES, defaults  # noqa: E402
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
 EXE = {'spm_plant': 'plant', 'spm_controller': 'controller', 'spm_commander': 'commander',
        'spm_kinematics': 'kinematics', 'spm_visualizer': 'visualizer'}
 DOUBLE = {'double': ParameterType.PARAMETER_DOUBLE,

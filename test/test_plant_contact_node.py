@@ -16,6 +16,8 @@ from spm_control import dynamics as dyn  # noqa: E402
 from spm_control import kinematics as kin  # noqa: E402
 from spm_sim.contact import Environment, contact_force, sensor_wrench  # noqa: E402
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 

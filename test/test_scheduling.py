@@ -107,6 +107,8 @@ def test_refused_it_warns_once_saying_how_to_permit_it(monkeypatch):
 
 
 @pytest.mark.skipif(os.geteuid() != 0, reason='SCHED_FIFO is granted to root only here')
+@pytest.mark.ros
+@pytest.mark.slow
 def test_as_root_only_the_loop_thread_is_raised(start_node, ros_node):
     proc = start_node('controller', [])
     serving(ros_node, 'spm_controller', proc)
@@ -116,6 +118,8 @@ def test_as_root_only_the_loop_thread_is_raised(start_node, ros_node):
     assert 'at SCHED_FIFO priority 50' in proc.log()
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_zero_leaves_every_thread_as_it_was(start_node, ros_node):
     proc = start_node('controller', ['--ros-args', '-p', 'thread_priority:=0'])
     serving(ros_node, 'spm_controller', proc)
@@ -124,6 +128,8 @@ def test_zero_leaves_every_thread_as_it_was(start_node, ros_node):
 
 
 @pytest.mark.skipif(os.geteuid() != 0, reason='SCHED_FIFO is granted to root only here')
+@pytest.mark.ros
+@pytest.mark.slow
 def test_composed_the_process_takes_the_highest(start_node, ros_node, tmp_path):
     params = tmp_path / 'params.yaml'
     params.write_text('spm_plant:\n  ros__parameters:\n    mode: lockstep\n'
@@ -137,6 +143,8 @@ def test_composed_the_process_takes_the_highest(start_node, ros_node, tmp_path):
 
 @pytest.mark.skipif(shutil.which('capsh') is None or os.geteuid() != 0,
                     reason='needs capsh and root (to drop CAP_SYS_NICE)')
+@pytest.mark.ros
+@pytest.mark.slow
 def test_unprivileged_it_warns_once_and_runs(start_node, ros_node):
     # root without CAP_SYS_NICE and with RLIMIT_RTPRIO 0: SCHED_FIFO is refused (the shell
     # execs the node: same pid)

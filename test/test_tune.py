@@ -89,6 +89,8 @@ def test_tuned_yaml_is_a_params_file_of_the_controller(tmp_path):
         'kp': [131100.0] * 3, 'ti': [0.3717] * 3, 'td': [0.04014] * 3}
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_the_controller_node_starts_with_tuned_yaml(start_node, ros_node, tmp_path):
     pytest.importorskip('rclpy')
     from rcl_interfaces.srv import GetParameters
