@@ -174,9 +174,13 @@ class GraphIo:
                 return
         raise AssertionError(f'the commander never accepted the set point: {self.status}')
 
+    def plant_states(self):
+        """The plant's states seen (a test's own joint_states, e.g. garbage, left out)."""
+        return [s for s in self.states if s.header.frame_id.startswith('run:')]
+
     def a(self):
-        """Latest measured strokes [m]."""
-        return np.array(self.states[-1].position)
+        """Latest strokes [m] the plant measured."""
+        return np.array(self.plant_states()[-1].position)
 
     def wait(self, pred, timeout, what):
         """Spin until ``pred()``; fail with ``what`` (called if callable) after ``timeout``."""
@@ -190,7 +194,7 @@ class GraphIo:
 
     def reach(self, phi, timeout=20.0, tol_deg=0.5):
         """Wait until the robot is within ``tol_deg`` of phi [rad]."""
-        self.wait(lambda: self.states and self.error_deg(phi) < tol_deg, timeout,
+        self.wait(lambda: self.plant_states() and self.error_deg(phi) < tol_deg, timeout,
                   lambda: f'did not reach {np.degrees(phi)} deg within {tol_deg} deg: '
                   f'a = {list(self.states[-1].position) if self.states else None}')
 

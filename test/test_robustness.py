@@ -147,7 +147,7 @@ def test_no_nan_or_over_limit_thrust_under_garbage(start_node, ros_node, io):
         ros_node.spin_until(lambda: False, 0.005)
     ros_node.spin_until(lambda: False, 0.5)
     io.commands_ok()
-    plant_states = [s for s in io.states if s.header.frame_id.startswith('run:')]  # not ours
+    plant_states = io.plant_states()
     assert len(plant_states) > 200
     for s in plant_states:
         assert np.all(np.isfinite(s.position)) and np.abs(s.effort).max() <= LIMIT
