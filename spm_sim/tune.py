@@ -8,7 +8,11 @@ plant's robot by every factor of :data:`TUNE_FACTORS` at once, with the draw mac
 ``spm_sim.study`` (:func:`spm_sim.study.combined_perturbation`, seeds by
 :func:`spm_sim.study.seed_of`).
 
-Cost of one run [s]: ``settling_time + W_ERROR * believed_error_deg + W_OVERSHOOT *
+C4 (impedance with a force loop) is tuned on case C (``spm_sim.contact_case``): its draws
+add the environment's stiffness, log-uniform in :data:`ENV_STIFFNESS_RANGE`, to the factors
+of :data:`CONTACT_FACTORS`; the cost of one run is :func:`contact_run_cost`.
+
+Cost of one run [s] (C1-C3): ``settling_time + W_ERROR * believed_error_deg + W_OVERSHOOT *
 overshoot``, or :data:`PENALTY` plus the violation when a constraint fails (not stable, a
 hard stop touched, the thrust saturated longer than :data:`MAX_SATURATED_FRACTION` of the
 time after the step, or the run failed).  Robust cost of a trial: the
@@ -29,7 +33,17 @@ SEARCH_SPACES = {
     'C1': {'kp': (5e3, 2e5), 'ti': (0.05, 500.0), 'td': (0.005, 1.5)},
     'C2': {'kp': (5e3, 2e5), 'ti': (0.05, 500.0), 'td': (0.005, 1.0)},
     'C3': {'kp': (1e2, 2e4), 'ti': (0.05, 500.0), 'td': (0.005, 1.0)},
+    # C4 (spm.yaml C4:): stiffness K [N m/rad] per tool axis (one value on all three),
+    # damping_ratio [1], force_bandwidth [rad/s], force_ti [s]
+    'C4': {'stiffness': (100.0, 2000.0), 'damping_ratio': (0.5, 2.0),
+           'force_bandwidth': (15.0, 200.0), 'force_ti': (0.03, 3.0)},
 }
+#: the controllers ``tune`` tunes when none is named (make tune)
+DEFAULT_CONTROLLERS = ('C1', 'C2', 'C3')
+#: controllers evaluated on the contact case C instead of the free-space cases A, B
+CONTACT_CONTROLLERS = ('C4',)
+#: parameters that the controller node reads as a list of three (one per axis)
+PER_AXIS = ('kp', 'ti', 'td', 'stiffness')
 
 #: factors of a draw (each at its full scale, spm_sim.study.FACTORS): the errors that gains
 #: can act on.  encoder_offset, geometry and axes are left out: they move the final pose by
@@ -37,10 +51,18 @@ SEARCH_SPACES = {
 #: joint-space gain can see them.
 TUNE_FACTORS = ('mass', 'friction', 'gains', 'encoder_noise', 'quantisation')
 
+#: factors of a draw of case C: the gains factor scales PID gains (C4 has none), the rest
+#: as TUNE_FACTORS; the environment's stiffness is drawn besides (ENV_STIFFNESS_RANGE)
+CONTACT_FACTORS = ('mass', 'friction', 'encoder_noise', 'quantisation')
+ENV_STIFFNESS_RANGE = (1e3, 1e5)    # [N/m], log-uniform: case C's soft to stiff plane
+CONTACT_CASE = 'C'
+
 W_ERROR = 10.0              # [s/deg]: 0.1 deg of final error costs as much as 1 s of settling
 W_OVERSHOOT = 10.0          # [s]: 10 % overshoot costs 1 s
 PENALTY = 100.0             # [s] added to a run that violates a constraint
 MAX_SATURATED_FRACTION = 0.25   # of the time after the step with a thrust at the limit
+W_FORCE_ERROR = 10.0        # [s]: 1 % steady force error costs 0.1 s of settling
+W_FORCE_OVERSHOOT = 1.0     # [s]: 10 % force overshoot costs 0.1 s
 ROBUST_PERCENTILE = 95.0
 #: draw index of the first validation draw: the tuner's draws are 0 .. 99999 + seed offset
 VALIDATION_BASE = 10**9
@@ -57,10 +79,13 @@ def round_gain(x: float) -> float:
 
 
 def table1_gains(controller: str, physics: study.Physics) -> dict:
-    """Return the controller's nominal gains (spm.yaml, Table 1) as scalars {kp, ti, td}."""
+    """Return the controller's nominal gains (spm.yaml: Table 1, C4:) as scalars."""
     nominal = physics.params[controller]
     out = {}
     for k in SEARCH_SPACES[controller]:
+        if k not in PER_AXIS:
+            out[k] = float(nominal[k])
+            continue
         values = [float(v) for v in nominal[k]]
         if len(set(values)) != 1:
             raise TuneError(f'{controller}.{k} differs per axis ({values}); the search uses '
@@ -76,10 +101,10 @@ def draw_index(seed: int, draw: int) -> int:
     return seed * 100_000 + draw
 
 
-def draw_factors(index: int) -> list:
-    """[(factor, level [SI], seed)] of draw ``index``: every TUNE_FACTOR at full scale."""
+def draw_factors(index: int, factors=TUNE_FACTORS) -> list:
+    """[(factor, level [SI], seed)] of draw ``index``: every one of factors at full scale."""
     out = []
-    for name in TUNE_FACTORS:
+    for name in factors:
         f = study.FACTORS[name]
         out.append((name, f.full_scale, study.seed_of(name, f.full_scale, index)))
     return out
@@ -101,6 +126,41 @@ def run_cost(row: dict, duration: float, step_time: float) -> tuple[float, bool]
     return float(cost), feasible
 
 
+def env_stiffness_of(index: int | None) -> float | None:
+    """Environment stiffness [N/m] of draw ``index``, log-uniform in ENV_STIFFNESS_RANGE.
+
+    None (the nominal draw): robot.yaml's.  Seeded by :func:`spm_sim.study.seed_of`.
+    """
+    if index is None:
+        return None
+    lo, hi = (math.log(x) for x in ENV_STIFFNESS_RANGE)
+    rng = np.random.default_rng(study.seed_of('env_stiffness', 1.0, index))
+    return float(math.exp(rng.uniform(lo, hi)))
+
+
+def contact_run_cost(row: dict) -> tuple[float, bool]:
+    """Cost [s] of one run of case C and whether it met the constraints.
+
+    ``contact_settling_time + W_FORCE_ERROR * contact_force_error + W_FORCE_OVERSHOOT *
+    contact_force_overshoot``; PENALTY plus the violation when the contact was lost, the
+    peak force exceeded max_contact_force (plus the excess as a fraction of it), the run
+    never settled or touched a hard stop, or it failed.
+    """
+    keys = ('contact_settling_time', 'contact_force_error', 'contact_force_overshoot',
+            'peak_contact_force', 'max_contact_force')
+    values = [row.get(k, math.nan) for k in keys]
+    if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
+        return PENALTY * 2.0, False
+    settle, err, over, peak, limit = values
+    cost = settle + W_FORCE_ERROR * err + W_FORCE_OVERSHOOT * over
+    excess = max(0.0, peak - limit) / limit
+    feasible = (bool(row.get('stable')) and row.get('contact_losses', 1) == 0
+                and excess == 0.0)
+    if not feasible:
+        cost += PENALTY + PENALTY * excess
+    return float(cost), feasible
+
+
 def robust_cost(costs) -> float:
     """Return the ROBUST_PERCENTILE th percentile of the runs' costs (linear interpolation)."""
     return float(np.percentile(np.asarray(costs, dtype=float), ROBUST_PERCENTILE))
@@ -115,6 +175,8 @@ def evaluate(controller: str, gains: dict, case: str, draws, physics: study.Phys
     environment (spm_sim.study.check_environment).
     """
     study.check_environment(expect)
+    if controller in CONTACT_CONTROLLERS:
+        return evaluate_contact(controller, gains, draws, physics)
     phys = physics.with_gains(controller, {k: [float(v)] * 3 for k, v in gains.items()})
     rows = []
     for index in draws:
@@ -126,5 +188,53 @@ def evaluate(controller: str, gains: dict, case: str, draws, physics: study.Phys
         except Exception as exc:          # a failing run is data: penalised, never raised
             row['reason'] = f'{type(exc).__name__}: {exc}'.replace('\n', ' ')
         row['cost'], row['feasible'] = run_cost(row, duration, physics.step_time)
+        rows.append(row)
+    return rows
+
+
+def measure_contact(controller: str, params: dict, p: study.Perturbation,
+                    env_stiffness: float | None) -> dict:
+    """Run case C with ``params`` (spm_controller) on the plant of draw ``p``: its metrics.
+
+    ``stable``: no hard stop touched and the force settled during the press.
+    """
+    from spm_sim.contact_case import case_environment, run_contact_case
+    from spm_sim.plant import SpmPlant
+    env = case_environment(env_stiffness)
+    plant = SpmPlant(robot=p.robot, environment=env, **p.plant)
+    run = run_contact_case(controller, params=params, plant=plant, case=CONTACT_CASE)
+    m = run.metrics()
+    stop = study.first_stop_time(plant, run.t, run.phi)
+    reasons = []
+    if stop is not None:
+        reasons.append(f'hard stop touched at t = {stop:.3f} s')
+    if not math.isfinite(m['contact_settling_time']):
+        reasons.append('the force never settled during the press')
+    return {**m, 'env_stiffness': float(env.stiffness), 'off_stops': stop is None,
+            'stable': not reasons, 'reason': '; '.join(reasons)}
+
+
+def evaluate_contact(controller: str, gains: dict, draws, physics: study.Physics
+                     ) -> list[dict]:
+    """Run case C with ``gains`` (SEARCH_SPACES[controller] scalars) on each draw.
+
+    A draw perturbs the plant by CONTACT_FACTORS and sets the environment's stiffness
+    (:func:`env_stiffness_of`); None is the nominal robot and plane.  Rows as
+    :func:`evaluate`'s, with contact_metrics' columns.
+    """
+    own = dict(physics.params[controller])
+    own.update({k: [float(v)] * 3 if k in PER_AXIS else float(v) for k, v in gains.items()})
+    params = {**physics.params, controller: own}
+    rows = []
+    for index in draws:
+        row = {'case': CONTACT_CASE, 'controller': controller, 'draw': index, 'reason': ''}
+        try:
+            factors = [] if index is None else draw_factors(index, CONTACT_FACTORS)
+            p = study.combined_perturbation(factors, controller, physics)
+            row.update(measure_contact(controller, {**params, **p.params}, p,
+                                       env_stiffness_of(index)))
+        except Exception as exc:          # a failing run is data: penalised, never raised
+            row['reason'] = f'{type(exc).__name__}: {exc}'.replace('\n', ' ')
+        row['cost'], row['feasible'] = contact_run_cost(row)
         rows.append(row)
     return rows

@@ -1,8 +1,11 @@
-"""tune: robust gains for C1, C2, C3, searched by Optuna, evaluated on the study engine.
+"""tune: robust gains for C1, C2, C3 and C4, searched by Optuna, evaluated on the study engine.
 
 Each trial is one set of gains (K_P, T_I, T_D, the same on every axis) for one controller,
 evaluated as a small Monte Carlo over the study's perturbations (``spm_sim.tune``: the cost,
-the constraints, the draws, the search ranges).  Optuna's TPE sampler (seeded) asks for a
+the constraints, the draws, the search ranges).  C4's trial is its impedance and force
+loop (stiffness, damping_ratio, force_bandwidth, force_ti), evaluated on case C
+(``spm_sim.contact_case``) over draws of the environment's stiffness and the perturbations;
+``--cases`` applies to C1-C3 only.  Optuna's TPE sampler (seeded) asks for a
 batch of trials; the batch runs on dask.distributed (an embedded ``LocalCluster`` on
 127.0.0.1, or ``--scheduler tcp://HOST:PORT``, every worker checked first); the results are
 gathered in submission order and told in that order, so the trials, ``tuned.yaml`` and
@@ -20,6 +23,7 @@ validated on fresh draws the tuner never saw.  Writes into ``--out``:
 
     tune --controller C1 --quick --out /tmp/tune      # a short one (about a minute)
     tune --out results/tune                           # C1, C2, C3 in full (make tune)
+    tune --controller C4 --out results/tune-c4        # C4 on case C
 
 Exit codes: 0 done; 1 scheduler unreachable; 2 bad option or a worker that fails the check
 (nothing written); 3 a task failed on a worker (penalised; results written).  A run that
@@ -55,8 +59,9 @@ def parse_args(argv=None):
     """Options; exits 2 with the reason when an option makes no sense."""
     ap = argparse.ArgumentParser(prog='tune', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--controller', default=','.join(tcore.SEARCH_SPACES),
-                    help='comma list of ' + ', '.join(tcore.SEARCH_SPACES))
+    ap.add_argument('--controller', default=','.join(tcore.DEFAULT_CONTROLLERS),
+                    help='comma list of ' + ', '.join(tcore.SEARCH_SPACES)
+                    + f' ({",".join(tcore.DEFAULT_CONTROLLERS)})')
     ap.add_argument('--quick', action='store_true',
                     help=f'{QUICK} (options given explicitly still win)')
     ap.add_argument('--trials', type=int, default=None, help=f'per controller ({FULL["trials"]})')
@@ -66,7 +71,8 @@ def parse_args(argv=None):
                     help=f'perturbed robots per trial and case ({FULL["draws"]})')
     ap.add_argument('--validation-draws', type=int, default=None,
                     help=f'fresh draws per case of the validation ({FULL["validation_draws"]})')
-    ap.add_argument('--cases', default=None, help=f'comma list of A, B ({FULL["cases"]})')
+    ap.add_argument('--cases', default=None,
+                    help=f'comma list of A, B ({FULL["cases"]}); C4 always runs case C')
     ap.add_argument('--duration', type=float, default=4.0, help='simulated time per run [s]')
     ap.add_argument('--seed', type=int, default=0, help='seed of the sampler and the draws')
     ap.add_argument('--out', default='results/tune', help='output folder')
@@ -108,6 +114,24 @@ def parse_args(argv=None):
 # ---------------------------------------------------------------------------------------
 # the search
 # ---------------------------------------------------------------------------------------
+
+def cases_of(ns, controller) -> list:
+    """Cases a controller's trials run: C for C4, --cases for C1-C3."""
+    if controller in tcore.CONTACT_CONTROLLERS:
+        return [tcore.CONTACT_CASE]
+    return list(ns.case_names)
+
+
+#: row columns behind a trial's statistics: (settling, error, overshoot, peak, saturated)
+STEP_COLUMNS = ('settling_time', 'believed_error_deg', 'overshoot', 'peak_force',
+                'time_saturated')
+CONTACT_COLUMNS = ('contact_settling_time', 'contact_force_error', 'contact_force_overshoot',
+                   'peak_contact_force', None)
+
+
+def _columns(controller):
+    return CONTACT_COLUMNS if controller in tcore.CONTACT_CONTROLLERS else STEP_COLUMNS
+
 
 class Runner:
     """Submit evaluations to Dask and gather them in submission order."""
@@ -161,21 +185,22 @@ def _suggest(trial, controller):
 
 def _trial_record(controller, number, gains, rows, table1):
     costs = [r['cost'] for r in rows]
-    fin = [r for r in rows if math.isfinite(r.get('settling_time', math.nan))]
+    settle, err, over, peak, sat = _columns(controller)
+    fin = [r for r in rows if math.isfinite(r.get(settle, math.nan))]
 
     def pct(key, q):
-        v = [r[key] for r in fin]
+        v = [r[key] for r in fin] if key else []
         return float(np.percentile(v, q)) if v else math.nan
     return {'controller': controller, 'trial': number, **gains,
             'table1': gains == table1,
             'robust_cost': tcore.robust_cost(costs),
             'feasible_fraction': sum(r['feasible'] for r in rows) / len(rows),
-            'settling_p50': pct('settling_time', 50), 'settling_p95': pct('settling_time', 95),
-            'error_p95_deg': pct('believed_error_deg', 95),
-            'overshoot_p95': pct('overshoot', 95), 'peak_force_p50': pct('peak_force', 50),
-            'saturated_p95': pct('time_saturated', 95),
+            'settling_p50': pct(settle, 50), 'settling_p95': pct(settle, 95),
+            'error_p95_deg': pct(err, 95),
+            'overshoot_p95': pct(over, 95), 'peak_force_p50': pct(peak, 50),
+            'saturated_p95': pct(sat, 95),
             'failed': sum(1 for r in rows if r['reason'] and not math.isfinite(
-                r.get('settling_time', math.nan)))}
+                r.get(settle, math.nan)))}
 
 
 def search(runner, ns, log=print):
@@ -202,7 +227,7 @@ def search(runner, ns, log=print):
             for _ in range(n):
                 trial = studies[c].ask()
                 gains = _suggest(trial, c)
-                futs = [runner.submit(c, gains, case, draws) for case in ns.case_names]
+                futs = [runner.submit(c, gains, case, draws) for case in cases_of(ns, c)]
                 asked.append((c, trial, gains, futs))
         for c, trial, gains, futs in asked:               # told in submission order
             rows = [r for rs in runner.gather(futs) for r in rs]
@@ -228,12 +253,14 @@ def validate(runner, ns, table1, best):
     for c in ns.controllers:
         tuned = {k: best[c][k] for k in tcore.SEARCH_SPACES[c]}
         for label, gains in (('Table 1', table1[c]), ('tuned', tuned)):
-            for case in ns.case_names:
+            for case in cases_of(ns, c):
                 jobs.append((c, label, case, runner.submit(c, gains, case, [None] + fresh)))
     out = {}
     for c, label, case, fut in jobs:
         rows = runner.result(fut)
         nom, draws = rows[0], rows[1:]
+
+        settle, err, over, peak, _ = _columns(c)
 
         def pct(key, q, draws=draws):
             v = [r.get(key, math.nan) for r in draws]
@@ -243,14 +270,12 @@ def validate(runner, ns, table1, best):
         entry['costs'] += [r['cost'] for r in draws]
         entry['cases'][case] = {
             'nominal': {'cost': nom['cost'], 'feasible': nom['feasible'],
-                        'settling_time': nom.get('settling_time'),
-                        'error_deg': nom.get('believed_error_deg'),
-                        'overshoot': nom.get('overshoot'), 'peak_force': nom.get('peak_force')},
+                        'settling_time': nom.get(settle), 'error_deg': nom.get(err),
+                        'overshoot': nom.get(over), 'peak_force': nom.get(peak)},
             'cost_p50': float(np.percentile([r['cost'] for r in draws], 50)),
             'cost_p95': tcore.robust_cost([r['cost'] for r in draws]),
-            'settling_p50': pct('settling_time', 50), 'settling_p95': pct('settling_time', 95),
-            'error_p95_deg': pct('believed_error_deg', 95),
-            'overshoot_p95': pct('overshoot', 95),
+            'settling_p50': pct(settle, 50), 'settling_p95': pct(settle, 95),
+            'error_p95_deg': pct(err, 95), 'overshoot_p95': pct(over, 95),
             'feasible_fraction': sum(r['feasible'] for r in draws) / len(draws)}
     for c in out:
         for label, entry in out[c].items():
@@ -272,20 +297,23 @@ def _yaml_float(x: float) -> str:
 
 def tuned_yaml(best, ns) -> str:
     """Return the --params-file of the controller node with the tuned controllers' gains."""
+    cases = sorted({k for c in ns.controllers for k in cases_of(ns, c)})
     lines = ['# Robust gains from `tune` (docs/tuning.md): seed '
              f'{ns.seed}, {ns.trials} trials in batches of {ns.batch}, {ns.draws} draws x '
-             f'cases {",".join(ns.case_names)}.',
+             f'cases {",".join(cases)}.',
              '# ros2 run spm_control controller --ros-args --params-file tuned.yaml',
              'spm_controller:', '  ros__parameters:']
     for c in ns.controllers:
         lines.append(f'    {c}:')
         for k in tcore.SEARCH_SPACES[c]:
             v = _yaml_float(best[c][k])
-            lines.append(f'      {k}: [{v}, {v}, {v}]')
+            lines.append(f'      {k}: [{v}, {v}, {v}]' if k in tcore.PER_AXIS
+                         else f'      {k}: {v}')
     return '\n'.join(lines) + '\n'
 
 
-TRIAL_COLUMNS = ('controller', 'trial', 'kp', 'ti', 'td', 'table1', 'robust_cost',
+TRIAL_COLUMNS = ('controller', 'trial', 'kp', 'ti', 'td', 'stiffness', 'damping_ratio',
+                 'force_bandwidth', 'force_ti', 'table1', 'robust_cost',
                  'feasible_fraction', 'settling_p50', 'settling_p95', 'error_p95_deg',
                  'overshoot_p95', 'peak_force_p50', 'saturated_p95', 'failed')
 
@@ -306,13 +334,16 @@ def _f(x, digits=2, scale=1.0):
 
 def validation_table(val, table1, best) -> str:
     """Markdown: Table 1 against tuned on fresh draws, per controller and case."""
-    out = ['| controller | gains (K_P, T_I, T_D) | case | nominal settling [s] / error [deg] / '
-           'overshoot [%] | settling p50 / p95 [s] | error p95 [deg] | cost p50 / p95 [s] | '
-           'feasible |', '|---|---|---|---|---|---|---|---|']
+    out = ['| controller | gains | case | nominal settling [s] / error [deg; C: fraction of '
+           'F_d] / overshoot [%] | settling p50 / p95 [s] | error p95 [deg; C: fraction] | '
+           'cost p50 / p95 [s] | feasible |', '|---|---|---|---|---|---|---|---|']
     for c, by_label in val.items():
         for label, entry in by_label.items():
             g = table1[c] if label == 'Table 1' else best[c]
-            gains = f'{label}: {g["kp"]:.4g}, {g["ti"]:.4g}, {g["td"]:.4g}'
+            space = tcore.SEARCH_SPACES[c]
+            if label == 'Table 1' and c in tcore.CONTACT_CONTROLLERS:
+                label = 'default'
+            gains = f'{label}: ' + ', '.join(f'{k} {g[k]:.4g}' for k in space)
             for case, e in entry['cases'].items():
                 n = e['nominal']
                 out.append(f'| {c} | {gains} | {case} | {_f(n["settling_time"])} / '
@@ -328,7 +359,7 @@ def validation_table(val, table1, best) -> str:
     return '\n'.join(out) + '\n'
 
 
-COLOURS = {'C1': 'tab:blue', 'C2': 'tab:orange', 'C3': 'tab:green'}
+COLOURS = {'C1': 'tab:blue', 'C2': 'tab:orange', 'C3': 'tab:green', 'C4': 'tab:red'}
 
 
 def plot_history(records, path: Path) -> None:
@@ -396,7 +427,9 @@ def main(argv=None) -> int:
     ns = parse_args(argv)
     where = ns.scheduler or f'a LocalCluster of {ns.workers} workers on 127.0.0.1'
     print(f'tune: {", ".join(ns.controllers)}: {ns.trials} trials in batches of {ns.batch}, '
-          f'{ns.draws} draws x {len(ns.case_names)} cases each, on {where}', file=sys.stderr)
+          f'{ns.draws} draws x cases ' + '; '.join(f'{c}: {",".join(cases_of(ns, c))}'
+                                                   for c in ns.controllers)
+          + f' each, on {where}', file=sys.stderr)
 
     def on_term(signum, frame):
         raise KeyboardInterrupt
@@ -430,11 +463,16 @@ def main(argv=None) -> int:
                                            'validation_draws', 'case_names', 'duration',
                                            'seed')}
     options['factors'] = list(tcore.TUNE_FACTORS)
+    if any(c in tcore.CONTACT_CONTROLLERS for c in ns.controllers):
+        options['contact_factors'] = list(tcore.CONTACT_FACTORS)
+        options['env_stiffness_range'] = list(tcore.ENV_STIFFNESS_RANGE)
     summary = {'options': options, 'provenance': provenance(ns.physics),
                'cost': {'w_error_s_per_deg': tcore.W_ERROR, 'w_overshoot_s': tcore.W_OVERSHOOT,
                         'penalty_s': tcore.PENALTY,
                         'max_saturated_fraction': tcore.MAX_SATURATED_FRACTION,
-                        'percentile': tcore.ROBUST_PERCENTILE},
+                        'percentile': tcore.ROBUST_PERCENTILE,
+                        'w_force_error_s': tcore.W_FORCE_ERROR,
+                        'w_force_overshoot_s': tcore.W_FORCE_OVERSHOOT},
                'search_spaces': tcore.SEARCH_SPACES, 'table1': table1, 'best': best,
                'validation': val}
     (ns.out / 'summary.json').write_text(json.dumps(summary, indent=1, sort_keys=True) + '\n')
