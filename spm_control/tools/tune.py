@@ -312,8 +312,9 @@ def tuned_yaml(best, ns) -> str:
     return '\n'.join(lines) + '\n'
 
 
-TRIAL_COLUMNS = ('controller', 'trial', 'kp', 'ti', 'td', 'stiffness', 'damping_ratio',
-                 'force_bandwidth', 'force_ti', 'table1', 'robust_cost',
+#: columns of trials.csv: controller, trial, the gains of the tuned controllers (their
+#: SEARCH_SPACES keys, first seen first), then these
+TRIAL_COLUMNS = ('table1', 'robust_cost',
                  'feasible_fraction', 'settling_p50', 'settling_p95', 'error_p95_deg',
                  'overshoot_p95', 'peak_force_p50', 'saturated_p95', 'failed')
 
@@ -321,7 +322,9 @@ TRIAL_COLUMNS = ('controller', 'trial', 'kp', 'ti', 'td', 'stiffness', 'damping_
 def write_trials(records, path: Path) -> None:
     """trials.csv: one row per trial (floats in full precision)."""
     with open(path, 'w', newline='', encoding='utf-8') as f:
-        w = csv.DictWriter(f, fieldnames=TRIAL_COLUMNS, lineterminator='\n', extrasaction='ignore')
+        gains = [k for c in records for k in tcore.SEARCH_SPACES[c]]
+        fields = ['controller', 'trial'] + list(dict.fromkeys(gains)) + list(TRIAL_COLUMNS)
+        w = csv.DictWriter(f, fieldnames=fields, lineterminator='\n', extrasaction='ignore')
         w.writeheader()
         for c in records:
             for r in records[c]:
