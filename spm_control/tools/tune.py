@@ -50,8 +50,10 @@ from spm_control.tools.study import _csv_list, check_cluster_and_out, provenance
 from spm_sim import study as core
 from spm_sim import tune as tcore
 
-QUICK = {'trials': 8, 'batch': 4, 'draws': 2, 'cases': 'A', 'validation_draws': 3}
-FULL = {'trials': 48, 'batch': 8, 'draws': 4, 'cases': 'A,B', 'validation_draws': 16}
+QUICK = {'trials': 8, 'batch': 4, 'draws': 2, 'contact_draws': 2, 'cases': 'A',
+         'validation_draws': 3}
+FULL = {'trials': 48, 'batch': 8, 'draws': 4, 'contact_draws': 8, 'cases': 'A,B',
+        'validation_draws': 16}
 EXIT_RUNS_FAILED = 3
 
 
@@ -69,6 +71,9 @@ def parse_args(argv=None):
                     help=f'trials asked and evaluated together ({FULL["batch"]})')
     ap.add_argument('--draws', type=int, default=None,
                     help=f'perturbed robots per trial and case ({FULL["draws"]})')
+    ap.add_argument('--contact-draws', type=int, default=None,
+                    help='draws (plane stiffness and perturbations) per trial of C4 on case C '
+                    f'({FULL["contact_draws"]}: as many runs as a C1-C3 trial)')
     ap.add_argument('--validation-draws', type=int, default=None,
                     help=f'fresh draws per case of the validation ({FULL["validation_draws"]})')
     ap.add_argument('--cases', default=None,
@@ -82,7 +87,7 @@ def parse_args(argv=None):
                     help='address of an existing Dask scheduler, e.g. tcp://host:8786')
     ns = ap.parse_args(argv)
     preset = QUICK if ns.quick else FULL
-    for key in ('trials', 'batch', 'draws', 'validation_draws', 'cases'):
+    for key in ('trials', 'batch', 'draws', 'contact_draws', 'validation_draws', 'cases'):
         if getattr(ns, key) is None:
             setattr(ns, key, preset[key])
     ns.controllers = _csv_list(ns.controller)
@@ -98,7 +103,7 @@ def parse_args(argv=None):
             ap.error(f'unknown case {c!r}; known: {", ".join(sorted(physics.cases))}')
     if not ns.case_names:
         ap.error('--cases must not be empty')
-    for key in ('trials', 'batch', 'draws', 'validation_draws'):
+    for key in ('trials', 'batch', 'draws', 'contact_draws', 'validation_draws'):
         if getattr(ns, key) < 1:
             ap.error(f'--{key.replace("_", "-")} must be >= 1, got {getattr(ns, key)}')
     if not 0 <= ns.seed < 10_000:
@@ -189,7 +194,9 @@ def _trial_record(controller, number, gains, rows, table1):
     fin = [r for r in rows if math.isfinite(r.get(settle, math.nan))]
 
     def pct(key, q):
-        v = [r[key] for r in fin] if key else []
+        if key is None:                   # no such column (C4 has no thrust limit time)
+            return None
+        v = [r[key] for r in fin]
         return float(np.percentile(v, q)) if v else math.nan
     return {'controller': controller, 'trial': number, **gains,
             'table1': gains == table1,
@@ -217,7 +224,9 @@ def search(runner, ns, log=print):
         studies[c] = optuna.create_study(direction='minimize', sampler=sampler)
         table1[c] = tcore.table1_gains(c, ns.physics)
         studies[c].enqueue_trial(table1[c])
-    draws = [tcore.draw_index(ns.seed, d) for d in range(ns.draws)]
+
+    def draws_of(c):
+        return [tcore.draw_index(ns.seed, d) for d in range(_n_draws(ns, c))]
     records = {c: [] for c in ns.controllers}
     done = 0
     while done < ns.trials:
@@ -227,7 +236,8 @@ def search(runner, ns, log=print):
             for _ in range(n):
                 trial = studies[c].ask()
                 gains = _suggest(trial, c)
-                futs = [runner.submit(c, gains, case, draws) for case in cases_of(ns, c)]
+                futs = [runner.submit(c, gains, case, draws_of(c))
+                        for case in cases_of(ns, c)]
                 asked.append((c, trial, gains, futs))
         for c, trial, gains, futs in asked:               # told in submission order
             rows = [r for rs in runner.gather(futs) for r in rs]
@@ -295,12 +305,20 @@ def _yaml_float(x: float) -> str:
     return text if ('.' in text or 'e' in text) else text + '.0'
 
 
+def _plan(ns) -> str:
+    """'C1: 4 draws x cases A,B; C4: 8 draws x cases C' for the controllers of ns."""
+    return '; '.join(f'{c}: {_n_draws(ns, c)} draws x cases {",".join(cases_of(ns, c))}'
+                     for c in ns.controllers)
+
+
+def _n_draws(ns, c) -> int:
+    return getattr(ns, 'contact_draws', ns.draws) if c in tcore.CONTACT_CONTROLLERS else ns.draws
+
+
 def tuned_yaml(best, ns) -> str:
     """Return the --params-file of the controller node with the tuned controllers' gains."""
-    cases = sorted({k for c in ns.controllers for k in cases_of(ns, c)})
     lines = ['# Robust gains from `tune` (docs/tuning.md): seed '
-             f'{ns.seed}, {ns.trials} trials in batches of {ns.batch}, {ns.draws} draws x '
-             f'cases {",".join(cases)}.',
+             f'{ns.seed}, {ns.trials} trials in batches of {ns.batch}; {_plan(ns)}.',
              '# ros2 run spm_control controller --ros-args --params-file tuned.yaml',
              'spm_controller:', '  ros__parameters:']
     for c in ns.controllers:
@@ -429,10 +447,8 @@ def main(argv=None) -> int:
     """Entry point of ``tune``."""
     ns = parse_args(argv)
     where = ns.scheduler or f'a LocalCluster of {ns.workers} workers on 127.0.0.1'
-    print(f'tune: {", ".join(ns.controllers)}: {ns.trials} trials in batches of {ns.batch}, '
-          f'{ns.draws} draws x cases ' + '; '.join(f'{c}: {",".join(cases_of(ns, c))}'
-                                                   for c in ns.controllers)
-          + f' each, on {where}', file=sys.stderr)
+    print(f'tune: {ns.trials} trials in batches of {ns.batch}; {_plan(ns)} per trial; '
+          f'on {where}', file=sys.stderr)
 
     def on_term(signum, frame):
         raise KeyboardInterrupt
@@ -463,8 +479,8 @@ def main(argv=None) -> int:
     (ns.out / 'validation.md').write_text(
         '## Table 1 against tuned gains on fresh draws (never seen by the tuner)\n\n' + table)
     options = {k: getattr(ns, k) for k in ('controllers', 'trials', 'batch', 'draws',
-                                           'validation_draws', 'case_names', 'duration',
-                                           'seed')}
+                                           'contact_draws', 'validation_draws', 'case_names',
+                                           'duration', 'seed')}
     options['factors'] = list(tcore.TUNE_FACTORS)
     if any(c in tcore.CONTACT_CONTROLLERS for c in ns.controllers):
         options['contact_factors'] = list(tcore.CONTACT_FACTORS)
