@@ -205,7 +205,8 @@ EXECUTABLES: tuple[Executable, ...] = (
                '`map.csv` and a figure ([C4](c4.md))'),
     Executable('tune', '', 'robust gain tuning on the study engine: `tune --controller C1 '
                '--quick --out DIR [--seed S] [--scheduler tcp://HOST:PORT]` writes '
-               '`tuned.yaml` (a `--params-file`), `trials.csv`, figures ([tuning](tuning.md))'),
+               '`tuned.yaml` (a `--params-file`), `trials.csv`, figures ([tuning](tuning.md)); '
+               'C1-C3 by default, `--controller C4` on the contact case C'),
 )
 
 
