@@ -52,7 +52,7 @@ from spm_sim import tune as tcore
 
 QUICK = {'trials': 8, 'batch': 4, 'draws': 2, 'contact_draws': 2, 'cases': 'A',
          'validation_draws': 3}
-FULL = {'trials': 48, 'batch': 8, 'draws': 4, 'contact_draws': 8, 'cases': 'A,B',
+FULL = {'trials': 48, 'batch': 8, 'draws': 4, 'contact_draws': 16, 'cases': 'A,B',
         'validation_draws': 16}
 EXIT_RUNS_FAILED = 3
 
@@ -73,7 +73,7 @@ def parse_args(argv=None):
                     help=f'perturbed robots per trial and case ({FULL["draws"]})')
     ap.add_argument('--contact-draws', type=int, default=None,
                     help='draws (plane stiffness and perturbations) per trial of C4 on case C '
-                    f'({FULL["contact_draws"]}: as many runs as a C1-C3 trial)')
+                    f'({FULL["contact_draws"]}; docs/tuning.md says why)')
     ap.add_argument('--validation-draws', type=int, default=None,
                     help=f'fresh draws per case of the validation ({FULL["validation_draws"]})')
     ap.add_argument('--cases', default=None,
