@@ -355,16 +355,24 @@ def _f(x, digits=2, scale=1.0):
 
 def validation_table(val, table1, best) -> str:
     """Markdown: Table 1 against tuned on fresh draws, per controller and case."""
-    out = ['| controller | gains | case | nominal settling [s] / error [deg; C: fraction of '
-           'F_d] / overshoot [%] | settling p50 / p95 [s] | error p95 [deg; C: fraction] | '
-           'cost p50 / p95 [s] | feasible |', '|---|---|---|---|---|---|---|---|']
+    if any(c in tcore.CONTACT_CONTROLLERS for c in val):
+        head = ('| controller | gains | case | nominal settling [s] / error [deg; C: fraction '
+                'of F_d] / overshoot [%] | settling p50 / p95 [s] | error p95 [deg; C: '
+                'fraction] |')
+    else:
+        head = ('| controller | gains (K_P, T_I, T_D) | case | nominal settling [s] / error '
+                '[deg] / overshoot [%] | settling p50 / p95 [s] | error p95 [deg] |')
+    out = [head + ' cost p50 / p95 [s] | feasible |', '|---|---|---|---|---|---|---|---|']
     for c, by_label in val.items():
         for label, entry in by_label.items():
             g = table1[c] if label == 'Table 1' else best[c]
             space = tcore.SEARCH_SPACES[c]
             if label == 'Table 1' and c in tcore.CONTACT_CONTROLLERS:
                 label = 'default'
-            gains = f'{label}: ' + ', '.join(f'{k} {g[k]:.4g}' for k in space)
+            if c in tcore.CONTACT_CONTROLLERS:
+                gains = f'{label}: ' + ', '.join(f'{k} {g[k]:.4g}' for k in space)
+            else:
+                gains = f'{label}: ' + ', '.join(f'{g[k]:.4g}' for k in space)
             for case, e in entry['cases'].items():
                 n = e['nominal']
                 out.append(f'| {c} | {gains} | {case} | {_f(n["settling_time"])} / '
