@@ -58,14 +58,15 @@ def test_the_loop_nodes_ask_for_priority_50_by_default():
 class _Node:
     """What raise_loop_thread reads of a node: its parameter and its logger."""
 
-    def __init__(self, priority):
-        self.priority, self.lines = priority, []
+    def __init__(self, priority, mode='realtime'):
+        self.priority, self.mode, self.lines = priority, mode, []
 
     def has_parameter(self, name):
-        return self.priority is not None and name == 'thread_priority'
+        return self.priority is not None and name in ('thread_priority', 'mode')
 
     def get_parameter(self, name):
-        return type('P', (), {'value': self.priority})()
+        return type('P', (), {'value': self.priority if name == 'thread_priority'
+                              else self.mode})()
 
     def get_logger(self):
         node = self
@@ -91,6 +92,15 @@ def test_composed_the_highest_priority_wins(monkeypatch):
     assert scheduling.raise_loop_thread(nodes)
     assert asked == [(0, os.SCHED_FIFO, os.sched_param(40))]
     assert [kind for kind, _ in nodes[2].lines] == ['info']
+
+
+def test_lockstep_asks_for_nothing(monkeypatch):
+    def refuse(*args):
+        raise AssertionError(f'sched_setscheduler{args} called')
+    monkeypatch.setattr(os, 'sched_setscheduler', refuse)
+    nodes = [_Node(50, 'lockstep'), _Node(40, 'lockstep')]
+    assert scheduling.loop_priority(nodes) == (0, None)
+    assert not scheduling.raise_loop_thread(nodes)
 
 
 def test_refused_it_warns_once_saying_how_to_permit_it(monkeypatch):

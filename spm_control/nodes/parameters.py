@@ -20,9 +20,9 @@ from spm_control.controllers import CONTROLLER_NAMES
 
 #: the thread_priority parameter of the nodes of the 1 kHz loop
 LOOP_PRIORITY = ('SCHED_FIFO priority of the thread that runs the 1 kHz loop, set at '
-                 'start-up (0 = off); composed, the process takes the highest its nodes ask '
-                 'for. Not permitted (no CAP_SYS_NICE, no rtprio limit): one warning, normal '
-                 'scheduling')
+                 'start-up (0 = off; mode lockstep asks for none); composed, the process takes '
+                 'the highest its nodes ask for. Not permitted (no CAP_SYS_NICE, no rtprio '
+                 'limit): one warning, normal scheduling')
 
 
 @dataclasses.dataclass(frozen=True)

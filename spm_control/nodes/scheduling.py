@@ -1,5 +1,6 @@
 """Real-time priority of the thread that runs the 1 kHz loop (SCHED_FIFO, as ros2_control does).
 
+A realtime loop only: in mode lockstep (no deadline, as fast as it can) nothing is asked.
 Only the loop's thread is raised: the process loop asks for it once the nodes, and so the DDS
 participant and its threads, exist - those stay SCHED_OTHER.  Not permitted (no CAP_SYS_NICE
 and no rtprio limit), the loop runs as before and one line says how to permit it.  The
@@ -19,17 +20,27 @@ HOW_TO_PERMIT = ('to permit it, give the user an rtprio limit (a group `realtime
                  'in it, a new login) or run the container with --cap-add=sys_nice')
 
 
+def asks(node) -> int:
+    """Return the priority a node asks for: its ``thread_priority``, 0 in mode lockstep.
+
+    Lockstep has no deadline: its loop runs as fast as it can, and under SCHED_FIFO it would
+    take its CPU from every normal thread of the machine (up to the RT throttling's bound).
+    """
+    if node.has_parameter('mode') and node.get_parameter('mode').value == 'lockstep':
+        return 0
+    return int(node.get_parameter(PARAMETER).value)
+
+
 def loop_priority(nodes):
     """(highest ``thread_priority`` the nodes of a process ask for, the node asking it).
 
     (0, None) when no node asks for one.
     """
-    asked = [(int(n.get_parameter(PARAMETER).value), i) for i, n in enumerate(nodes)
-             if n.has_parameter(PARAMETER)]
+    asked = [(asks(n), i) for i, n in enumerate(nodes) if n.has_parameter(PARAMETER)]
     if not asked:
         return 0, None
     priority, i = max(asked)
-    return priority, nodes[i]
+    return (priority, nodes[i]) if priority > 0 else (0, None)
 
 
 def raise_loop_thread(nodes) -> bool:
