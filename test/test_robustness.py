@@ -26,6 +26,11 @@ def io(graph_io):
     return graph_io
 
 
+def _stamp(state) -> float:
+    """Sim time [s] of a JointState."""
+    return state.header.stamp.sec + state.header.stamp.nanosec * 1e-9
+
+
 def _graph(start_node, io):
     ctrl = start_node('controller', ['--ros-args', '-p', 'controller:=C2'])
     start_node('commander', [])
@@ -60,9 +65,12 @@ def test_controller_killed_then_restarted(start_node, ros_node, io):
     io.wait(lambda: io.status['plant_status'].get('brake'), 5.0,
             'the brakes did not engage after the command timeout')
     assert 'brakes on' in plant.log()
-    ros_node.spin_until(lambda: False, 0.3)
+    # the states of sim time the brakes were on (their stamps, not the wall clock: the
+    # states still queued for this reader may be older than the status that said so)
+    braked = io.status['plant_status']['sim_time']
+    io.wait(lambda: _stamp(io.states[-1]) >= braked, 5.0, 'no state since the brakes engaged')
     held = io.a()
-    ros_node.spin_until(lambda: False, 0.3)
+    io.wait(lambda: _stamp(io.states[-1]) >= braked + 0.3, 5.0, 'no state 0.3 s later')
     np.testing.assert_allclose(io.a(), held, atol=1e-12)         # braked: held at rest
     assert io.error_deg(PHI_B) < 0.1, 'the brakes hold the robot where it was'
     n = len(io.cmds)
