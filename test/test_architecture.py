@@ -115,3 +115,11 @@ def test_the_checker_sees_a_forbidden_import(tmp_path):
     assert (here, target) == ('spm_control', 'spm_control.nodes')
     assert target not in layers[here]
     assert layer_of('spm_sim.nodes.plant_node', layers) not in layers['spm_control.nodes']
+
+
+def test_the_page_lists_every_shared_module_of_the_ros_layer():
+    text = (ROOT / 'docs' / 'architecture.md').read_text()
+    listed = set(re.findall(r'^\| `(\w+\.py)` \|', text, re.M))
+    shared = {p.name for p in (ROOT / 'spm_control' / 'nodes').glob('*.py')
+              if p.name != '__init__.py' and not p.name.endswith('_node.py')}
+    assert listed == shared, (sorted(shared - listed), sorted(listed - shared))
