@@ -10,7 +10,7 @@ from spm_sim.contact_case import run_contact_case  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-#: issue 21's targets for C4's default gains
+#: the targets for C4's default gains (docs/c4.md)
 TARGETS = {'contact_force_overshoot': 0.10, 'contact_settling_time': 0.3,
            'contact_force_error': 0.01}
 

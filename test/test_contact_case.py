@@ -8,7 +8,7 @@ from spm_control.controllers import GUARD_FRACTION
 from spm_control.metrics import contact_metrics
 from spm_sim.contact_case import run_contact_case
 
-#: issue 21's targets for C4's default gains
+#: the targets for C4's default gains (docs/c4.md)
 TARGETS = {'contact_force_overshoot': 0.10, 'contact_settling_time': 0.3,
            'contact_force_error': 0.01}
 

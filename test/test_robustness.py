@@ -1,4 +1,4 @@
-"""Faults with the real nodes: lost feedback, restarts, resets, stale stamps (issue 7)."""
+"""Faults with the real nodes: lost feedback, restarts, resets, stale stamps."""
 import math
 
 import numpy as np
