@@ -61,13 +61,18 @@ def _good_state(sec, nsec=0):
     return serialize_message(msg)          # the 1 kHz subscriptions are raw
 
 
-def _state_and_reading(controller, sec, nsec=0) -> None:
-    """A good state and the sensor reading of its stamp, as the plant sends them."""
-    controller.on_joint_states(_good_state(sec, nsec))
+def _reading(sec, nsec=0, force=(0.0, 0.0, 0.0)) -> bytes:
     reading = WrenchStamped()
     reading.header.stamp.sec, reading.header.stamp.nanosec = sec, nsec
     reading.header.frame_id = 'spm_tool'
-    controller.on_tool_wrench(reading)
+    reading.wrench.force.x, reading.wrench.force.y, reading.wrench.force.z = force
+    return serialize_message(reading)      # the sensor's subscription is raw too
+
+
+def _state_and_reading(controller, sec, nsec=0) -> None:
+    """A good state and the sensor reading of its stamp, as the plant sends them."""
+    controller.on_tool_wrench(_reading(sec, nsec))
+    controller.on_joint_states(_good_state(sec, nsec))
 
 
 def _check_force(msgs, answers_sec, answers_nsec=0):
@@ -105,6 +110,41 @@ def test_controller_joint_states_bytes(nodes, data, cut):
     fresh = next(FRESH)
     _state_and_reading(made['controller'], fresh)
     _check_force(sent['controller'], fresh)
+
+
+@SETTINGS
+@given(force=st.tuples(FLOATS, FLOATS, FLOATS), data=st.binary(max_size=120),
+       cut=st.integers(0, 100))
+def test_controller_tool_wrench(nodes, force, data, cut):
+    """Any reading, garbage and readings cut short: refused or kept, never a crash or a NaN."""
+    made, sent = nodes
+    fresh = next(FRESH)
+    made['controller'].on_tool_wrench(_reading(fresh, 0, force))
+    made['controller'].on_tool_wrench(data)
+    made['controller'].on_tool_wrench(_reading(fresh)[:cut])
+    _state_and_reading(made['controller'], fresh)
+    _check_force(sent['controller'], fresh)
+
+
+def test_a_state_waits_for_its_reading_only_when_it_is_not_there(nodes):
+    """The plant sends the reading first (answered at once); a late reading is waited for."""
+    made, sent = nodes
+    ctrl = made['controller']
+    sent['controller'].clear()
+    fresh = next(FRESH)
+    _state_and_reading(ctrl, fresh)               # reading, then state: answered at once
+    _check_force(sent['controller'], fresh)
+    sub = ctrl._sub_wrench
+    sub.get_publisher_count = lambda: 1          # a sensor is publishing
+    try:
+        late = next(FRESH)
+        ctrl.on_joint_states(_good_state(late))   # its reading is not here: it waits
+        assert not sent['controller']
+        ctrl.on_tool_wrench(_reading(late, 0, (3.0, 0.0, 0.0)))
+        _check_force(sent['controller'], late)    # answered when the reading came
+        assert ctrl.last_state.wrench[0] == 3.0   # with that reading
+    finally:
+        del sub.get_publisher_count
 
 
 @SETTINGS

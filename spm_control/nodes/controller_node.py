@@ -35,7 +35,7 @@ from spm_control.dynamics import default_model
 from spm_control.nodes.command_label import command_label
 from spm_control.nodes.latency import LowLatency
 from spm_control.nodes.messages import (MessageError, array_bytes, command_bytes, read_joint_state,
-                                        status_msg)
+                                        read_wrench, status_msg)
 from spm_control.nodes.parameter_binding import NodeParameters
 from spm_control.nodes.process import run_node
 from spm_control.nodes.qos import (LOCKSTEP_QOS, REFERENCE_QOS, RELIABLE_QOS, SENSOR_QOS,
@@ -125,7 +125,8 @@ class ControllerNode(Node):
         self.create_subscription(Float64MultiArray, 'reference', self.on_reference,
                                  REFERENCE_QOS)
         self._sub_wrench = self.create_subscription(WrenchStamped, 'tool_wrench',
-                                                    self.on_tool_wrench, feedback_qos)
+                                                    self.on_tool_wrench, feedback_qos,
+                                                    raw=True)
         self.create_subscription(Float64, 'contact_force_setpoint',
                                  self.on_contact_force_setpoint, REFERENCE_QOS)
         # the watchdog looks 5 times per timeout; while holding it re-sends the hold thrust
@@ -230,20 +231,22 @@ class ControllerNode(Node):
             self._event = f'contact_force_setpoint {value} N'
         self.publish_status()
 
-    def on_tool_wrench(self, msg: WrenchStamped) -> None:
-        f, m = msg.wrench.force, msg.wrench.torque
-        w = np.array([f.x, f.y, f.z, m.x, m.y, m.z])
-        if not all(map(math.isfinite, w)):
-            self._ignore('nan', f'tool_wrench ignored: non-finite {w.tolist()}')
+    def on_tool_wrench(self, data: bytes) -> None:
+        """Keep a serialised sensor reading; control a state that waited for it."""
+        try:
+            stamp, w = read_wrench(data)
+        except MessageError as exc:
+            self._ignore(problem_kind(exc), f'tool_wrench ignored: {exc}')
             return
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         if self._wrenches and stamp < self._wrenches[-1][0]:
             self._wrenches.clear()                   # a plant reset: time went back
-        self._wrenches = (self._wrenches + [(stamp, w)])[-WRENCH_KEEP:]
+        self._wrenches.append((stamp, w))
+        if len(self._wrenches) > WRENCH_KEEP:
+            del self._wrenches[0]
         parked = self._parked
         if parked is not None and stamp >= parked[0]:
             self._parked = None
-            self._control(parked[1])
+            self._control(parked)
 
     def _wrench_at(self, stamp_ns: int):
         """Newest sensor reading not after stamp_ns (None: no reading)."""
@@ -253,28 +256,30 @@ class ControllerNode(Node):
         return None
 
     def on_joint_states(self, data: bytes) -> None:
-        """Control one step on a serialised JointState (the subscription is raw)."""
-        if self._sub_wrench.get_publisher_count() > 0:
-            try:
-                stamp_ns = read_joint_state(data)[0]
-            except MessageError:
-                stamp_ns = None
-            if stamp_ns is not None and (not self._wrenches
-                                         or self._wrenches[-1][0] < stamp_ns):
-                parked, self._parked = self._parked, (stamp_ns, data)
-                if parked is None:
-                    return                        # wait for this state's reading
-                data = parked[1]                  # a second state: take the first one now
-        self._control(data)
+        """Control one step on a serialised JointState (the subscription is raw).
 
-    def _control(self, data: bytes) -> None:
-        """Control one step on a serialised JointState."""
-        wall = time.monotonic()
+        The plant publishes each state's sensor reading before the state: the reading is
+        normally here already.  When it is not, and a sensor is publishing, the state waits
+        for it (a second state meanwhile: the first one goes on with what there is).
+        """
         try:
-            stamp_ns, run, a, v = read_joint_state(data)
+            state = read_joint_state(data)
         except MessageError as exc:
             self._ignore(problem_kind(exc), f'joint_states ignored: {exc}')
             return
+        stamp_ns = state[0]
+        if (not self._wrenches or self._wrenches[-1][0] < stamp_ns) and \
+                self._sub_wrench.get_publisher_count() > 0:
+            parked, self._parked = self._parked, state
+            if parked is None:
+                return                        # wait for this state's reading
+            state = parked                    # a second state: take the first one now
+        self._control(state)
+
+    def _control(self, state: tuple) -> None:
+        """Control one step on a JointState as read: (stamp [ns], run, strokes, rates)."""
+        wall = time.monotonic()
+        stamp_ns, run, a, v = state
         if a.min() < self._a_lo or a.max() > self._a_hi:
             g = self.model.robot.geometry
             self._ignore('range', f'joint_states ignored: strokes {a.tolist()} m are beyond '

@@ -97,6 +97,21 @@ def wrench_stamped_bytes(stamp_ns: int, frame_id: str, force, torque) -> bytes:
     return wire.encode_wrench_stamped(sec, nanosec, frame_id, force, torque)
 
 
+def read_wrench(data: bytes) -> tuple[int, np.ndarray]:
+    """(stamp [ns], wrench (6,): force [N] then torque [N m]) of a serialised WrenchStamped.
+
+    Raises MessageError when the bytes are not a WrenchStamped of finite values.
+    """
+    try:
+        sec, nanosec, _, force, torque = wire.decode_wrench_stamped(data)
+    except wire.WireError as exc:
+        raise MessageError(str(exc)) from None
+    values = force + torque
+    if not all(map(math.isfinite, values)):
+        raise MessageError(f'non-finite wrench {list(values)}')
+    return sec * 1_000_000_000 + nanosec, np.array(values)
+
+
 def vector3_array(msg) -> np.ndarray:
     """(3,) array from a geometry_msgs/Vector3; MessageError when not finite."""
     arr = np.array([msg.x, msg.y, msg.z], dtype=float)

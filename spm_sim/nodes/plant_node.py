@@ -386,11 +386,12 @@ class PlantNode(Node):
             return
         a, v = self.plant.measured()
         self._state_stamp_ns = stamp = int(round(self.plant.time * 1e9))
-        self._pub_state.publish(joint_state_bytes(stamp, RUN_PREFIX + self.run_id, a.tolist(),
-                                                  v.tolist(), self.plant.applied_force.tolist()))
+        # the sensor's reading first: a controller that reads both has it when the state comes
         force, torque = self.plant.tool_wrench()
         self._pub_wrench.publish(wrench_stamped_bytes(stamp, TOOL_FRAME, force.tolist(),
                                                       torque.tolist()))
+        self._pub_state.publish(joint_state_bytes(stamp, RUN_PREFIX + self.run_id, a.tolist(),
+                                                  v.tolist(), self.plant.applied_force.tolist()))
         slot = self.stats['published'] % SENT_WINDOW
         self._sent_stamp[slot], self._sent_wall[slot] = self._state_stamp_ns, time.monotonic()
         self.stats['published'] += 1
