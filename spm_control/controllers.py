@@ -39,7 +39,7 @@ from . import kinematics as kin
 from ._jit import kernel
 from .config import Geometry, default_robot, load_yaml
 from .dynamics import RigidBodyModel, default_model, gravity_and_jacobian, mass_matrix_of
-from .pid import Pid, PidConfig, PidGains
+from .pid import Pid, PidConfig, PidGains, _finite3, pid_step_affine
 from .trajectory import Reference
 
 CONTROLLER_NAMES = ('C1', 'C2', 'C3', 'C4')
@@ -50,6 +50,7 @@ _ZERO3 = np.zeros(3)
 #: carries the force a little further before the hold takes effect).
 GUARD_FRACTION = 0.8
 _EYE = np.eye(3)
+_NAN3 = np.full(3, np.nan)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -242,6 +243,31 @@ class JointPidGravity(JointPid):
         return self._fg_cache[1]
 
 
+@kernel
+def task_pid_gravity_step(a, hint, has_hint, phi_d, dt, kp, ti, td, tf, tt, mode, integral,
+                          derivative, x_prev, gv_dpk, gv, mv, s0, limit, max_step):
+    """C3 for one sample, eq. (14): DPK, G and J_A, damped J_A^-T, PID (12)-(15), thrust [N].
+
+    The kernels of each step called in one compiled call (a 1 kHz loop pays one dispatch):
+    (status of dpk_select, phi, cond(J_A), J_A^-T G, e, P, I, D, v, u, saturated, f unsat).
+    x_prev: the derivative's last input, NaN before the first sample (then e); gv_dpk: the
+    geometry the controller solves DPK on, gv and mv: its model's.
+    """
+    phi, status = kin.dpk_select(a, hint, has_hint, gv_dpk, max_step)
+    z = np.zeros(3)
+    if status != kin.DPK_FOUND:
+        return status, phi, np.inf, z, z, z, z, z, z, z, np.zeros(3, np.bool_), z
+    grav, ja = gravity_and_jacobian(phi, gv, mv)
+    jinv_t, cond = damped_inverse_t(ja, s0)
+    e = phi_d - phi
+    prev = e if np.isnan(x_prev[0]) else x_prev
+    p, i, d, v, u, saturated = pid_step_affine(e, e, prev, dt, kp, ti, td, tf, tt, mode,
+                                               integral, derivative, jinv_t, grav,
+                                               np.ascontiguousarray(ja.T), limit)
+    f_unsat = jinv_t @ (v + grav)
+    return status, phi, cond, jinv_t @ grav, e, p, i, d, v, u, saturated, f_unsat
+
+
 class TaskPidGravity(Controller):
     """C3: task-space PID plus gravity compensation, eq. (14), damped J_A^-T."""
 
@@ -251,6 +277,7 @@ class TaskPidGravity(Controller):
         super().__init__(*args, **kwargs)
         self.sigma0 = self.geom.d / self.geom.singular_cond
         self.phi = None                       # last DPK solution (warm start)
+        self._gv = kin.geometry_vector(self.geom)
 
     def _pose(self, state):
         self.phi = kin.dpk(state.a, hint=self.phi, geom=self.geom)
@@ -261,6 +288,33 @@ class TaskPidGravity(Controller):
     def update(self, state, ref, dt):
         """Thrust for one sample: J_A^-T (PID'(phi_D - phi) + G(phi)), saturated."""
         ref, fc = self.guarded_reference(state, ref)
+        pid = self.pid
+        a = state.a
+        step = isinstance(dt, float) and dt > 0.0 and math.isfinite(dt) and \
+            isinstance(a, np.ndarray) and a.dtype == np.float64 and a.shape == (3,) and \
+            pid.config.derivative == 'error' and _finite3(ref.phi)
+        if not step:                          # the general path: every input checked
+            return self._update_checked(state, ref, dt, fc)
+        x_prev = pid.derivative_input
+        status, phi, cond, fg, e, p, i, d, v, u, saturated, f_unsat = task_pid_gravity_step(
+            a, self.phi if self.phi is not None else _ZERO3, self.phi is not None, ref.phi, dt,
+            pid.kp, pid.ti, pid.td, pid.tf, pid.tt, pid.antiwindup_index, pid.integral,
+            pid.derivative, _NAN3 if x_prev is None else x_prev, self._gv, self.model.gv,
+            self.model.mv, self.sigma0, self.force_limit, kin.DPK_MAX_STEP)
+        if status != kin.DPK_FOUND:
+            return self._update_checked(state, ref, dt, fc)     # says why DPK failed
+        self.phi = phi
+        pid.store(p, i, d, v, u, saturated, e)
+        lim = self.force_limit
+        out = ControlOutput(
+            thrust=np.minimum(np.maximum(f_unsat, -lim), lim), thrust_unsat=f_unsat,
+            gravity=fg, joint_error=ref.a - a, task_error=e, phi=phi.copy(), integral=i.copy(),
+            saturated=np.abs(f_unsat) >= lim, singularity=cond)
+        self.last = self._guard_note(out, fc)
+        return out
+
+    def _update_checked(self, state, ref, dt, fc):
+        """:meth:`update` through the Python path: any input, DPK failures said."""
         try:
             phi, ja, jinv_t, grav, cond = self._pose(state)
         except ValueError as exc:

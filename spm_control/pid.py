@@ -271,7 +271,12 @@ class Pid:
             self._x_prev = x
         return e, x, dt
 
-    def _store(self, p, i, d, v, u, saturated, x):
+    def store(self, p, i, d, v, u, saturated, x):
+        """Take one sample computed by the kernels (pid_step_affine): returns a copy of u.
+
+        For a caller that ran :func:`pid_step_affine` inside a kernel of its own, on inputs
+        it checked as :meth:`update` does (x: the derivative's input of this sample).
+        """
         self.proportional, self.integral, self.derivative = p, i, d
         self.output_unsat, self.output, self.saturated = v, u, saturated
         self._x_prev = x
@@ -294,7 +299,7 @@ class Pid:
         u = v.copy() if saturate is None else np.asarray(saturate(v), dtype=float)
         i, saturated = antiwindup(self._mode, e, v, u, i_new, self.integral, dt, self.ti,
                                   self.tt)
-        return self._store(p, i, d, v, u, saturated, x)
+        return self.store(p, i, d, v, u, saturated, x)
 
     def update_affine(self, error, dt: float, a_mat, b_vec, back, limit: float,
                       measurement=None) -> np.ndarray:
@@ -311,4 +316,4 @@ class Pid:
         out = pid_step_affine(e, x, self._x_prev, dt, self.kp, self.ti, self.td, self.tf,
                               self.tt, self._mode, self.integral, self.derivative, a_mat,
                               b_vec, back, limit)
-        return self._store(*out, x)
+        return self.store(*out, x)

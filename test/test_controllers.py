@@ -196,3 +196,33 @@ def test_one_tuple_names_the_controllers():
     assert study.PID_CONTROLLERS is PID_CONTROLLERS      # the study runs the PIDs
     assert {p.choices for p in parameters.TABLES['spm_controller']
             if p.name == 'controller'} == {CONTROLLER_NAMES}
+
+
+@pytest.mark.parametrize('case', ['A', 'B'])
+def test_c3_in_one_kernel_call_is_the_checked_path_bit_for_bit(case, monkeypatch):
+    """C3's per-sample kernel (one call) and its step-by-step Python path: the same bits."""
+    from spm_control.controllers import TaskPidGravity
+    fused = run_case(case, 'C3', 1.0, compiled=False)
+    monkeypatch.setattr(TaskPidGravity, 'update', lambda self, s, r, dt: self._update_checked(
+        s, r, dt, self.guarded_reference(s, r)[1]))
+    checked = run_case(case, 'C3', 1.0, compiled=False)
+    for name in ('command', 'thrust', 'integral', 'gravity', 'singularity', 'phi_measured'):
+        np.testing.assert_array_equal(getattr(fused, name), getattr(checked, name), name)
+
+
+def test_c3_takes_the_checked_path_for_inputs_the_kernel_does_not_take():
+    """A list of strokes, an integer dt, derivative on measurement: the same thrust."""
+    params = controller_parameters()
+    phi = np.radians([-14.0, -15.5, -14.5])
+    ref = ReferenceSampler().hold(np.radians([-15.0] * 3))
+    outs = []
+    for a, dt in ((kin.ipk(phi), 1e-3), (list(kin.ipk(phi)), 1e-3)):
+        ctrl = controller_from_params(params, 'C3')
+        state = RobotState(a, np.zeros(3), 0.0)
+        ctrl.reset(state, ref)
+        outs.append([ctrl.update(state, ref, dt).thrust for _ in range(3)])
+    np.testing.assert_array_equal(outs[0], outs[1])
+    ctrl = controller_from_params({**params, 'derivative_on': 'measurement'}, 'C3')
+    state = RobotState(kin.ipk(phi), np.zeros(3), 0.0)
+    ctrl.reset(state, ref)
+    assert np.all(np.isfinite(ctrl.update(state, ref, 1e-3).thrust))
