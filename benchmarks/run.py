@@ -275,104 +275,118 @@ def _missed(s0: dict, s1: dict) -> float:
     return 1.0 - (s1['fresh_steps'] - s0['fresh_steps']) / max(steps, 1)
 
 
-def _realtime_graph(seconds: float, load: bool = False, chrt: bool = False,
-                    low_latency: bool = False, composed: bool = True, exe_dir=None) -> dict:
-    """The whole graph in realtime (C3): missed cycles, latency, joint_states rate, CPU.
+def _realtime_graph(seconds: float, load: bool = False, low_latency: bool = False,
+                    composed: bool = True, exe_dir=None, priority=None, nodes: str = '',
+                    reader: bool = False) -> dict:
+    """The graph in realtime (C3): missed cycles, latency, CPU [per cycle]; a run of ``seconds``.
 
     composed: plant, kinematics, controller and commander in one process (``graph``, what
-    the launch file runs); else one process per node (``ros2 run`` each, by hand).
+    the launch file runs; ``nodes`` another list); else one process per node (``ros2 run``
+    each, by hand).  priority: the loop nodes' ``thread_priority`` (None: spm.yaml's, 50).
+    reader: then a 1 kHz joint_states reader in another process (what ``ros2 topic hz`` is).
     """
     names = ['graph'] if composed else ['plant', 'kinematics', 'controller', 'commander']
     busy = [subprocess.Popen([sys.executable, '-c', 'while True: pass'],
                              start_new_session=True)
             for _ in range(os.cpu_count() or 2)] if load else []
-    ll = ['-p', 'low_latency:=true'] if low_latency else []
-    extra = {'plant': ll, 'controller': ['-p', 'controller:=C3', *ll],
-             'graph': ['-p', 'controller:=C3', *ll]}
-    procs = [start(n, *extra.get(n, []), exe_dir=exe_dir) for n in names]
-    if chrt:             # opt-in: the loop's two processes at a real-time priority
-        for p in procs[::2]:
-            subprocess.run(['chrt', '-a', '-f', '-p', '20', str(p.pid)], check=True,
-                           capture_output=True)
+    loop = [*(['-p', 'low_latency:=true'] if low_latency else []),
+            *(['-p', f'thread_priority:={priority}'] if priority is not None else [])]
+    extra = {'plant': loop, 'controller': ['-p', 'controller:=C3', *loop],
+             'graph': ['-p', 'controller:=C3', *loop]}
+    pre = {'graph': ['--nodes', nodes]} if nodes else {}
+    procs = [start(n, *extra.get(n, []), pre=pre.get(n, ()), exe_dir=exe_dir) for n in names]
     probe = GraphProbe(states=False)
-    reader = None
+    hz_reader = None
+    out = {}
     try:
         probe.wait(lambda: probe.status.get('brake') is False, 60.0)
         time.sleep(3.0)                                # discovery, caches, first steps
-        # the graph alone: missed cycles, latency (the plant's window of the last 20 s)
         s0, c0, t0 = probe.snapshot(), [cpu_seconds(p.pid) for p in procs], time.monotonic()
         time.sleep(seconds)
         s1, c1 = probe.snapshot(), [cpu_seconds(p.pid) for p in procs]
         wall = time.monotonic() - t0
-        # then with a 1 kHz reader in another process (what ros2 topic hz is)
-        reader = GraphProbe()
-        reader.wait(lambda: reader.states > 100, 10.0)
-        s2, n2, t2 = probe.snapshot(), reader.states, time.monotonic()
-        time.sleep(seconds / 3)
-        s3, n3 = probe.snapshot(), reader.states
-        wall_r = time.monotonic() - t2
+        per = [(b - a) / wall for a, b in zip(c0, c1)]
+        out = {'missed': _missed(s0, s1), 'cpu': sum(per), 'cpu_per_node': dict(zip(names, per)),
+               'cpu_us_per_cycle': sum(per) / LOOP_HZ * 1e6,
+               'p50': s1.get('latency_ms_p50'), 'p99': s1.get('latency_ms_p99'),
+               'steps': s1['steps'] - s0['steps'], 'wall': wall,
+               'load': os.getloadavg()[0], 'date': time.strftime('%Y-%m-%d %H:%M:%S')}
+        if reader:
+            hz_reader = GraphProbe()
+            hz_reader.wait(lambda: hz_reader.states > 100, 10.0)
+            s2, n2, t2 = probe.snapshot(), hz_reader.states, time.monotonic()
+            time.sleep(seconds / 3)
+            s3, n3 = probe.snapshot(), hz_reader.states
+            out.update(hz=(n3 - n2) / (time.monotonic() - t2),
+                       missed_with_reader=_missed(s2, s3))
     finally:
-        for p in (reader, probe):
+        for p in (hz_reader, probe):
             if p is not None:
                 p.close()
         stop_processes(procs[::-1])
         for p in busy:
             p.kill()
             p.wait(5)
-    per = [(b - a) / wall for a, b in zip(c0, c1)]
-    return {'missed': _missed(s0, s1), 'hz': (n3 - n2) / wall_r, 'cpu': sum(per),
-            'cpu_per_node': dict(zip(names, per)), 'p50': s1.get('latency_ms_p50'),
-            'p99': s1.get('latency_ms_p99'), 'steps': s1['steps'] - s0['steps'],
-            'wall': wall, 'missed_with_reader': _missed(s2, s3)}
+    return out
 
 
-def bench_loop(out: dict, seconds: float, composed: bool = True) -> None:
-    """Plant (realtime, 1 kHz), kinematics, controller (C3), commander: the loop's quality."""
-    r = _realtime_graph(seconds, composed=composed)
-    tail = '' if composed else '_processes'
-    out['loop_1khz_missed_fraction' + tail] = r['missed']
-    out['loop_latency_p50_ms' + tail] = r['p50']
-    out['loop_latency_p99_ms' + tail] = r['p99']
-    out['joint_states_hz' + tail] = r['hz']
-    out['graph_cpu_cores' + tail] = r['cpu']
-    out['graph_cpu_per_node' + tail] = r['cpu_per_node']
-    out['loop_sim_per_wall' + tail] = r['steps'] * 1e-3 / r['wall']
-    out['loop_1khz_missed_fraction_with_reader' + tail] = r['missed_with_reader']
-    out['loop_seconds'] = seconds
+#: the loop's rate [Hz] (spm.yaml's rate_hz): CPU seconds per second / LOOP_HZ = per cycle
+LOOP_HZ = 1000.0
+#: the loop's configurations: (name, options of _realtime_graph).  Run round-robin, each
+#: round one run of each, so that every configuration sees the same minutes of the machine.
+LOOP_CONFIGS = [
+    ('composed', {}),                                   # the launch file's graph, idle
+    ('composed_loaded', {'load': True}),                # a busy process per core beside it
+    ('processes', {'composed': False}),                 # ros2 run each node, idle
+    ('plant_controller', {'nodes': 'plant,controller'}),   # the loop alone: its CPU per cycle
+    ('composed_no_priority', {'priority': 0}),          # what an unprivileged user gets
+    ('composed_loaded_no_priority', {'load': True, 'priority': 0}),
+    ('composed_low_latency', {'low_latency': True}),
+    ('composed_loaded_low_latency', {'load': True, 'low_latency': True}),
+]
 
 
-def bench_baseline(out: dict, seconds: float, exe_dir: Path) -> None:
-    """Another build (an older commit's install/), one process per node, in this run."""
-    r = _realtime_graph(seconds, composed=False, exe_dir=exe_dir)
-    for key, value in (('loop_1khz_missed_fraction', r['missed']), ('graph_cpu_cores', r['cpu']),
-                       ('loop_latency_p99_ms', r['p99']), ('joint_states_hz', r['hz']),
-                       ('loop_1khz_missed_fraction_with_reader', r['missed_with_reader'])):
-        out[key + '_baseline'] = value
-    out['graph_cpu_per_node_baseline'] = r['cpu_per_node']
-    out['lockstep_steps_per_s_baseline'] = _lockstep_rate(10.0, composed=False, exe_dir=exe_dir)
-    out['baseline_exe'] = str(exe_dir)
+def bench_loop(out: dict, seconds: float, rounds: int, baseline: Path | None = None) -> None:
+    """The 1 kHz loop in every LOOP_CONFIGS (and an older build's), ``rounds`` runs each.
+
+    Per configuration: every run (date, load, missed, latency, CPU) and the medians.
+    """
+    configs = list(LOOP_CONFIGS)
+    if baseline is not None:
+        configs += [('baseline_composed', {'exe_dir': baseline}),
+                    ('baseline_plant_controller', {'exe_dir': baseline,
+                                                   'nodes': 'plant,controller'})]
+    runs = {name: [] for name, _ in configs}
+    for k in range(rounds):
+        for name, opts in configs:
+            runs[name].append(_realtime_graph(seconds, reader=(k == 0 and name == 'composed'),
+                                              **opts))
+    loop = {}
+    for name, rs in runs.items():
+        med = {key: statistics.median(r[key] for r in rs)
+               for key in ('missed', 'p50', 'p99', 'cpu_us_per_cycle')
+               if all(r.get(key) is not None for r in rs)}
+        loop[name] = {'medians': med, 'runs': rs}
+        out[f'loop_missed_{name}'] = med.get('missed')
+        out[f'loop_latency_p99_ms_{name}'] = med.get('p99')
+        out[f'loop_cpu_us_per_cycle_{name}'] = med.get('cpu_us_per_cycle')
+    first = runs['composed'][0]
+    out['joint_states_hz'] = first.get('hz')
+    out['loop_missed_with_reader_composed'] = first.get('missed_with_reader')
+    out['loop'] = loop
+    out['loop_seconds'], out['loop_rounds'] = seconds, rounds
+    out['loop_baseline_exe'] = str(baseline) if baseline else ''
 
 
-def bench_loop_opt_in(out: dict, seconds: float) -> None:
-    """The opt-ins (root): low_latency (CPUs out of deep idle), idle and loaded with chrt."""
-    if os.geteuid() != 0:
-        return
-    r = _realtime_graph(seconds, low_latency=True)
-    out['loop_1khz_missed_fraction_low_latency'] = r['missed']
-    out['loop_latency_p99_ms_low_latency'] = r['p99']
-    out['graph_cpu_cores_low_latency'] = r['cpu']
-    out['loop_1khz_missed_fraction_loaded_chrt'] = _realtime_graph(
-        seconds, load=True, chrt=True)['missed']
-    out['loop_1khz_missed_fraction_loaded_chrt_low_latency'] = _realtime_graph(
-        seconds, load=True, chrt=True, low_latency=True)['missed']
-    out['lockstep_steps_per_s_low_latency'] = _lockstep_rate(10.0, low_latency=True)
-
-
-def bench_loop_loaded(out: dict, seconds: float) -> None:
-    """The same beside one busy process per core (what a shared machine does to it)."""
-    out['loop_1khz_missed_fraction_loaded'] = _realtime_graph(seconds, load=True)['missed']
-    out['loop_1khz_missed_fraction_loaded_processes'] = _realtime_graph(
-        seconds, load=True, composed=False)['missed']
+def bench_floor(out: dict) -> None:
+    """What rclpy alone costs per cycle: benchmarks/floor.py (the loop's messages, no work)."""
+    res = subprocess.run([sys.executable, str(ROOT / 'benchmarks' / 'floor.py'), '--json'],
+                         capture_output=True, text=True, timeout=300)
+    if res.returncode != 0:
+        raise RuntimeError(res.stdout[-1000:] + res.stderr[-1000:])
+    floor = json.loads(res.stdout.strip().splitlines()[-1])
+    out['loop_floor'] = floor
+    out['loop_floor_cpu_us_per_cycle'] = floor['cpu_us_per_cycle_median']
 
 
 def bench_lockstep(out: dict, seconds: float = 10.0) -> None:
@@ -473,7 +487,10 @@ def main(argv=None) -> int:
     """Run every benchmark, write the JSON, print the table."""
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument('--out', default=str(ROOT / 'results' / 'bench.json'))
-    ap.add_argument('--loop-seconds', type=float, default=30.0)
+    ap.add_argument('--loop-seconds', type=float, default=15.0,
+                    help='length of one run of the 1 kHz loop [s]')
+    ap.add_argument('--loop-rounds', type=int, default=5,
+                    help='runs of each loop configuration (medians reported)')
     ap.add_argument('--skip-graph', action='store_true', help='only the in-process benchmarks')
     ap.add_argument('--baseline-exe', default='',
                     help="another build's lib/spm_control directory: its graph too, this run")
@@ -486,18 +503,14 @@ def main(argv=None) -> int:
              ('plant', bench_plant, 6), ('dpk_batch', bench_dpk_batch, 25),
              ('study', bench_study, 20)]
     if not ns.skip_graph:
-        steps += [('loop_1khz', lambda o: bench_loop(o, ns.loop_seconds), ns.loop_seconds + 12),
-                  ('loop_1khz_processes', lambda o: bench_loop(o, ns.loop_seconds, False),
-                   ns.loop_seconds + 12),
-                  ('loop_1khz_loaded', lambda o: bench_loop_loaded(o, ns.loop_seconds),
-                   2 * ns.loop_seconds + 24),
-                  ('lockstep', bench_lockstep, 40), ('case_study', bench_case_study, 20),
-                  ('opt_in', lambda o: bench_loop_opt_in(o, ns.loop_seconds / 2),
-                   1.5 * ns.loop_seconds + 60)]
-        if ns.baseline_exe:
-            steps.append(('baseline', lambda o: bench_baseline(o, ns.loop_seconds,
-                                                               Path(ns.baseline_exe)),
-                          ns.loop_seconds + 30))
+        baseline = Path(ns.baseline_exe) if ns.baseline_exe else None
+        per_run = ns.loop_seconds + 9
+        n_cfg = len(LOOP_CONFIGS) + (2 if baseline else 0)
+        steps += [('floor', bench_floor, 25),
+                  ('loop_1khz', lambda o: bench_loop(o, ns.loop_seconds, ns.loop_rounds,
+                                                     baseline),
+                   ns.loop_rounds * n_cfg * per_run + ns.loop_seconds / 3 + 10),
+                  ('lockstep', bench_lockstep, 40), ('case_study', bench_case_study, 20)]
     progress = Progress([nominal for _, _, nominal in steps])
     for k, (name, step, _) in enumerate(steps):
         progress.start(k, name)

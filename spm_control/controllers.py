@@ -244,28 +244,31 @@ class JointPidGravity(JointPid):
 
 
 @kernel
-def task_pid_gravity_step(a, hint, has_hint, phi_d, dt, kp, ti, td, tf, tt, mode, integral,
-                          derivative, x_prev, gv_dpk, gv, mv, s0, limit, max_step):
+def task_pid_gravity_step(a, hint, has_hint, phi_d, a_d, dt, kp, ti, td, tf, tt, mode,
+                          integral, derivative, x_prev, gv_dpk, gv, mv, s0, limit, max_step):
     """C3 for one sample, eq. (14): DPK, G and J_A, damped J_A^-T, PID (12)-(15), thrust [N].
 
     The kernels of each step called in one compiled call (a 1 kHz loop pays one dispatch):
-    (status of dpk_select, phi, cond(J_A), J_A^-T G, e, P, I, D, v, u, saturated, f unsat).
-    x_prev: the derivative's last input, NaN before the first sample (then e); gv_dpk: the
-    geometry the controller solves DPK on, gv and mv: its model's.
+    (status of dpk_select, phi, cond(J_A), J_A^-T G, e, a_D - a, P, I, D, v, u, the PID's
+    saturated, f unsat, f saturated, saturated per motor).  x_prev: the derivative's last input, NaN before the
+    first sample (then e); gv_dpk: the geometry DPK is solved on, gv and mv: the model's.
     """
     phi, status = kin.dpk_select(a, hint, has_hint, gv_dpk, max_step)
     z = np.zeros(3)
+    no = np.zeros(3, np.bool_)
     if status != kin.DPK_FOUND:
-        return status, phi, np.inf, z, z, z, z, z, z, z, np.zeros(3, np.bool_), z
+        return status, phi, np.inf, z, z, z, z, z, z, z, z, no, z, z, no
     grav, ja = gravity_and_jacobian(phi, gv, mv)
     jinv_t, cond = damped_inverse_t(ja, s0)
     e = phi_d - phi
     prev = e if np.isnan(x_prev[0]) else x_prev
-    p, i, d, v, u, saturated = pid_step_affine(e, e, prev, dt, kp, ti, td, tf, tt, mode,
-                                               integral, derivative, jinv_t, grav,
-                                               np.ascontiguousarray(ja.T), limit)
+    p, i, d, v, u, pid_sat = pid_step_affine(e, e, prev, dt, kp, ti, td, tf, tt, mode, integral,
+                                       derivative, jinv_t, grav, np.ascontiguousarray(ja.T),
+                                       limit)
     f_unsat = jinv_t @ (v + grav)
-    return status, phi, cond, jinv_t @ grav, e, p, i, d, v, u, saturated, f_unsat
+    f = np.minimum(np.maximum(f_unsat, -limit), limit)
+    return (status, phi, cond, jinv_t @ grav, e, a_d - a, p, i, d, v, u, pid_sat, f_unsat, f,
+            np.abs(f_unsat) >= limit)
 
 
 class TaskPidGravity(Controller):
@@ -292,24 +295,24 @@ class TaskPidGravity(Controller):
         a = state.a
         step = isinstance(dt, float) and dt > 0.0 and math.isfinite(dt) and \
             isinstance(a, np.ndarray) and a.dtype == np.float64 and a.shape == (3,) and \
-            pid.config.derivative == 'error' and _finite3(ref.phi)
+            pid.config.derivative == 'error' and _finite3(ref.phi) and \
+            isinstance(ref.a, np.ndarray) and ref.a.dtype == np.float64 and ref.a.shape == (3,)
         if not step:                          # the general path: every input checked
             return self._update_checked(state, ref, dt, fc)
         x_prev = pid.derivative_input
-        status, phi, cond, fg, e, p, i, d, v, u, saturated, f_unsat = task_pid_gravity_step(
-            a, self.phi if self.phi is not None else _ZERO3, self.phi is not None, ref.phi, dt,
-            pid.kp, pid.ti, pid.td, pid.tf, pid.tt, pid.antiwindup_index, pid.integral,
-            pid.derivative, _NAN3 if x_prev is None else x_prev, self._gv, self.model.gv,
-            self.model.mv, self.sigma0, self.force_limit, kin.DPK_MAX_STEP)
+        (status, phi, cond, fg, e, e_a, p, i, d, v, u, pid_sat, f_unsat, f,
+         sat) = task_pid_gravity_step(
+            a, self.phi if self.phi is not None else _ZERO3, self.phi is not None, ref.phi,
+            ref.a, dt, pid.kp, pid.ti, pid.td, pid.tf, pid.tt, pid.antiwindup_index,
+            pid.integral, pid.derivative, _NAN3 if x_prev is None else x_prev, self._gv,
+            self.model.gv, self.model.mv, self.sigma0, self.force_limit, kin.DPK_MAX_STEP)
         if status != kin.DPK_FOUND:
             return self._update_checked(state, ref, dt, fc)     # says why DPK failed
-        self.phi = phi
-        pid.store(p, i, d, v, u, saturated, e)
-        lim = self.force_limit
-        out = ControlOutput(
-            thrust=np.minimum(np.maximum(f_unsat, -lim), lim), thrust_unsat=f_unsat,
-            gravity=fg, joint_error=ref.a - a, task_error=e, phi=phi.copy(), integral=i.copy(),
-            saturated=np.abs(f_unsat) >= lim, singularity=cond)
+        self.phi = phi                        # (the kernel's arrays are new: no copies)
+        pid.store(p, i, d, v, u, pid_sat, e)
+        out = ControlOutput(thrust=f, thrust_unsat=f_unsat, gravity=fg, joint_error=e_a,
+                            task_error=e, phi=phi, integral=i, saturated=sat,
+                            singularity=cond)
         self.last = self._guard_note(out, fc)
         return out
 

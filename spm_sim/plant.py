@@ -58,6 +58,23 @@ def stop_margins_many(phis, gv):
     return out
 
 
+@kernel
+def encoder_reading(phi, phi_dot, gv, offsets, noise, resolution):
+    """Encoders' (a, a_dot) [m, m/s]: strokes of eq. (3) + offsets + noise, quantised; J_A phi_dot.
+
+    resolution [m]: the quantum (0: none), a rounded half to even as numpy rounds.
+    """
+    a, ja = strokes_and_jacobian(phi, gv)
+    a = a + offsets + noise
+    if resolution > 0.0:
+        a = np.round(a / resolution) * resolution
+    return a, ja @ phi_dot
+
+
+_ZERO3 = np.zeros(3)
+_ZERO3.setflags(write=False)
+
+
 class SpmPlant:
     """Simulated robot; state is the platform orientation, exposed as strokes a, a_dot [m, m/s].
 
@@ -135,6 +152,7 @@ class SpmPlant:
         """Validate ``sensor`` (InvalidEnvironment) and use its noise and bias from now on."""
         self.sensor = sensor.validate()
         self._sensor_noise = np.asarray(sensor.noise, dtype=float)
+        self._sensor_noisy = bool(self._sensor_noise.any())
         self._sensor_bias = np.asarray(sensor.bias, dtype=float)
 
     @property
@@ -188,19 +206,15 @@ class SpmPlant:
 
     def strokes_and_rates(self):
         """Return the true (a, a_dot = J_A phi_dot) [m, m/s] in one evaluation."""
-        a, ja = strokes_and_jacobian(self.phi, self._gv)
-        return a, ja @ self.phi_dot
+        return encoder_reading(self.phi, self.phi_dot, self._gv, _ZERO3, _ZERO3, 0.0)
 
     def measured(self):
         """Return (a, a_dot) as the encoders report them: offsets, quantisation, noise.
 
         The noise is drawn once per step, so repeated calls between steps agree.
         """
-        a, v = self.strokes_and_rates()
-        a = a + self.stroke_offsets + self._noise
-        if self.encoder_resolution > 0.0:
-            a = np.round(a / self.encoder_resolution) * self.encoder_resolution
-        return a, v
+        return encoder_reading(self.phi, self.phi_dot, self._gv, self.stroke_offsets,
+                               self._noise, self.encoder_resolution)
 
     def energy(self) -> float:
         """Kinetic plus gravitational potential plus contact-spring energy [J]."""
@@ -264,13 +278,16 @@ class SpmPlant:
     def _draw_noise(self) -> None:
         if self.encoder_noise > 0:
             self._noise = self._rng.normal(0.0, self.encoder_noise, 3)
-        if self._sensor_noise.any():
+        if self._sensor_noisy:
             self._wrench_noise = self._sensor_rng.normal(0.0, 1.0, 6) * self._sensor_noise
 
     # ------------------------------------------------------------------ stepping
     def saturate(self, force) -> np.ndarray:
         """Thrust after the actuator limit [N] (the model of the drive)."""
-        return np.clip(force, -self.force_limit, self.force_limit)
+        lim = self.force_limit
+        if isinstance(force, np.ndarray) and force.shape == (3,):    # three scalars, cheaply
+            return np.array([min(max(float(f), -lim), lim) for f in force])
+        return np.clip(force, -lim, lim)
 
     def step(self, force, dt: float) -> None:
         """Advance ``dt`` [s] under thrust command ``force`` [N] (zero-order hold).
@@ -410,6 +427,7 @@ def _warm_kernels(plant: SpmPlant) -> None:
     _WARM.append(True)
     phi = np.zeros(3)
     strokes_and_jacobian(phi, plant._gv)
+    encoder_reading(phi, phi, plant._gv, phi, phi, 0.0)
     stop_margins(phi, plant._gv)
     stop_margins_many(np.zeros((1, 3)), plant._gv)
     mass_matrix_of(phi, plant._gv, plant._mv)

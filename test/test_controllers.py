@@ -200,14 +200,37 @@ def test_one_tuple_names_the_controllers():
 
 @pytest.mark.parametrize('case', ['A', 'B'])
 def test_c3_in_one_kernel_call_is_the_checked_path_bit_for_bit(case, monkeypatch):
-    """C3's per-sample kernel (one call) and its step-by-step Python path: the same bits."""
-    from spm_control.controllers import TaskPidGravity
-    fused = run_case(case, 'C3', 1.0, compiled=False)
-    monkeypatch.setattr(TaskPidGravity, 'update', lambda self, s, r, dt: self._update_checked(
-        s, r, dt, self.guarded_reference(s, r)[1]))
-    checked = run_case(case, 'C3', 1.0, compiled=False)
-    for name in ('command', 'thrust', 'integral', 'gravity', 'singularity', 'phi_measured'):
-        np.testing.assert_array_equal(getattr(fused, name), getattr(checked, name), name)
+    """C3's per-sample kernel (one call) and its step-by-step Python path: the same bits.
+
+    Every field of every output and the PID's whole state, sample by sample, on the strokes
+    a closed-loop run measured (the step saturates the motors: anti-windup included).
+    """
+    import dataclasses
+    run = run_case(case, 'C3', 0.6, compiled=False)
+    params = controller_parameters()
+    fused, checked = (controller_from_params(params, 'C3') for _ in range(2))
+    sampler = ReferenceSampler()
+    sampler.hold(np.zeros(3))
+    from spm_control.trajectory import Segment
+    from spm_sim.closed_loop import STEP_TIME
+    sampler.set_segment(Segment(t0=STEP_TIME, duration=0.0, start=np.zeros(3), goal=run.phi_d,
+                                profile='step'))
+    for k, t in enumerate(run.t):
+        state = RobotState(run.a_measured[k].copy(), np.zeros(3), float(t))
+        ref = sampler.sample(float(t))
+        if k == 0:
+            fused.reset(state, ref)
+            checked.reset(state, ref)
+        a = fused.update(state, ref, 1e-3)
+        b = checked._update_checked(state, ref, 1e-3, checked.guarded_reference(state, ref)[1])
+        for field in dataclasses.fields(a):
+            np.testing.assert_array_equal(getattr(a, field.name), getattr(b, field.name),
+                                          f'{field.name} at sample {k}')
+        for name in ('proportional', 'integral', 'derivative', 'output', 'output_unsat',
+                     'saturated', 'derivative_input'):
+            np.testing.assert_array_equal(getattr(fused.pid, name), getattr(checked.pid, name),
+                                          f'pid.{name} at sample {k}')
+    assert np.abs(run.command).max() >= params['force_limit'] - 1e-9     # it saturated
 
 
 def test_c3_takes_the_checked_path_for_inputs_the_kernel_does_not_take():

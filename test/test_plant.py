@@ -157,3 +157,19 @@ def test_limit_values_many_is_limit_values_per_row():
     for k, phi in enumerate(phis):
         assert np.array_equal(many[k], plant.limit_values(phi))
     assert many.max(axis=1)[2] > 0.0 >= many.max(axis=1)[0]
+
+
+def test_measured_is_the_encoder_model_written_out():
+    """measured(): strokes (eq. 3) + offsets + noise, quantised half to even; J_A phi_dot."""
+    from spm_control.kinematics import strokes_and_jacobian
+    plant = SpmPlant(stroke_offsets=(1e-4, -2e-4, 0.0), encoder_resolution=1e-6,
+                     encoder_noise=3e-6, seed=4)
+    plant.reset()
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        plant.step(rng.normal(0.0, 30.0, 3), 1e-3)
+        a, ja = strokes_and_jacobian(plant.phi, plant.kernel_arrays[0])
+        want = np.round((a + plant.stroke_offsets + plant.encoder_error) / 1e-6) * 1e-6
+        got_a, got_v = plant.measured()
+        np.testing.assert_array_equal(got_a, want)
+        np.testing.assert_array_equal(got_v, ja @ plant.phi_dot)

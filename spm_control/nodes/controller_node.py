@@ -280,7 +280,8 @@ class ControllerNode(Node):
         """Control one step on a JointState as read: (stamp [ns], run, strokes, rates)."""
         wall = time.monotonic()
         stamp_ns, run, a, v = state
-        if a.min() < self._a_lo or a.max() > self._a_hi:
+        lo, hi = self._a_lo, self._a_hi
+        if not (lo <= a[0] <= hi and lo <= a[1] <= hi and lo <= a[2] <= hi):
             g = self.model.robot.geometry
             self._ignore('range', f'joint_states ignored: strokes {a.tolist()} m are beyond '
                          f'the travel [{g.a_min}, {g.a_max}] m by more than {STROKE_MARGIN} m')
@@ -429,12 +430,14 @@ class ControllerNode(Node):
             return np.zeros(3)
 
     def _safe(self, thrust) -> np.ndarray:
-        thrust = np.asarray(thrust, dtype=float)
-        if thrust.shape != (3,) or not all(map(math.isfinite, thrust)):
+        """The thrust to send: finite (else the last one) and within force_limit [N]."""
+        arr = np.asarray(thrust, dtype=float)
+        values = arr.tolist()
+        if arr.shape != (3,) or not all(map(math.isfinite, values)):
             self._problems.warn('nan', f'non-finite thrust {thrust}: holding the last one')
-            thrust = self.last_thrust
+            values = self.last_thrust.tolist()
         limit = self.params.values['force_limit']
-        return np.minimum(np.maximum(thrust, -limit), limit)
+        return np.array([min(max(f, -limit), limit) for f in values])
 
     def _publish_force(self, thrust, stamp_ns: int | None) -> None:
         limit = self.params.values['force_limit']             # a limit lowered meanwhile

@@ -246,6 +246,15 @@ def encode_wrench_stamped(sec: int, nanosec: int, frame_id: str, force, torque) 
 
 def decode_wrench_stamped(data: bytes) -> tuple:
     """(sec, nanosec, frame_id, force (3,), torque (3,)) of WrenchStamped bytes."""
+    try:                     # little-endian, what every writer here sends: straight through
+        if data[:4] == _HEADER[1]:
+            sec, nanosec, n = struct.unpack_from('<iII', data, 4)
+            end = 16 + n
+            if 0 < n <= _MAX_COUNT and data[end - 1] == 0:
+                v = _WRENCH.unpack_from(data, end + (-(end - 4) % 8))
+                return sec, nanosec, bytes(data[16:end - 1]).decode('utf-8'), v[:3], v[3:]
+    except (struct.error, UnicodeDecodeError, IndexError):
+        pass                 # the general reader says what is wrong
     try:
         r = _Reader(data, 'WrenchStamped')
         sec, nanosec, frame_id = r.int(), r.uint(), r.string()

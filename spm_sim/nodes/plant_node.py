@@ -253,11 +253,11 @@ class PlantNode(Node):
             return
         slot = -1
         if stamp is not None:
-            hits = np.flatnonzero(self._sent_stamp == stamp)
-            if not hits.size:
+            sent = self._sent_stamp.tolist()
+            if stamp not in sent:
                 self.stats['stale'] += 1     # answers a state of an earlier run, or a lost one
                 return
-            slot = int(hits[0])
+            slot = sent.index(stamp)
         if self.mode == 'lockstep' and (stamp != self._state_stamp_ns
                                         if stamp is not None else sender != ''):
             self.stats['stale'] += 1     # answers an older state, or a hold: no step
