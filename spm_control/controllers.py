@@ -39,6 +39,7 @@ from . import kinematics as kin
 from ._jit import kernel
 from .config import Geometry, default_robot, load_yaml
 from .dynamics import RigidBodyModel, default_model, gravity_and_jacobian, mass_matrix_of
+from .kinematics import mat_vec
 from .pid import Pid, PidConfig, PidGains
 from .trajectory import Reference
 
@@ -101,6 +102,18 @@ def damped_inverse_transpose(ja: np.ndarray, s0: float):
     """J_A^-T, damped below the singular value s0 [m/rad]: returns (matrix, cond(J_A))."""
     inv, cond = damped_inverse_t(np.ascontiguousarray(ja, dtype=float), float(s0))
     return inv, float(cond)
+
+
+@kernel(inline=True)
+def saturation_of(f, limit):
+    """Actuator model: each thrust f [N] clipped to [-limit, limit] [N]."""
+    return np.minimum(np.maximum(f, -limit), limit)
+
+
+@kernel(inline=True)
+def at_limit_of(f, limit):
+    """Which thrusts f [N] are at (or beyond) the thrust limit [N]."""
+    return np.abs(f) >= limit
 
 
 class Controller:
@@ -169,7 +182,7 @@ class Controller:
 
     def saturate(self, f: np.ndarray) -> np.ndarray:
         """Actuator model: the thrust limit [N]."""
-        return np.minimum(np.maximum(f, -self.force_limit), self.force_limit)
+        return saturation_of(np.asarray(f, dtype=float), self.force_limit)
 
     def set_pid_config(self, config: PidConfig | None) -> None:
         """Change gains or options, without a jump of the integral term."""
@@ -212,7 +225,7 @@ class JointPid(Controller):
         out = ControlOutput(
             thrust=self.saturate(u + fg), thrust_unsat=self.pid.output_unsat + fg, gravity=fg,
             joint_error=e, task_error=nan, phi=nan, integral=self.pid.integral.copy(),
-            saturated=np.abs(self.pid.output_unsat + fg) >= self.force_limit,
+            saturated=at_limit_of(self.pid.output_unsat + fg, self.force_limit),
             singularity=math.nan)
         self.last = self._guard_note(out, fc)
         return out
@@ -274,7 +287,7 @@ class TaskPidGravity(Controller):
             thrust=self.saturate(f_unsat), thrust_unsat=f_unsat, gravity=jinv_t @ grav,
             joint_error=ref.a - state.a, task_error=e, phi=phi.copy(),
             integral=self.pid.integral.copy(),
-            saturated=np.abs(f_unsat) >= self.force_limit, singularity=cond)
+            saturated=at_limit_of(f_unsat, self.force_limit), singularity=cond)
         self.last = self._guard_note(out, fc)
         return out
 
@@ -353,6 +366,39 @@ def tool_geometry() -> dict:
             'normal': normal / np.linalg.norm(normal)}
 
 
+@kernel
+def impedance_pose_terms(phi, a_dot, phi_d, phi_d_dot, gv, mv, stiffness, zeta, s0,
+                         tip_home, sensor_home, normal, force_s):
+    """C4's terms at the measured pose, one compiled pass (eqs. 13-14, docs/c4.md steps 1-4).
+
+    Calls gravity_and_jacobian, damped_inverse_t, mass_matrix_of, impedance_terms and
+    normal_terms; phi_dot = J_A^-1 a_dot [rad/s].  Returns (tau [N m] base frame, e [rad],
+    J_w, J_A^-T, G [N m], cond(J_A), F_n [N], n . p [m], w [m], |w|^2, m_n [kg],
+    v_push [m/s], tau . w / |w| [N m]).
+    """
+    grav, ja = gravity_and_jacobian(phi, gv, mv)
+    jinv_t, cond = damped_inverse_t(ja, s0)
+    phi_dot = mat_vec(np.ascontiguousarray(jinv_t.T), a_dot)
+    tau, e, rot, jw, lam, omega = imp.impedance_terms(
+        phi, phi_dot, phi_d, phi_d_dot, mass_matrix_of(phi, gv, mv), gv, stiffness, zeta)
+    f_n, s_tip, w, w2, m_n, v_push, tau_w = imp.normal_terms(
+        rot, tip_home, sensor_home, normal, force_s, lam, omega, tau)
+    return tau, e, jw, jinv_t, grav, cond, f_n, s_tip, w, w2, m_n, v_push, tau_w
+
+
+@kernel
+def impedance_thrust(jinv_t, jw, tau, lever, push_torque, grav, limit):
+    """Thrusts of the torque tau - push_torque w [N m] (docs/c4.md step 5), saturated at limit.
+
+    Returns (f [N] saturated, f unsaturated [N], at the limit (3,), any at the limit,
+    f_g = J_A^-T G [N]).
+    """
+    f_unsat = imp.thrust_of(jinv_t, jw, tau - lever * push_torque, grav)
+    at_limit = at_limit_of(f_unsat, limit)
+    return (saturation_of(f_unsat, limit), f_unsat, at_limit, at_limit.any(),
+            mat_vec(jinv_t, grav))
+
+
 class ImpedanceForce(Controller):
     """C4: impedance in SO(3) about phi_D, gravity compensation, optional normal force loop.
 
@@ -411,20 +457,21 @@ class ImpedanceForce(Controller):
             return self._hold(f'DPK failed: {exc}')
         phi = self.phi
         model = self.model
-        grav, ja = gravity_and_jacobian(phi, model.gv, model.mv)
-        jinv_t, cond = damped_inverse_t(ja, self.sigma0)
-        phi_dot = jinv_t.T @ state.a_dot
-        tau_b, e, rot, jw, lam_b, omega_b = imp.impedance_terms(
-            phi, phi_dot, ref.phi, ref.phi_dot, mass_matrix_of(phi, model.gv, model.mv),
-            model.gv, self._stiffness, float(cfg.damping_ratio))
-        f_n, push, tau_b = self._normal_loop(state, rot, lam_b, omega_b, tau_b, dt)
-        f_unsat = imp.thrust_of(jinv_t, jw, tau_b, grav)
-        thrust = self.saturate(f_unsat)
-        saturated = np.abs(f_unsat) >= self.force_limit
-        if np.any(saturated) and self._integrating:
+        has_sensor = state.wrench is not None
+        (tau_b, e, jw, jinv_t, grav, cond, f_n, s_tip, w, w2, m_n, v_push,
+         tau_w) = impedance_pose_terms(
+            phi, np.asarray(state.a_dot, dtype=float), ref.phi, ref.phi_dot, model.gv,
+            model.mv, self._stiffness, float(cfg.damping_ratio), self.sigma0, self.tip_home,
+            self.sensor_home, self._normal, state.wrench[:3] if has_sensor else _ZERO3)
+        f_n = f_n if has_sensor else math.nan
+        push, push_torque = self._normal_loop(state.t, has_sensor, f_n, s_tip, w2, m_n,
+                                              v_push, tau_w, dt)
+        thrust, f_unsat, saturated, any_saturated, f_g = impedance_thrust(
+            jinv_t, jw, tau_b, w, push_torque, grav, self.force_limit)
+        if any_saturated and self._integrating:
             self.integral = self._integral_before           # anti-windup: thrust limit
         out = ControlOutput(
-            thrust=thrust, thrust_unsat=f_unsat, gravity=jinv_t @ grav,
+            thrust=thrust, thrust_unsat=f_unsat, gravity=f_g,
             joint_error=ref.a - state.a, task_error=e, phi=phi.copy(),
             integral=np.array([self.integral, self.k_hat, float(self.touched)]),
             saturated=saturated, singularity=cond, contact_force=f_n, force_demand=push,
@@ -435,35 +482,35 @@ class ImpedanceForce(Controller):
         self.last = out
         return out
 
-    def _normal_loop(self, state, rot, lam_b, omega_b, tau_b, dt):
-        """Force loop along n: (sensed F_n [N], push u_n [N], torque [N m]); docs/c4.md."""
+    def _normal_loop(self, t, has_sensor, f_n, s_tip, w2, m_n, v_push, tau_w, dt):
+        """Force loop along n: (push u_n [N], c [N m] the torque then becomes tau - c w).
+
+        t sim time [s], F_n sensed [N] (NaN without a sensor), s_tip = n . p [m], |w|^2,
+        m_n [kg], v_push [m/s], tau_w = tau . w / |w| [N m] (normal_terms); docs/c4.md.
+        """
         cfg = self.config
         self._integrating = False
         self._guard_active = False
         self._integral_before = self.integral
-        has_sensor = state.wrench is not None
-        f_s = state.wrench[:3] if has_sensor else _ZERO3
-        f_n, s_tip, w, w2, m_n, v_push, tau_w = imp.normal_terms(
-            rot, self.tip_home, self.sensor_home, self._normal, f_s, lam_b, omega_b, tau_b)
-        f_n = float(f_n) if has_sensor else math.nan
         if w2 < 1e-12:                      # the normal through the tip's lever: no control
-            return f_n, math.nan, tau_b
+            return math.nan, 0.0
         rw = math.sqrt(w2)
         limit = self.max_contact_force
         f_d = min(self.force_setpoint, limit)
         if f_d <= 0.0 or not has_sensor:
             # pure impedance; the guard caps the impedance's own push along -n
             push = -tau_w / rw
+            push_torque = 0.0
             if push > limit and f_n > cfg.contact_threshold:     # in contact only
-                tau_b = tau_b + w * (push - limit)
+                push_torque = limit - push
                 self._guard_active = True
                 push = limit
             self.touched = False
-            return f_n, push, tau_b
+            return push, push_torque
         depth = self.s_touch - s_tip
         in_contact = f_n > cfg.contact_threshold
         if in_contact and not self.touched:                 # a touch: the ramp starts at 0
-            self.touched, self.t_touch, self.s_touch = True, state.t, s_tip
+            self.touched, self.t_touch, self.s_touch = True, t, s_tip
             self.f_touch = f_n
             depth = 0.0
         elif not in_contact and self.touched:               # contact lost
@@ -475,7 +522,7 @@ class ImpedanceForce(Controller):
                 self.k_hat = min(max((f_n - self.f_touch) / depth, 1.0), 1e9)
             kp = max(m_n * wf * wf / self.k_hat - 1.0, 0.0)
             b = 2.0 * zeta * math.sqrt(m_n * self.k_hat * (1.0 + kp))
-            s = (state.t - self.t_touch) / cfg.force_ramp_time if cfg.force_ramp_time > 0 \
+            s = (t - self.t_touch) / cfg.force_ramp_time if cfg.force_ramp_time > 0 \
                 else 1.0
             f_r = f_d * imp.quintic_ramp(s)
             err = f_r - f_n
@@ -492,8 +539,7 @@ class ImpedanceForce(Controller):
         self._guard_active = self.force_setpoint > limit
         if f_n >= GUARD_FRACTION * limit and push > limit:
             push, self._guard_active = limit, True
-        tau_b = tau_b - w * (tau_w / rw + push)
-        return f_n, push, tau_b
+        return push, tau_w / rw + push
 
     def reset(self, state, ref):
         """Start from the measured pose: no force integral, contact found again."""
