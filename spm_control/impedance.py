@@ -21,7 +21,8 @@ makes every mode of the linearised ``Lambda e'' + D e' + K e = 0`` damped with t
 (modal decoupling: with y = Lambda^1/2 e, ``y'' + 2 zeta A^1/2 y' + A y = 0``).
 
 Every equation is a kernel (``_jit.kernel``: compiled by numba when it is there), called by
-C4 in one compiled pass (:func:`impedance_terms`); the public functions take any array-like.
+C4 in one compiled pass (:func:`impedance_terms`, itself called by
+``spm_control.controllers.impedance_pose_terms``); the public functions take any array-like.
 C4 (spm_control.controllers.ImpedanceForce) holds the state.
 """
 from __future__ import annotations
