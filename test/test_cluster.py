@@ -10,7 +10,9 @@ from pathlib import Path
 
 import pytest
 
+from spm_control.tools import cluster as cl
 from spm_control.tools import study as tool
+from spm_control.tools import tune
 from spm_sim import study
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -112,6 +114,67 @@ def test_failed_runs_give_rows_tables_and_exit_code_3(tmp_path, capsys, monkeypa
     summary = json.loads((tmp_path / 'summary.json').read_text())
     assert summary['failed'] == 3 and summary['nominal']['A C1']['settling_time'] is None
     assert 'n/a' in (tmp_path / 'table.md').read_text()
+
+
+FAILURES = [(KeyboardInterrupt(), 130, 'interrupted, the cluster is closed'),
+            (cl.ClusterError('worker w differs'),
+             2, 'worker w differs\n{tool}: nothing was run; no results written'),
+            (ConnectionRefusedError('refused'), 1, 'cannot reach the Dask scheduler: refused')]
+
+
+@pytest.fixture
+def sigterm_kept():
+    """The tools install a SIGTERM handler: pytest's own is put back after the test."""
+    old = signal.getsignal(signal.SIGTERM)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+@pytest.mark.parametrize('exc, code, message', FAILURES)
+def test_cluster_run_turns_a_failure_into_its_exit_code_and_line(exc, code, message, capsys):
+    with cl.cluster_run('study') as run:
+        raise exc
+    assert run.exit_code == code
+    assert f'study: {message.format(tool="study")}\n' in capsys.readouterr().err
+
+
+def test_cluster_run_of_a_block_that_ends_well_has_no_exit_code_and_passes_other_errors():
+    with cl.cluster_run('tune') as run:
+        pass
+    assert run.exit_code is None
+    with pytest.raises(ValueError, match='not a cluster'):
+        with cl.cluster_run('tune'):
+            raise ValueError('not a cluster matter')
+
+
+def test_sigterm_becomes_an_interrupt_exit_130(sigterm_kept, capsys):
+    cl.interrupt_on_sigterm()
+    with cl.cluster_run('study') as run:
+        os.kill(os.getpid(), signal.SIGTERM)
+        deadline = time.monotonic() + 10.0       # the handler runs at the next bytecode
+        while time.monotonic() < deadline:
+            pass
+    assert run.exit_code == 130, 'no KeyboardInterrupt within 10 s of SIGTERM'
+    assert 'study: interrupted' in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('exc, code, message', FAILURES)
+def test_study_and_tune_exit_with_the_code_of_their_cluster_failure(exc, code, message, tmp_path,
+                                                                    capsys, monkeypatch,
+                                                                    sigterm_kept):
+    def fail(*args, **kwargs):
+        raise exc
+    monkeypatch.setattr(tool, 'run_all', fail)
+    monkeypatch.setattr(tune, 'dask_client', fail)
+    assert tool.main(['--quick', '--out', str(tmp_path / 'study')]) == code
+    assert tune.main(['--quick', '--out', str(tmp_path / 'tune')]) == code
+    err = capsys.readouterr().err
+    for name in ('study', 'tune'):
+        assert f'{name}: {message.format(tool=name)}\n' in err, err
+    assert not any(p.is_file() for p in (tmp_path / 'study').iterdir())
+    assert not any(p.is_file() for p in (tmp_path / 'tune').iterdir())
 
 
 @pytest.mark.slow

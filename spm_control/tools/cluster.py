@@ -15,6 +15,8 @@ from __future__ import annotations
 import concurrent.futures
 import contextlib
 import logging
+import signal
+import sys
 
 from spm_sim import study as core
 
@@ -25,6 +27,42 @@ PROBE_TIMEOUT_S = 30.0
 
 class ClusterError(RuntimeError):
     """The cluster cannot give the client's numbers (a worker differs, or none is there)."""
+
+
+class ClusterRun:
+    """What :func:`cluster_run` saw: ``exit_code`` None when the block ran through."""
+
+    def __init__(self):
+        self.exit_code: int | None = None
+
+
+@contextlib.contextmanager
+def cluster_run(tool: str):
+    """Run a tool's cluster block; Ctrl-C, a cluster or a scheduler failure become an exit code.
+
+    Yields a :class:`ClusterRun`.  KeyboardInterrupt (also SIGTERM, see
+    :func:`interrupt_on_sigterm`): 130; ClusterError: 2 (nothing was run); OSError (the
+    scheduler cannot be reached): 1; each with its line on stderr, prefixed ``tool:``.
+    """
+    run = ClusterRun()
+    try:
+        yield run
+    except KeyboardInterrupt:
+        print(f'\n{tool}: interrupted, the cluster is closed', file=sys.stderr)
+        run.exit_code = 130
+    except ClusterError as exc:
+        print(f'{tool}: {exc}\n{tool}: nothing was run; no results written', file=sys.stderr)
+        run.exit_code = 2
+    except OSError as exc:
+        print(f'{tool}: cannot reach the Dask scheduler: {exc}', file=sys.stderr)
+        run.exit_code = 1
+
+
+def interrupt_on_sigterm() -> None:
+    """Make SIGTERM raise KeyboardInterrupt: ``kill PID`` closes the cluster too."""
+    def on_term(signum, frame):
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGTERM, on_term)
 
 
 @contextlib.contextmanager

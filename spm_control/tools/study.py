@@ -27,13 +27,13 @@ import json
 import math
 import os
 import re
-import signal
 import sys
 import time
 import uuid
 from pathlib import Path
 
-from spm_control.tools.cluster import ClusterError, check_cluster, dask_client
+from spm_control.tools.cluster import (check_cluster, cluster_run, dask_client,
+                                       interrupt_on_sigterm)
 from spm_sim import study as core
 
 QUICK = {'levels': '0,1', 'draws': 2}
@@ -409,23 +409,14 @@ def main(argv=None) -> int:
     print(f'study: {len(ns.specs)} rows, {distinct} distinct runs of {ns.duration} s '
           f'on {where}', file=sys.stderr)
 
-    def on_term(signum, frame):
-        raise KeyboardInterrupt
-    signal.signal(signal.SIGTERM, on_term)        # kill PID closes the cluster too
+    interrupt_on_sigterm()
     t0 = time.monotonic()
     physics = core.physics_from_config()
-    try:
+    with cluster_run('study') as run:
         rows, run_timing = run_all(ns.specs, ns.scheduler, ns.workers, not ns.no_progress,
                                    physics)
-    except KeyboardInterrupt:
-        print('\nstudy: interrupted, the cluster is closed', file=sys.stderr)
-        return 130
-    except ClusterError as exc:
-        print(f'study: {exc}\nstudy: nothing was run; no results written', file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f'study: cannot reach the Dask scheduler: {exc}', file=sys.stderr)
-        return 1
+    if run.exit_code is not None:
+        return run.exit_code
     timing = write_outputs(rows, ns, time.monotonic() - t0, run_timing, physics)
     summary = json.loads((ns.out / 'summary.json').read_text())
     print(sensitivity_table(summary), end='')

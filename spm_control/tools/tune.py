@@ -37,7 +37,6 @@ import csv
 import json
 import math
 import os
-import signal
 import sys
 import time
 import uuid
@@ -45,7 +44,8 @@ from pathlib import Path
 
 import numpy as np
 
-from spm_control.tools.cluster import ClusterError, check_cluster, dask_client
+from spm_control.tools.cluster import (check_cluster, cluster_run, dask_client,
+                                       interrupt_on_sigterm)
 from spm_control.tools.study import _csv_list, check_cluster_and_out, provenance
 from spm_sim import study as core
 from spm_sim import tune as tcore
@@ -458,28 +458,18 @@ def main(argv=None) -> int:
     print(f'tune: {ns.trials} trials in batches of {ns.batch}; {_plan(ns)} per trial; '
           f'on {where}', file=sys.stderr)
 
-    def on_term(signum, frame):
-        raise KeyboardInterrupt
-    signal.signal(signal.SIGTERM, on_term)
+    interrupt_on_sigterm()
     t0 = time.monotonic()
-    try:
-        with dask_client(ns.scheduler, ns.workers) as client:
-            checked = check_cluster(client)
-            runner = Runner(client, checked, ns.physics, ns.duration)
-            records, table1 = search(runner, ns,
-                                     log=lambda m: print(m, file=sys.stderr, flush=True))
-            best = {c: best_of(records[c]) for c in ns.controllers}
-            val = validate(runner, ns, table1, best)
-            runs, lost = runner.runs, runner.lost
-    except KeyboardInterrupt:
-        print('\ntune: interrupted, the cluster is closed', file=sys.stderr)
-        return 130
-    except ClusterError as exc:
-        print(f'tune: {exc}\ntune: nothing was run; no results written', file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f'tune: cannot reach the Dask scheduler: {exc}', file=sys.stderr)
-        return 1
+    with cluster_run('tune') as run, dask_client(ns.scheduler, ns.workers) as client:
+        checked = check_cluster(client)
+        runner = Runner(client, checked, ns.physics, ns.duration)
+        records, table1 = search(runner, ns,
+                                 log=lambda m: print(m, file=sys.stderr, flush=True))
+        best = {c: best_of(records[c]) for c in ns.controllers}
+        val = validate(runner, ns, table1, best)
+        runs, lost = runner.runs, runner.lost
+    if run.exit_code is not None:
+        return run.exit_code
     wall = time.monotonic() - t0
     (ns.out / 'tuned.yaml').write_text(tuned_yaml(best, ns))
     write_trials(records, ns.out / 'trials.csv')
