@@ -430,7 +430,7 @@ class ControllerNode(Node):
             return np.zeros(3)
 
     def _safe(self, thrust) -> np.ndarray:
-        """The thrust to send: finite (else the last one) and within force_limit [N]."""
+        """Return the thrust to send: finite (else the last one), within force_limit [N]."""
         arr = np.asarray(thrust, dtype=float)
         values = arr.tolist()
         if arr.shape != (3,) or not all(map(math.isfinite, values)):
