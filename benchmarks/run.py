@@ -25,8 +25,8 @@ isolate('SPM_BENCH_ROS_DOMAIN_ID', 37)
 
 from spm_control import kinematics as kin  # noqa: E402
 from spm_control.config import controller_parameters  # noqa: E402
-from spm_control.controllers import (CONTROLLER_NAMES, RobotState,  # noqa: E402
-                                     controller_from_params)
+from spm_control.controllers import (CONTROLLER_NAMES, PID_CONTROLLERS,  # noqa: E402
+                                     RobotState, controller_from_params)
 from spm_control.trajectory import ReferenceSampler, Segment  # noqa: E402
 from spm_sim.plant import SpmPlant  # noqa: E402
 
@@ -125,7 +125,7 @@ def bench_controllers(out: dict) -> None:
                 ctrl.update(state, ref, 1e-3)
 
         t_min, t_med = repeat(run)
-        out[f'controller_step_us_{name}'] = t_med / n * 1e6
+        out[f'controller_step_us_{name}' + ('_free' if name == 'C4' else '')] = t_med / n * 1e6
     # C4 pressing: the force loop on (20 N asked, 19.5 N sensed along the plane's normal)
     ctrl = controller_from_params(params, 'C4')
     ref = ReferenceSampler().hold(phi)
@@ -181,7 +181,7 @@ def bench_study(out: dict) -> None:
     """ROS-free closed loop (spm_sim.closed_loop.run_case, what the study runs), one core."""
     from spm_sim.closed_loop import run_case
     run_case('A', 'C3', duration=0.1)                # compile / load the kernels
-    runs = [(case, name) for case in 'AB' for name in CONTROLLER_NAMES]
+    runs = [(case, name) for case in 'AB' for name in PID_CONTROLLERS]   # (C4: case C)
     t0, c0 = time.perf_counter(), time.process_time()
     for case, name in runs:
         run_case(case, name, duration=3.0)

@@ -21,7 +21,7 @@ spm_plant:
     encoder_resolution: 0.0     # [m] 0 = ideal
     encoder_noise: 0.0          # [m] standard deviation
     seed: 0
-    low_latency: false          # true: CPUs kept out of deep idle while running (root; power)
+    low_latency: true           # realtime: CPUs kept out of deep idle (root; power); lockstep: never
     thread_priority: 50         # SCHED_FIFO priority of the loop's thread; 0 = off
     stats_file: ''              # write the final counters (JSON) here at exit
     stop_time: 0.0              # [s of sim time] freeze the plant then; 0 = never
@@ -88,7 +88,7 @@ spm_controller:
     watchdog_timeout: 0.05      # [s] without joint_states -> gravity hold, re-sent 5x per timeout
     state_rate_hz: 100.0        # controller_state decimation [Hz of sim time]
     feedback_reliable: false    # true in lockstep graphs: joint_states over reliable QoS
-    low_latency: false          # true: CPUs kept out of deep idle while running (root; power)
+    low_latency: true           # realtime: CPUs kept out of deep idle (root; power); lockstep: never
     thread_priority: 50         # SCHED_FIFO priority of the loop's thread; 0 = off
 
 spm_commander:

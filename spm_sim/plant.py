@@ -60,7 +60,7 @@ def stop_margins_many(phis, gv):
 
 @kernel
 def encoder_reading(phi, phi_dot, gv, offsets, noise, resolution):
-    """Encoders' (a, a_dot) [m, m/s]: strokes of eq. (3) + offsets + noise, quantised; J_A phi_dot.
+    """Return the encoders' (a, a_dot) [m, m/s]: eq. (3) + offsets + noise, quantised; J_A phi_dot.
 
     resolution [m]: the quantum (0: none), a rounded half to even as numpy rounds.
     """

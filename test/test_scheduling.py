@@ -169,6 +169,43 @@ def test_unprivileged_it_warns_once_and_runs(start_node, ros_node):
     assert proc.stop() == 0, proc.log()[-2000:]
 
 
+def test_low_latency_is_on_by_default():
+    for node in ('spm_plant', 'spm_controller'):
+        assert defaults(node)['low_latency'] is True
+
+
+def test_low_latency_refused_warns_saying_how_to_permit_it(monkeypatch):
+    from spm_control.nodes.latency import LowLatency
+    said = []
+
+    class Log:
+        def info(self, text):
+            said.append(('info', text))
+
+        def warning(self, text):
+            said.append(('warning', text))
+
+    monkeypatch.setattr(LowLatency, 'DEVICE', '/nonexistent/cpu_dma_latency')
+    held = LowLatency(Log())
+    assert [k for k, _ in said] == ['warning']
+    assert 'root' in said[0][1] and 'low_latency:=false' in said[0][1]
+    held.release()
+
+
+@pytest.mark.skipif(os.geteuid() != 0 or not os.path.exists('/dev/cpu_dma_latency'),
+                    reason='/dev/cpu_dma_latency is writable by root only')
+@pytest.mark.ros
+@pytest.mark.slow
+@pytest.mark.parametrize('mode', ['realtime', 'lockstep'])
+def test_the_loop_nodes_hold_the_cpus_out_of_deep_idle_in_realtime_only(
+        start_node, ros_node, mode):
+    proc = start_node('controller', ['--ros-args', '-p', f'mode:={mode}'])
+    serving(ros_node, 'spm_controller', proc)
+    held = 'low_latency: /dev/cpu_dma_latency held at 0' in proc.log()
+    assert held == (mode == 'realtime'), proc.log()[-2000:]
+    assert proc.stop() == 0, proc.log()[-2000:]
+
+
 def test_the_docs_say_what_bounds_a_runaway_loop():
     text = (ROOT / 'docs' / 'realtime.md').read_text()
     assert 'sched_rt_runtime_us' in text and 'thread_priority' in text

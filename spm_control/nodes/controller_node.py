@@ -73,7 +73,9 @@ class ControllerNode(Node):
                                      apply=self._apply)
         p = self.params.values
         self.id = f'{self.get_name()}.{secrets.token_hex(3)}'
-        self._low_latency = LowLatency(self.get_logger()) if p['low_latency'] else None
+        # realtime only: in lockstep nothing waits on the wall clock
+        self._low_latency = LowLatency(self.get_logger()) \
+            if p['low_latency'] and p['mode'] != 'lockstep' else None
         self.model = default_model()
         g = self.model.robot.geometry
         self._a_lo, self._a_hi = g.a_min - STROKE_MARGIN, g.a_max + STROKE_MARGIN

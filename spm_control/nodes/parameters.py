@@ -23,6 +23,10 @@ LOOP_PRIORITY = ('SCHED_FIFO priority of the thread that runs the 1 kHz loop, se
                  'start-up (0 = off; mode lockstep asks for none); composed, the process takes '
                  'the highest its nodes ask for. Not permitted (no CAP_SYS_NICE, no rtprio '
                  'limit): one warning, normal scheduling')
+#: the low_latency parameter of the nodes of the 1 kHz loop
+LOW_LATENCY = ('hold /dev/cpu_dma_latency at 0 while running in mode realtime: idle CPUs poll '
+               'instead of halting, so a 1 kHz message wakes its reader in microseconds (costs '
+               'power; mode lockstep never asks). Not permitted (not root): one warning')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -153,9 +157,7 @@ TABLES: dict[str, list[Param]] = {
               read_only=True),
         Param('seed', 'int', 'encoder and F/T sensor noise seed', 0, 2**31 - 1,
               read_only=True),
-        Param('low_latency', 'bool', 'hold /dev/cpu_dma_latency at 0 while running: idle CPUs '
-              'poll instead of halting, so a 1 kHz message wakes its reader in microseconds '
-              '(opt-in: costs power, needs root)', read_only=True),
+        Param('low_latency', 'bool', LOW_LATENCY, read_only=True),
         Param('stats_file', 'string', 'write the final counters (JSON) here at exit; '
               "'' = none", read_only=True),
         Param('stop_time', 'double', 'freeze the plant at this sim time [s]; 0 = never. '
@@ -206,9 +208,7 @@ TABLES: dict[str, list[Param]] = {
               'every update', 0.0, 1e4),
         Param('feedback_reliable', 'bool', 'joint_states and force_command over reliable QoS '
               '(always in mode lockstep)', read_only=True),
-        Param('low_latency', 'bool', 'hold /dev/cpu_dma_latency at 0 while running: idle CPUs '
-              'poll instead of halting, so a 1 kHz message wakes its reader in microseconds '
-              '(opt-in: costs power, needs root)', read_only=True),
+        Param('low_latency', 'bool', LOW_LATENCY, read_only=True),
         Param('thread_priority', 'int', LOOP_PRIORITY, 0, 99, read_only=True),
     ],
     'spm_commander': [

@@ -157,7 +157,7 @@ def contact_plan(case: str, env_stiffness: float | None, force_setpoint: float |
 
 
 def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
-            profile: str, node, rt_priority: int = 0, low_latency: bool = False,
+            profile: str, node, rt_priority: int = 0, low_latency: bool | None = None,
             composed: bool = True, contact: dict | None = None) -> dict:
     """Run one controller on one case; returns its metrics."""
     out.mkdir(parents=True, exist_ok=True)
@@ -171,15 +171,17 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
     settings = {
         'spm_recorder': {'output': str(bag), 'stats_file': str(out / 'counts.json')},
         'spm_kinematics': {'feedback_reliable': lockstep},
-        'spm_controller': {'controller': controller, 'mode': mode,
-                           'low_latency': low_latency},
+        'spm_controller': {'controller': controller, 'mode': mode},
         'spm_commander': {'start_time': STEP_TIME, 'profile': profile},
         # the loop starts once controller, kinematics and recorder listen to joint_states
         # (and, composed, once the set point is in: hold_start)
         'spm_plant': {'mode': mode, 'stats_file': str(out / 'plant.json'),
                       'start_after_subscribers': 3, 'stop_time': duration,
-                      'low_latency': low_latency, 'hold_start': composed},
+                      'hold_start': composed},
     }
+    if low_latency is not None:                 # else the nodes' default
+        for name in ('spm_controller', 'spm_plant'):
+            settings[name]['low_latency'] = low_latency
     if contact is not None:
         settings['spm_plant'].update(environment='plane', env_stiffness=contact['env_stiffness'])
         if lockstep:                        # frozen at the first event (see the run below)
@@ -409,8 +411,9 @@ def main(argv=None) -> int:
     ap.add_argument('--rt-priority', type=int, default=0,
                     help='> 0: plant and controller under chrt -f at this priority (opt-in; '
                          'needs CAP_SYS_NICE)')
-    ap.add_argument('--low-latency', action='store_true',
-                    help='plant and controller hold the CPUs out of deep idle (needs root)')
+    ap.add_argument('--low-latency', action=argparse.BooleanOptionalAction, default=None,
+                    help="realtime: plant and controller hold the CPUs out of deep idle (needs "
+                         "root; default: the nodes' low_latency, true in spm.yaml)")
     ap.add_argument('--processes', action='store_true',
                     help='every node in its own process (default: composed in one, `graph`)')
     ns = ap.parse_args(argv)

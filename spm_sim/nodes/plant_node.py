@@ -91,7 +91,9 @@ class PlantNode(Node):
                                      apply=self._on_parameters)
         p = self.params.values
         self.mode = p['mode']
-        self._low_latency = LowLatency(self.get_logger()) if p['low_latency'] else None
+        # realtime only: a lockstep plant never waits, polling idle CPUs would buy nothing
+        self._low_latency = LowLatency(self.get_logger()) \
+            if p['low_latency'] and self.mode == 'realtime' else None
         self.dt = 1.0 / p['rate_hz']
         self.plant = SpmPlant(
             damping=p['damping'], friction=p['friction'], force_limit=p['force_limit'],
