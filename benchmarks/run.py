@@ -359,8 +359,11 @@ def bench_loop(out: dict, seconds: float, rounds: int, baseline: Path | None = N
     runs = {name: [] for name, _ in configs}
     for k in range(rounds):
         for name, opts in configs:
-            runs[name].append(_realtime_graph(seconds, reader=(k == 0 and name == 'composed'),
-                                              **opts))
+            r = _realtime_graph(seconds, reader=(k == 0 and name == 'composed'), **opts)
+            runs[name].append(r)
+            print(f"  round {k + 1}/{rounds} {name}: missed {r['missed']:.4f}, latency p99 "
+                  f"{r['p99']:.3f} ms, {r['cpu_us_per_cycle']:.0f} us CPU a cycle, load "
+                  f"{r['load']:.1f}", file=sys.stderr, flush=True)
     loop = {}
     for name, rs in runs.items():
         med = {key: statistics.median(r[key] for r in rs)
