@@ -33,11 +33,13 @@ from spm_sim.plant import SpmPlant  # noqa: E402
 TARGETS = {
     'dpk_speedup_vs_scipy': ('>=', 50), 'dpk_all_us': ('<=', 200),
     'controller_step_us_C3': ('<=', 100), 'controller_step_us_C4': ('<=', 50),
-    'loop_1khz_missed_fraction': ('<=', 0.01),
-    'graph_cpu_cores': ('<=', 0.8), 'plant_realtime_factor': ('>=', 20),
-    'case_study_wall_per_sim_s': ('<=', 0.5), 'loop_latency_p99_ms': ('<=', 0.8),
+    'plant_realtime_factor': ('>=', 20), 'case_study_wall_per_sim_s': ('<=', 0.5),
     'joint_states_hz': ('>=', 995), 'lockstep_steps_per_s': ('>=', 3000),
     'study_sim_s_per_wall_s_per_core': ('>=', 50),
+    # the 1 kHz loop, medians of loop_rounds runs
+    'loop_missed_composed': ('<=', 0.005), 'loop_missed_composed_loaded': ('<=', 0.005),
+    'loop_missed_processes': ('<=', 0.01), 'loop_latency_p99_ms_composed': ('<=', 0.5),
+    'loop_cpu_us_per_cycle_plant_controller': ('<=', 200),
 }
 
 
@@ -275,21 +277,23 @@ def _missed(s0: dict, s1: dict) -> float:
     return 1.0 - (s1['fresh_steps'] - s0['fresh_steps']) / max(steps, 1)
 
 
-def _realtime_graph(seconds: float, load: bool = False, low_latency: bool = False,
+def _realtime_graph(seconds: float, load: bool = False, low_latency: bool | None = None,
                     composed: bool = True, exe_dir=None, priority=None, nodes: str = '',
                     reader: bool = False) -> dict:
     """The graph in realtime (C3): missed cycles, latency, CPU [per cycle]; a run of ``seconds``.
 
     composed: plant, kinematics, controller and commander in one process (``graph``, what
     the launch file runs; ``nodes`` another list); else one process per node (``ros2 run``
-    each, by hand).  priority: the loop nodes' ``thread_priority`` (None: spm.yaml's, 50).
+    each, by hand).  priority, low_latency: the loop nodes' ``thread_priority`` and
+    ``low_latency`` (None: spm.yaml's, 50 and true).
     reader: then a 1 kHz joint_states reader in another process (what ``ros2 topic hz`` is).
     """
     names = ['graph'] if composed else ['plant', 'kinematics', 'controller', 'commander']
     busy = [subprocess.Popen([sys.executable, '-c', 'while True: pass'],
                              start_new_session=True)
             for _ in range(os.cpu_count() or 2)] if load else []
-    loop = [*(['-p', 'low_latency:=true'] if low_latency else []),
+    loop = [*(['-p', f'low_latency:={str(low_latency).lower()}'] if low_latency is not None
+              else []),
             *(['-p', f'thread_priority:={priority}'] if priority is not None else [])]
     extra = {'plant': loop, 'controller': ['-p', 'controller:=C3', *loop],
              'graph': ['-p', 'controller:=C3', *loop]}
@@ -334,15 +338,16 @@ def _realtime_graph(seconds: float, load: bool = False, low_latency: bool = Fals
 LOOP_HZ = 1000.0
 #: the loop's configurations: (name, options of _realtime_graph).  Run round-robin, each
 #: round one run of each, so that every configuration sees the same minutes of the machine.
+#: The defaults (spm.yaml) ask for SCHED_FIFO 50 and low_latency: granted as root.
 LOOP_CONFIGS = [
     ('composed', {}),                                   # the launch file's graph, idle
     ('composed_loaded', {'load': True}),                # a busy process per core beside it
     ('processes', {'composed': False}),                 # ros2 run each node, idle
     ('plant_controller', {'nodes': 'plant,controller'}),   # the loop alone: its CPU per cycle
-    ('composed_no_priority', {'priority': 0}),          # what an unprivileged user gets
-    ('composed_loaded_no_priority', {'load': True, 'priority': 0}),
-    ('composed_low_latency', {'low_latency': True}),
-    ('composed_loaded_low_latency', {'load': True, 'low_latency': True}),
+    ('composed_unprivileged', {'priority': 0, 'low_latency': False}),   # neither granted
+    ('composed_loaded_unprivileged', {'load': True, 'priority': 0, 'low_latency': False}),
+    ('composed_no_low_latency', {'low_latency': False}),    # the priority alone
+    ('composed_loaded_no_low_latency', {'load': True, 'low_latency': False}),
 ]
 
 
