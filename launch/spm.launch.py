@@ -49,7 +49,8 @@ def generate_launch_description():
     record_apart = IfCondition(PythonExpression(["'", record, "' == 'true' and not (", *inside,
                                                  ")"]))
     return LaunchDescription([
-        DeclareLaunchArgument('controller', default_value='C1', description='C1 | C2 | C3'),
+        DeclareLaunchArgument('controller', default_value='C1',
+                              description='C1 | C2 | C3 | C4'),
         DeclareLaunchArgument('mode', default_value='realtime', description='realtime | lockstep'),
         DeclareLaunchArgument('params_file', default_value=params,
                               description='a params file read after spm.yaml by the controller '
