@@ -71,8 +71,7 @@ def encoder_reading(phi, phi_dot, gv, offsets, noise, resolution):
     return a, ja @ phi_dot
 
 
-_ZERO3 = np.zeros(3)
-_ZERO3.setflags(write=False)
+_ZERO3 = np.zeros(3)      # (writable like every array the kernels get: one compiled signature)
 
 
 class SpmPlant:
