@@ -351,6 +351,20 @@ LOOP_CONFIGS = [
 ]
 
 
+#: bench.json's long-standing keys -> (configuration, median, scale): the same numbers
+LEGACY_KEYS = {
+    'loop_1khz_missed_fraction': ('composed', 'missed', 1.0),
+    'loop_1khz_missed_fraction_loaded': ('composed_loaded', 'missed', 1.0),
+    'loop_1khz_missed_fraction_processes': ('processes', 'missed', 1.0),
+    'loop_1khz_missed_fraction_with_reader': ('composed', '', 1.0),
+    'loop_latency_p50_ms': ('composed', 'p50', 1.0),
+    'loop_latency_p99_ms': ('composed', 'p99', 1.0),
+    'loop_latency_p99_ms_processes': ('processes', 'p99', 1.0),
+    'graph_cpu_cores': ('composed', 'cpu_us_per_cycle', LOOP_HZ * 1e-6),
+    'graph_cpu_cores_processes': ('processes', 'cpu_us_per_cycle', LOOP_HZ * 1e-6),
+}
+
+
 def bench_loop(out: dict, seconds: float, rounds: int, baseline: Path | None = None) -> None:
     """The 1 kHz loop in every LOOP_CONFIGS (and an older build's), ``rounds`` runs each.
 
@@ -381,6 +395,10 @@ def bench_loop(out: dict, seconds: float, rounds: int, baseline: Path | None = N
     first = runs['composed'][0]
     out['joint_states_hz'] = first.get('hz')
     out['loop_missed_with_reader_composed'] = first.get('missed_with_reader')
+    # the same medians under the names results/bench.json has always had
+    for key, (name, field, scale) in LEGACY_KEYS.items():
+        value = loop[name]['medians'].get(field) if field else first.get('missed_with_reader')
+        out[key] = None if value is None else value * scale
     out['loop'] = loop
     out['loop_seconds'], out['loop_rounds'] = seconds, rounds
     out['loop_baseline_exe'] = str(baseline) if baseline else ''
