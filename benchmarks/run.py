@@ -518,6 +518,9 @@ def main(argv=None) -> int:
     ap.add_argument('--loop-rounds', type=int, default=5,
                     help='runs of each loop configuration (medians reported)')
     ap.add_argument('--skip-graph', action='store_true', help='only the in-process benchmarks')
+    ap.add_argument('--only', default='',
+                    help='comma-separated steps to run (dpk, controllers, plant, dpk_batch, '
+                         'study, floor, loop_1khz, lockstep, case_study); default all')
     ap.add_argument('--baseline-exe', default='',
                     help="another build's lib/spm_control directory: its graph too, this run")
     ns = ap.parse_args(argv)
@@ -537,6 +540,12 @@ def main(argv=None) -> int:
                                                      baseline),
                    ns.loop_rounds * n_cfg * per_run + ns.loop_seconds / 3 + 10),
                   ('lockstep', bench_lockstep, 40), ('case_study', bench_case_study, 20)]
+    if ns.only:
+        wanted = set(ns.only.split(','))
+        unknown = wanted - {name for name, _, _ in steps}
+        if unknown:
+            ap.error(f'--only: no step {", ".join(sorted(unknown))}')
+        steps = [step for step in steps if step[0] in wanted]
     progress = Progress([nominal for _, _, nominal in steps])
     for k, (name, step, _) in enumerate(steps):
         progress.start(k, name)

@@ -88,9 +88,10 @@ def test_tool_wrench_reads_the_contact_when_pressed(start_node, ros_node, contac
     assert np.linalg.norm(got_f) > 10.0, f'not pressing: {got_f} N'
     np.testing.assert_allclose(got_f, want_f, rtol=1e-6, atol=1e-6)
     np.testing.assert_allclose(got_t, want_t, rtol=1e-6, atol=1e-6)
-    # as many wrenches as states, each stamped as its state
-    stamps = {_stamp_ns(m) for m in states}
-    assert {_stamp_ns(w) for w in wrenches} <= stamps
+    # each wrench stamped as a state (the reading goes first: its state may still be coming)
+    assert ros_node.spin_until(lambda: {_stamp_ns(w) for w in wrenches}
+                               <= {_stamp_ns(m) for m in states}, 10.0), \
+        sorted({_stamp_ns(w) for w in wrenches} - {_stamp_ns(m) for m in states})
     assert ros_node.spin_until(lambda: status and status[-1]['in_contact'], 10.0)
     st = status[-1]
     assert st['environment'] == 'plane' and st['contact_depth'] > 0.0
