@@ -310,7 +310,7 @@ def _realtime_graph(seconds: float, load: bool = False, low_latency: bool | None
         s1, c1 = probe.snapshot(), [cpu_seconds(p.pid) for p in procs]
         wall = time.monotonic() - t0
         per = [(b - a) / wall for a, b in zip(c0, c1)]
-        out = {'missed': _missed(s0, s1), 'cpu': sum(per), 'cpu_per_node': dict(zip(names, per)),
+        out = {'missed': _missed(s0, s1), 'cpu_per_node': dict(zip(names, per)),
                'cpu_us_per_cycle': sum(per) / LOOP_HZ * 1e6,
                'p50': s1.get('latency_ms_p50'), 'p99': s1.get('latency_ms_p99'),
                'steps': s1['steps'] - s0['steps'], 'wall': wall,
@@ -421,17 +421,15 @@ def bench_lockstep(out: dict, seconds: float = 10.0) -> None:
     out['lockstep_steps_per_s_processes'] = _lockstep_rate(seconds, composed=False)
 
 
-def _lockstep_rate(seconds: float, low_latency: bool = False, composed: bool = True,
-                   exe_dir=None) -> float:
-    ll = ['-p', 'low_latency:=true'] if low_latency else []
+def _lockstep_rate(seconds: float, composed: bool = True) -> float:
+    """Plant (lockstep) and controller (C3): steps per second of wall time."""
     args = ['-p', 'feedback_reliable:=true', '-p', 'controller:=C3',
-            '-p', 'watchdog_timeout:=10.0', *ll]
+            '-p', 'watchdog_timeout:=10.0']
     if composed:
         procs = [start('graph', *args, '-p', 'mode:=lockstep',
                        pre=['--nodes', 'plant,controller'])]
     else:
-        procs = [start('controller', *args, exe_dir=exe_dir),
-                 start('plant', '-p', 'mode:=lockstep', *ll, exe_dir=exe_dir)]
+        procs = [start('controller', *args), start('plant', '-p', 'mode:=lockstep')]
     probe = GraphProbe(states=False)
     try:
         probe.wait(lambda: probe.status.get('brake') is False, 60.0)
