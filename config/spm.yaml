@@ -27,6 +27,7 @@ spm_plant:
     stop_time: 0.0              # [s of sim time] freeze the plant then; 0 = never
     start_after_subscribers: 0  # lockstep start gate: joint_states subscribers to wait for
     hold_start: false           # true: the start gate stays closed until set false (ros2 param)
+    sensor_fault: none          # F/T sensor fault injection: none | silent | frozen (settable live)
     # The environment the tool touches (environment, plane_point, plane_normal, env_stiffness,
     # env_damping, env_exponent, env_model, env_friction, env_slip_velocity, sensor_noise,
     # sensor_bias) is physical: its defaults are robot.yaml's `environment:` section.
@@ -87,6 +88,10 @@ spm_controller:
     rate_hz: 1000.0             # nominal update rate: dt of the first update after a (re)start
     watchdog_timeout: 0.05      # [s] without joint_states -> gravity hold, re-sent 5x per timeout
     state_rate_hz: 100.0        # controller_state decimation [Hz of sim time]
+    # [s of sim time] a tool_wrench reading older than the state by more than this is a sensor
+    # fault (C4 drops its force loop, C1-C3 hold): 5 cycles at 1 kHz, so up to 4 readings lost
+    # in a row (best effort) pass, while at 1e5 N/m and approach_speed the force moves < 5 N
+    wrench_timeout: 0.005
     feedback_reliable: false    # true in lockstep graphs: joint_states over reliable QoS
     low_latency: true           # realtime: CPUs kept out of deep idle (root; power); lockstep: never
     thread_priority: 50         # SCHED_FIFO priority of the loop's thread; 0 = off

@@ -60,12 +60,16 @@ class RobotState:
 
     ``wrench``: the force/torque sensor's reading (6,) [N, N m] in the tool frame ``spm_tool``
     (force first), the wrench the contact exerts on the tool; None without a sensor.
+    ``sensor_fault``: '' when the reading is usable, else why not (missing, stale or frozen:
+    :class:`spm_control.wrench_monitor.WrenchMonitor`); the controllers then act on no reading
+    (C4: no force loop; C1-C3: the guard holds, docs/safety.md).
     """
 
     a: np.ndarray
     a_dot: np.ndarray
     t: float = 0.0
     wrench: np.ndarray | None = None
+    sensor_fault: str = ''
 
 
 @dataclasses.dataclass
@@ -135,7 +139,8 @@ class Controller:
         self.max_contact_force = math.inf
         self.set_max_contact_force(max_contact_force)
         self._guard_ref: Reference | None = None       # the pose the guard holds
-        self._guard_key = None                         # the reference it was tripped on
+        self._guard_key = None                         # the set point it was tripped on
+        self._fault_hold = ''                          # the sensor fault the guard holds on
         self._safe_a: np.ndarray | None = None         # last strokes below half the limit
 
     def set_max_contact_force(self, value: float) -> None:
@@ -149,32 +154,52 @@ class Controller:
         """Contact guard of C1-C3: (the reference to follow, |F| [N] or NaN without a sensor).
 
         Above GUARD_FRACTION * max_contact_force the controller holds the last measured pose
-        where |F| was below half the limit, until the reference changes.
+        where |F| was below half the limit, until a new set point (``ref.target``: a new
+        command, not the next sample of a moving reference).  A sensor fault
+        (``state.sensor_fault``) holds that pose too, until fresh readings return.
         """
+        key = ref.phi.tobytes() if ref.target is None else ref.target
+        if state.sensor_fault:
+            if self._guard_ref is None:
+                self._trip(state, ref, key)
+                self._fault_hold = state.sensor_fault
+            elif self._fault_hold:
+                self._fault_hold = state.sensor_fault
+            return self._guard_ref, math.nan
+        if self._fault_hold:                         # fresh readings: the fault's hold ends
+            self._fault_hold = ''
+            self._guard_ref = None
         if state.wrench is None:
             return ref, math.nan
         w = state.wrench
         f = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
         limit = self.max_contact_force
-        key = ref.phi.tobytes()
         if self._guard_ref is not None and key != self._guard_key:
-            self._guard_ref = None                   # a new reference: the guard lets go
+            self._guard_ref = None                   # a new set point: the guard lets go
         if f <= 0.5 * limit:
             self._safe_a = np.array(state.a, dtype=float)
         if self._guard_ref is None and f > GUARD_FRACTION * limit:
-            a_hold = self._safe_a if self._safe_a is not None else np.array(state.a, float)
-            try:
-                phi_hold = kin.dpk(a_hold, hint=ref.phi, geom=self.geom)
-            except ValueError:
-                phi_hold = ref.phi
-            z = np.zeros(3)
-            self._guard_ref, self._guard_key = Reference(phi_hold, a_hold, z, z), key
+            self._trip(state, ref, key)
         return (self._guard_ref or ref), f
+
+    def _trip(self, state: RobotState, ref: Reference, key) -> None:
+        """The guard holds the last pose where |F| was below half the limit (else this one)."""
+        a_hold = self._safe_a if self._safe_a is not None else np.array(state.a, float)
+        try:
+            phi_hold = kin.dpk(a_hold, hint=ref.phi, geom=self.geom)
+        except ValueError:
+            phi_hold = ref.phi
+        z = np.zeros(3)
+        self._guard_ref, self._guard_key = Reference(phi_hold, a_hold, z, z), key
 
     def _guard_note(self, out: ControlOutput, f: float) -> ControlOutput:
         """Mark an output produced under the contact guard (reason for controller_status)."""
         out.contact_force = f
-        if self._guard_ref is not None:
+        if self._fault_hold:
+            out.guard = True
+            out.reason = (f'contact guard: sensor fault ({self._fault_hold}); holding the '
+                          'last pose below half of max_contact_force until fresh readings')
+        elif self._guard_ref is not None:
             out.guard = True
             out.reason = (f'contact guard: |F| {f:.1f} N went above '
                           f'{GUARD_FRACTION:g} x max_contact_force {self.max_contact_force:g} N;'
@@ -258,30 +283,33 @@ class JointPidGravity(JointPid):
 
 @kernel
 def task_pid_gravity_step(a, hint, has_hint, phi_d, a_d, dt, kp, ti, td, tf, tt, mode,
-                          integral, derivative, x_prev, gv_dpk, gv, mv, s0, limit, max_step):
+                          integral, derivative, x_prev, gv_dpk, gv, mv, s0, limit, max_step,
+                          on_measurement):
     """C3 for one sample, eq. (14): DPK, G and J_A, damped J_A^-T, PID (12)-(15), thrust [N].
 
     The kernels of each step called in one compiled call (a 1 kHz loop pays one dispatch):
     (status of dpk_select, phi, cond(J_A), J_A^-T G, e, a_D - a, P, I, D, v, u, the PID's
-    saturated, f unsat, f saturated, saturated per motor).  x_prev: the derivative's last
-    input, NaN before the first sample (then e); gv_dpk: the geometry DPK is solved on, gv
-    and mv: the model's.
+    saturated, f unsat, f saturated, saturated per motor, the derivative's input x).
+    x_prev: the derivative's last input, NaN before the first sample (then x); x = e, or
+    -phi with ``on_measurement`` (derivative on measurement: no set-point kick); gv_dpk: the
+    geometry DPK is solved on, gv and mv: the model's.
     """
     phi, status = kin.dpk_select(a, hint, has_hint, gv_dpk, max_step)
     z = np.zeros(3)
     no = np.zeros(3, np.bool_)
     if status != kin.DPK_FOUND:
-        return status, phi, np.inf, z, z, z, z, z, z, z, z, no, z, z, no
+        return status, phi, np.inf, z, z, z, z, z, z, z, z, no, z, z, no, z
     grav, ja = gravity_and_jacobian(phi, gv, mv)
     jinv_t, cond = damped_inverse_t(ja, s0)
     e = phi_d - phi
-    prev = e if np.isnan(x_prev[0]) else x_prev
-    p, i, d, v, u, pid_sat = pid_step_affine(e, e, prev, dt, kp, ti, td, tf, tt, mode,
+    x = -phi if on_measurement else e
+    prev = x if np.isnan(x_prev[0]) else x_prev
+    p, i, d, v, u, pid_sat = pid_step_affine(e, x, prev, dt, kp, ti, td, tf, tt, mode,
                                              integral, derivative, jinv_t, grav,
                                              np.ascontiguousarray(ja.T), limit)
     f_unsat = jinv_t @ (v + grav)
     return (status, phi, cond, jinv_t @ grav, e, a_d - a, p, i, d, v, u, pid_sat, f_unsat,
-            saturation_of(f_unsat, limit), at_limit_of(f_unsat, limit))
+            saturation_of(f_unsat, limit), at_limit_of(f_unsat, limit), x)
 
 
 class TaskPidGravity(Controller):
@@ -308,21 +336,22 @@ class TaskPidGravity(Controller):
         a = state.a
         step = isinstance(dt, float) and dt > 0.0 and math.isfinite(dt) and \
             isinstance(a, np.ndarray) and a.dtype == np.float64 and a.shape == (3,) and \
-            pid.config.derivative == 'error' and _finite3(ref.phi) and \
+            _finite3(ref.phi) and \
             isinstance(ref.a, np.ndarray) and ref.a.dtype == np.float64 and ref.a.shape == (3,)
         if not step:                          # the general path: every input checked
             return self._update_checked(state, ref, dt, fc)
         x_prev = pid.derivative_input
         (status, phi, cond, fg, e, e_a, p, i, d, v, u, pid_sat, f_unsat, f,
-         sat) = task_pid_gravity_step(
+         sat, x) = task_pid_gravity_step(
             a, self.phi if self.phi is not None else _ZERO3, self.phi is not None, ref.phi,
             ref.a, dt, pid.kp, pid.ti, pid.td, pid.tf, pid.tt, pid.antiwindup_index,
             pid.integral, pid.derivative, _NAN3 if x_prev is None else x_prev, self._gv,
-            self.model.gv, self.model.mv, self.sigma0, self.force_limit, kin.DPK_MAX_STEP)
+            self.model.gv, self.model.mv, self.sigma0, self.force_limit, kin.DPK_MAX_STEP,
+            pid.config.derivative == 'measurement')
         if status != kin.DPK_FOUND:
             return self._update_checked(state, ref, dt, fc)     # says why DPK failed
         self.phi = phi                        # (the kernel's arrays are new: no copies)
-        pid.store(p, i, d, v, u, pid_sat, e)
+        pid.store(p, i, d, v, u, pid_sat, x)
         out = ControlOutput(thrust=f, thrust_unsat=f_unsat, gravity=fg, joint_error=e_a,
                             task_error=e, phi=phi, integral=i, saturated=sat,
                             singularity=cond)
@@ -338,7 +367,7 @@ class TaskPidGravity(Controller):
             return self._hold(f'DPK failed: {exc}')
         e = ref.phi - phi
         self.pid.update_affine(e, dt, jinv_t, grav, np.ascontiguousarray(ja.T),
-                               self.force_limit)
+                               self.force_limit, measurement=phi)
         f_unsat = jinv_t @ (self.pid.output_unsat + grav)
         out = ControlOutput(
             thrust=self.saturate(f_unsat), thrust_unsat=f_unsat, gravity=jinv_t @ grav,
@@ -359,7 +388,7 @@ class TaskPidGravity(Controller):
             def sat(tau):
                 f = jinv_t @ (tau + grav)
                 return tau + ja.T @ (self.saturate(f) - f)
-            self.pid.reset(error=ref.phi - phi, saturate=sat)
+            self.pid.reset(error=ref.phi - phi, measurement=phi, saturate=sat)
         self.last = None
 
 
@@ -488,6 +517,7 @@ class ImpedanceForce(Controller):
         self.k_hat = self.config.env_stiffness_prior
         self.f_touch = 0.0               # sensed force at the last touch [N]
         self.contact_losses = 0
+        self._sensor_fault = ''          # the sensor fault of the last update ('' none)
 
     def set_config(self, config: ImpedanceConfig) -> None:
         """Use new gains; the force loop's state (integral, contact) is kept."""
@@ -514,7 +544,12 @@ class ImpedanceForce(Controller):
             return self._hold(f'DPK failed: {exc}')
         phi = self.phi
         model = self.model
-        has_sensor = state.wrench is not None
+        fault = state.sensor_fault
+        if fault and not self._sensor_fault:
+            self.integral = 0.0              # no force loop on a reading that tells nothing
+            self.touched = False             # fresh readings: found again, the ramp from 0
+        self._sensor_fault = fault
+        has_sensor = state.wrench is not None and not fault
         (tau_b, e, jw, jinv_t, grav, cond, f_n, s_tip, w, w2, m_n, v_push,
          tau_w) = impedance_pose_terms(
             phi, np.asarray(state.a_dot, dtype=float), ref.phi, ref.phi_dot, model.gv,
@@ -532,8 +567,12 @@ class ImpedanceForce(Controller):
             joint_error=ref.a - state.a, task_error=e, phi=phi.copy(),
             integral=np.array([self.integral, self.k_hat, float(self.touched)]),
             saturated=saturated, singularity=cond, contact_force=f_n, force_demand=push,
-            guard=self._guard_active)
-        if self._guard_active:
+            guard=self._guard_active or bool(fault))
+        if fault:
+            out.reason = (f'contact guard: sensor fault ({fault}); force demand 0, pure '
+                          'impedance about the reference until fresh readings (then the '
+                          'force ramps again from the touch)')
+        elif self._guard_active:
             out.reason = (f'contact guard: force demand saturated at max_contact_force '
                           f'{self.max_contact_force:g} N')
         self.last = out

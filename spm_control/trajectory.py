@@ -114,12 +114,18 @@ class Segment:
 
 @dataclasses.dataclass(frozen=True)
 class Reference:
-    """Desired pose in both spaces: phi_d [rad], a_d [m], and their rates."""
+    """Desired pose in both spaces: phi_d [rad], a_d [m], and their rates.
+
+    ``target``: the set point this reference belongs to (the command: its segment's seq,
+    space and goal; a hold's pose), the same for every sample of a moving reference;
+    None: the pose itself (the contact guard's release is keyed on it).
+    """
 
     phi: np.ndarray
     a: np.ndarray
     phi_dot: np.ndarray
     a_dot: np.ndarray
+    target: tuple | None = None
 
 
 class ReferenceSampler:
@@ -140,7 +146,8 @@ class ReferenceSampler:
         """Hold the pose phi [rad] until a segment arrives."""
         phi = kin.as_vector3(phi, 'phi')
         self._segment = None
-        self._hold = Reference(phi, kin.ipk(phi, self.geom), np.zeros(3), np.zeros(3))
+        self._hold = Reference(phi, kin.ipk(phi, self.geom), np.zeros(3), np.zeros(3),
+                               ('hold', *phi.tolist()))
         self._phi_hint = phi
         return self._hold
 
@@ -170,18 +177,19 @@ class ReferenceSampler:
                 return self.hold(np.zeros(3))
             return self._hold
         value, rate = seg.sample(t)
+        target = (seg.seq, seg.space, *seg.goal)
         done = t >= seg.t0 + seg.duration or seg.profile == 'step' and t >= seg.t0
         if seg.space == 'task':
             ja = kin.analytic_jacobian(value, self.geom)
-            ref = Reference(value, kin.ipk(value, self.geom), rate, ja @ rate)
+            ref = Reference(value, kin.ipk(value, self.geom), rate, ja @ rate, target)
         else:
             phi = kin.dpk(value, hint=self._phi_hint, geom=self.geom)
             self._phi_hint = phi
             ja = kin.analytic_jacobian(phi, self.geom)
-            ref = Reference(phi, value, np.linalg.solve(ja, rate), rate)
+            ref = Reference(phi, value, np.linalg.solve(ja, rate), rate, target)
         if done and t >= seg.t0:
             self._segment = None
-            self._hold = Reference(ref.phi, ref.a, np.zeros(3), np.zeros(3))
+            self._hold = Reference(ref.phi, ref.a, np.zeros(3), np.zeros(3), target)
         return ref
 
     def sample_many(self, times) -> np.ndarray:

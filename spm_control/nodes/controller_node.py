@@ -2,7 +2,10 @@
 
 C4 and the contact guard read the force/torque sensor (``tool_wrench``, the newest reading
 whose stamp is not after the state's; a state waits for the reading of its own stamp when the
-plant publishes one) and C4 the desired contact force ``contact_force_setpoint`` [N].
+plant publishes one) and C4 the desired contact force ``contact_force_setpoint`` [N].  A
+reading older than ``wrench_timeout`` (sim time), missing or frozen is a sensor fault
+(:class:`spm_control.wrench_monitor.WrenchMonitor`): the controllers act without it and
+``controller_status`` says why (``sensor_fault``).
 
 The node follows one plant run at a time (``header.frame_id`` of joint_states, ``run:<id>``):
 a reset, a restart or a new plant is recognised at its first message, whatever its stamp,
@@ -43,6 +46,7 @@ from spm_control.nodes.qos import (LOCKSTEP_QOS, REFERENCE_QOS, RELIABLE_QOS, SE
 from spm_control.nodes.throttle import ReasonThrottle, problem_kind
 from spm_control.trajectory import ReferenceSampler, Segment
 from spm_control.warmup import warm_up
+from spm_control.wrench_monitor import WrenchMonitor
 
 #: fields of ``controller_state`` (also the label of its layout dim, comma separated)
 STATE_FIELDS = (
@@ -111,6 +115,7 @@ class ControllerNode(Node):
         self._parked = None             # a state waiting for its sensor reading
         self.force_setpoint = 0.0
         self._guard_shown = False
+        self.wrench_monitor = WrenchMonitor(p['wrench_timeout'], p['C4.contact_threshold'])
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         feedback_qos = reliable if lockstep else SENSOR_QOS
         self.silences = 0               # lockstep: silences longer than watchdog_timeout
@@ -163,6 +168,8 @@ class ControllerNode(Node):
 
     def _apply(self, names) -> None:
         cand = self.params.values
+        self.wrench_monitor.timeout = cand['wrench_timeout']
+        self.wrench_monitor.contact_force = cand['C4.contact_threshold']
         old = self.controller.name
         if cand['controller'] != old:
             new = controller_from_params(cand, cand['controller'], self.model)
@@ -173,6 +180,8 @@ class ControllerNode(Node):
             self.get_logger().info(
                 f"{self._event}: {new.name} starts fresh, blended in over "
                 f"{cand['transfer_time']} s from the last thrust")
+        elif names == ['wrench_timeout']:
+            self._event = f"wrench_timeout {cand['wrench_timeout']} s"
         else:
             self.controller.set_pid_config(pid_config_from_params(cand, old))
             self.controller.force_limit = cand['force_limit']
@@ -251,11 +260,30 @@ class ControllerNode(Node):
             self._control(parked)
 
     def _wrench_at(self, stamp_ns: int):
-        """Newest sensor reading not after stamp_ns (None: no reading)."""
+        """(stamp [ns], reading) of the newest sensor reading not after stamp_ns, or None."""
         for s, w in reversed(self._wrenches):
             if s <= stamp_ns:
-                return w
+                return s, w
         return None
+
+    def _sensed(self, stamp_ns: int, t: float):
+        """(reading or None, sensor fault '' or why) for the state at stamp_ns = t [s]."""
+        found = self._wrench_at(stamp_ns)
+        mon = self.wrench_monitor
+        was = mon.kind
+        if found is None:
+            fault = mon.check(t, None, None, self.last_thrust,
+                              self._sub_wrench.get_publisher_count() > 0)
+            w = None
+        else:
+            s, w = found
+            fault = mon.check(t, s * 1e-9, w, self.last_thrust)
+        if mon.kind != was:
+            self._event = (f'sensor fault: {fault}' if fault else
+                           f'sensor fault ({was}) over: fresh tool_wrench readings')
+            self._problems.warn('sensor', self._event)
+            self.publish_status()
+        return w, fault
 
     def on_joint_states(self, data: bytes) -> None:
         """Control one step on a serialised JointState (the subscription is raw).
@@ -270,7 +298,9 @@ class ControllerNode(Node):
             self._ignore(problem_kind(exc), f'joint_states ignored: {exc}')
             return
         stamp_ns = state[0]
+        # a sensor judged silent is not waited for
         if (not self._wrenches or self._wrenches[-1][0] < stamp_ns) and \
+                self.wrench_monitor.kind not in ('missing', 'stale') and \
                 self._sub_wrench.get_publisher_count() > 0:
             parked, self._parked = self._parked, state
             if parked is None:
@@ -319,7 +349,8 @@ class ControllerNode(Node):
             self.loop_period = wall - self.last_wall
         self.last_wall = wall
         self.last_stamp = t
-        state = RobotState(a, v, t, self._wrench_at(stamp_ns))
+        w, fault = self._sensed(stamp_ns, t)
+        state = RobotState(a, v, t, w, fault)
         self.last_state = state
         ref = self._reference(t)
         out = self.controller.update(state, ref, dt)
@@ -387,6 +418,7 @@ class ControllerNode(Node):
                 f'plant run {run!r} (sim time {state.t:.4f} s) replaces {self.run!r} '
                 f'(last at {self.last_stamp:.4f} s): controller restarted, no kick')
         self.run = run
+        self.wrench_monitor.reset()
         self.sampler.hold(self._pose(state.a))         # from where the robot is: no jump
         seg = self._pending_segment or self._segment
         if seg is not None:                            # then on to the goal, from now on
@@ -456,7 +488,8 @@ class ControllerNode(Node):
             run=self.run, watchdog=self.in_watchdog, invalid_messages=self.invalid,
             silences=self.silences,
             contact_guard=self._guard_shown, contact_force_setpoint=self.force_setpoint,
-            max_contact_force=self.params.values['max_contact_force'], event=self._event))
+            max_contact_force=self.params.values['max_contact_force'],
+            sensor_fault=self.wrench_monitor.fault, event=self._event))
 
     def _maybe_publish_state(self, t, a, ref, out, thrust) -> None:
         rate = self.params.values['state_rate_hz']

@@ -172,6 +172,9 @@ TABLES: dict[str, list[Param]] = {
         Param('hold_start', 'bool', 'keep the start gate closed (no first state, sim time 0 '
               'not begun) until this is set false, e.g. `ros2 param set /spm_plant hold_start '
               'false`: what sets up the rest of a graph composed with the plant first'),
+        Param('sensor_fault', 'string', 'fault injection on the F/T sensor, settable live: '
+              'none, silent (no tool_wrench at all) or frozen (the last reading repeated with '
+              'new stamps)', choices=('none', 'silent', 'frozen')),
         *ENVIRONMENT,
     ],
     'spm_controller': [
@@ -206,6 +209,9 @@ TABLES: dict[str, list[Param]] = {
               'and the log)', 1e-3, 10.0, read_only=True),
         Param('state_rate_hz', 'double', 'controller_state rate [Hz of sim time]; 0 = '
               'every update', 0.0, 1e4),
+        Param('wrench_timeout', 'double', 'a tool_wrench reading older than this [s of sim '
+              'time, the stamps] than the state, or none while a sensor publishes, is a '
+              'sensor fault: C4 stops its force loop, C1-C3 hold (docs/safety.md)', 1e-4, 1.0),
         Param('feedback_reliable', 'bool', 'joint_states and force_command over reliable QoS '
               '(always in mode lockstep)', read_only=True),
         Param('low_latency', 'bool', LOW_LATENCY, read_only=True),

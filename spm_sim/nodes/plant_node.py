@@ -2,7 +2,9 @@
 
 The tool's F/T sensor is published with every state (``tool_wrench``, frame ``spm_tool``);
 the environment the tool touches (``environment``, ``plane_*``, ``env_*``, ``sensor_*``
-parameters) is validated by ``spm_sim.contact`` when set and used from the next step on.
+parameters) is validated by ``spm_sim.contact`` when set and used from the next step on.  ``sensor_fault``
+(settable live) breaks the sensor for fault injection: ``silent`` publishes no reading,
+``frozen`` repeats the last reading with new stamps.
 
 Brakes: engaged from start until the first valid command, and again when the controller
 goes silent for ``command_timeout`` (``on_command_loss: brake``; ``free`` lets the robot fall).
@@ -127,6 +129,7 @@ class PlantNode(Node):
             if p['publish_clock'] else None
         self._pub_status = self.create_publisher(String, 'plant_status', STATUS_QOS)
         self._pub_wrench = self.create_publisher(WrenchStamped, 'tool_wrench', state_qos)
+        self._frozen_wrench = None                   # sensor_fault frozen: the reading kept
         # the 1 kHz topics go as bytes (spm_control.nodes.wire): rclpy's conversion of a
         # message to and from Python costs more than the DDS write itself
         self.create_subscription(Float64MultiArray, 'force_command', self.on_force_command,
@@ -169,6 +172,11 @@ class PlantNode(Node):
             self.plant.set_environment(environment_of(p))     # from the next step on
         if any(n in SENSOR_PARAMETERS for n in names):
             self.plant.set_sensor(sensor_of(p))
+        if 'sensor_fault' in names:
+            self._frozen_wrench = None             # frozen from the next reading on
+            self.get_logger().warning(f"sensor_fault {p['sensor_fault']}: tool_wrench " + {
+                'none': 'as measured', 'silent': 'not published',
+                'frozen': 'the next reading repeated with new stamps'}[p['sensor_fault']])
         stop = p['stop_time']
         if 'stop_time' in names and self._stopped and (
                 stop == 0.0 or self.plant.time < stop - 1e-9):
@@ -389,9 +397,14 @@ class PlantNode(Node):
         a, v = self.plant.measured()
         self._state_stamp_ns = stamp = int(round(self.plant.time * 1e9))
         # the sensor's reading first: a controller that reads both has it when the state comes
-        force, torque = self.plant.tool_wrench()
-        self._pub_wrench.publish(wrench_stamped_bytes(stamp, TOOL_FRAME, force.tolist(),
-                                                      torque.tolist()))
+        fault = self.params.values['sensor_fault']
+        if fault != 'frozen' or self._frozen_wrench is None:
+            force, torque = self.plant.tool_wrench()
+            self._frozen_wrench = (force.tolist(), torque.tolist()) if fault == 'frozen' \
+                else None
+        if fault != 'silent':                      # fault injection (sensor_fault)
+            force, torque = self._frozen_wrench or (force.tolist(), torque.tolist())
+            self._pub_wrench.publish(wrench_stamped_bytes(stamp, TOOL_FRAME, force, torque))
         self._pub_state.publish(joint_state_bytes(stamp, RUN_PREFIX + self.run_id, a.tolist(),
                                                   v.tolist(), self.plant.applied_force.tolist()))
         slot = self.stats['published'] % SENT_WINDOW
@@ -418,6 +431,7 @@ class PlantNode(Node):
                    plane_normal=list(self.plant.environment.normal),
                    contact_force=self.plant.contact_force.tolist(),
                    contact_depth=self.plant.contact_depth, in_contact=self.plant.in_contact,
+                   sensor_fault=self.params.values['sensor_fault'],
                    missed_fraction=1.0 - out['fresh_steps'] / max(
                        out['steps'] - out['braked_steps'], 1))
         if self._latency_n:
