@@ -10,6 +10,7 @@ rclpy = pytest.importorskip('rclpy')
 from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
+from spm_control.nodes import signals  # noqa: E402
 from spm_control.nodes.messages import MessageError, raw_stamp_ns  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -18,8 +19,8 @@ ROOT = Path(__file__).resolve().parents[1]
 REFUSED_THEN_HUNG = '''
 import time
 import rclpy
-from spm_control.nodes import process
-process.TEARDOWN_LIMIT = 0.5
+from spm_control.nodes import process, signals
+signals.STOP_LIMIT = 0.5
 rclpy.try_shutdown = lambda **kw: time.sleep(3600)
 def refused():
     raise ValueError('force_limit must be at most 184 N, got 500')
@@ -30,8 +31,32 @@ raise SystemExit(process.run_nodes([refused], []))
 def test_a_refused_start_exits_2_even_when_the_teardown_hangs():
     res = subprocess.run([sys.executable, '-c', REFUSED_THEN_HUNG], cwd=ROOT,
                          capture_output=True, text=True, timeout=60)
-    assert 'cannot start' in res.stderr and 'teardown took over' in res.stderr, res.stderr
+    assert 'cannot start' in res.stderr and 'stopping took over' in res.stderr, res.stderr
     assert res.returncode == 2, res.stderr
+
+
+#: a Ctrl-C, then a stop that never ends
+SIGINT_THEN_HUNG = '''
+import os, signal, time
+from spm_control.nodes import signals
+signals.STOP_LIMIT = 0.5
+signals.install_stop_handlers()
+os.kill(os.getpid(), signal.SIGINT)
+time.sleep(3600)
+'''
+
+
+def test_a_stop_that_hangs_exits_non_zero_and_says_so():
+    res = subprocess.run([sys.executable, '-c', SIGINT_THEN_HUNG], cwd=ROOT,
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == signals.HUNG_STOP_EXIT != 0, res.stderr
+    assert 'stopping took over 0.5 s' in res.stderr and 'the stop hung' in res.stderr
+
+
+def test_one_stop_watchdog_for_the_process():
+    from spm_control.nodes import process
+    assert not hasattr(process, 'TEARDOWN_LIMIT')
+    assert 'Timer(' not in Path(process.__file__).read_text()
 
 
 def _state_bytes(sec, nanosec):

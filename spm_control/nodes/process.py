@@ -7,9 +7,7 @@ ends it cleanly, and the teardown is bounded.
 from __future__ import annotations
 
 import gc
-import os
 import sys
-import threading
 import time
 
 import rclpy
@@ -18,13 +16,12 @@ from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from spm_control.nodes.scheduling import raise_loop_thread
-from spm_control.nodes.signals import (STOP_REQUESTS, hold_signals_for_teardown, ignore_signals,
+from spm_control.nodes.signals import (STOP_REQUESTS, arm_stop_watchdog, disarm_stop_watchdog,
+                                       hold_signals_for_teardown, ignore_signals,
                                        install_stop_handlers)
 
 #: longest wait of the node loop [s]: how soon a stop request is seen
 IDLE_WAIT = 0.05
-#: longest teardown of a node [s] before the process ends regardless
-TEARDOWN_LIMIT = 5.0
 
 
 def run_node(node_factory, args=None) -> int:
@@ -102,21 +99,16 @@ def run_nodes(node_factories, args=None) -> int:
         # handler that does nothing: a signal caught at any moment of the teardown is
         # harmless), nor kill the interpreter while it finalises (then SIG_IGN, at the end)
         hold_signals_for_teardown()
-        # bounded: should rclpy's teardown ever hang (it once did, 1 exit in many tries, with
-        # the EventsExecutor shut down first), the process still ends
-        guard = threading.Timer(TEARDOWN_LIMIT, _end_now, args=(code,))
-        guard.daemon = True
-        guard.start()
+        # bounded by the one stop watchdog (armed by the first stop request, else now):
+        # should rclpy's teardown ever hang (it once did, 1 exit in many tries, with the
+        # EventsExecutor shut down first), the process still ends, and not with 0
+        arm_stop_watchdog(code)
         for node in reversed(nodes):
             node.destroy_node()
         if executor is not None:
             executor.shutdown()
         rclpy.try_shutdown(context=context)
-        guard.cancel()
+        disarm_stop_watchdog()
         ignore_signals()
     return code
 
-
-def _end_now(code: int) -> None:
-    print(f'teardown took over {TEARDOWN_LIMIT} s: exiting now', file=sys.stderr, flush=True)
-    os._exit(code)

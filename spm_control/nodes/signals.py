@@ -13,21 +13,39 @@ import threading
 #: signals received so far (the process loop stops when this is not empty)
 STOP_REQUESTS: list[int] = []
 
-#: from the first stop request to the end of the process at the most [s]: wherever a stop
-#: gets stuck (a middleware call during start-up, the interpreter's finalisation), it ends
+#: from the first stop request (or the start of the teardown, whichever comes first) to the
+#: end of the process at the most [s]: wherever a stop gets stuck (a middleware call during
+#: start-up, rclpy's teardown, the interpreter's finalisation), it ends
 STOP_LIMIT = 8.0
+#: exit code of a process whose stop took over STOP_LIMIT (one that had failed keeps its code)
+HUNG_STOP_EXIT = 3
+#: the one stop watchdog of the process (timer, exit code so far)
+_WATCHDOG = {'timer': None, 'code': 0}
 
 #: the signals that ask the process to stop
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 def request_stop(signum, _frame) -> None:
-    """Handle SIGINT/SIGTERM: record the request; the first one arms the :data:`STOP_LIMIT`."""
+    """Handle SIGINT/SIGTERM: record the request; the first one arms the stop watchdog."""
     if not STOP_REQUESTS:
+        arm_stop_watchdog()
+    STOP_REQUESTS.append(signum)
+
+
+def arm_stop_watchdog(code: int = 0) -> None:
+    """Arm the process's one stop watchdog (once; later calls only pass on a failure code).
+
+    After :data:`STOP_LIMIT` the process prints why and ends with ``code`` when the process
+    had failed (non-zero), else :data:`HUNG_STOP_EXIT`: a stop that hangs is never a success.
+    """
+    if code:
+        _WATCHDOG['code'] = code
+    if _WATCHDOG['timer'] is None:
         guard = threading.Timer(STOP_LIMIT, _stop_now)
         guard.daemon = True
+        _WATCHDOG['timer'] = guard
         guard.start()
-    STOP_REQUESTS.append(signum)
 
 
 def install_stop_handlers() -> None:
@@ -36,9 +54,22 @@ def install_stop_handlers() -> None:
         signal.signal(sig, request_stop)
 
 
+def disarm_stop_watchdog() -> None:
+    """The teardown is over: a watchdog armed by it (no stop request) is cancelled.
+
+    One armed by a stop request stays: the interpreter's finalisation is bounded too.
+    """
+    guard = _WATCHDOG['timer']
+    if guard is not None and not STOP_REQUESTS:
+        guard.cancel()
+        _WATCHDOG['timer'] = None
+
+
 def _stop_now() -> None:
-    print(f'stopping took over {STOP_LIMIT} s: exiting now', file=sys.stderr, flush=True)
-    os._exit(0)
+    code = _WATCHDOG['code'] or HUNG_STOP_EXIT
+    print(f'stopping took over {STOP_LIMIT} s: exiting now with exit code {code} (the stop '
+          'hung)', file=sys.stderr, flush=True)
+    os._exit(code)
 
 
 def ignore_signal(_signum, _frame) -> None:
