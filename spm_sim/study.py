@@ -155,6 +155,15 @@ def environment() -> dict:
             'code': h.hexdigest()}
 
 
+#: what a run's physics can fail with (no DPK branch, a singularity, the workspace, a diverged
+#: integration): a penalised run, a row with its reason.  Anything else (TypeError,
+#: NameError, AttributeError, ...) is a programming error: raised, with its traceback.
+PHYSICS_FAILURES = (ValueError, ArithmeticError)
+#: programming errors: never a run's data, nor a lost worker's (the tools re-raise them)
+PROGRAMMING_ERRORS = (TypeError, NameError, AttributeError, LookupError, ImportError,
+                      AssertionError, SyntaxError, NotImplementedError)
+
+
 class EnvironmentMismatch(RuntimeError):
     """A worker's Python, packages or code differ from the client's."""
 
@@ -477,7 +486,7 @@ def run_one(spec: RunSpec, physics: Physics | None = None) -> dict:
         physics = physics or physics_from_config()
         p = perturbation(spec.factor, spec.level, spec.seed, spec.controller, physics)
         row.update(measure(spec.case, spec.controller, p, physics, spec.duration, spec.dt))
-    except Exception as exc:          # a failing run is data: recorded, never raised
+    except PHYSICS_FAILURES as exc:   # a failing run is data: recorded, never raised
         row['reason'] = f'{type(exc).__name__}: {exc}'.replace('\n', ' ')
     return row
 

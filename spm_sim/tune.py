@@ -185,7 +185,7 @@ def evaluate(controller: str, gains: dict, case: str, draws, physics: study.Phys
             p = study.combined_perturbation([] if index is None else draw_factors(index),
                                             controller, phys)
             row.update(study.measure(case, controller, p, phys, duration))
-        except Exception as exc:          # a failing run is data: penalised, never raised
+        except study.PHYSICS_FAILURES as exc:     # a physics failure: penalised
             row['reason'] = f'{type(exc).__name__}: {exc}'.replace('\n', ' ')
         row['cost'], row['feasible'] = run_cost(row, duration, physics.step_time)
         rows.append(row)
@@ -233,7 +233,7 @@ def evaluate_contact(controller: str, gains: dict, draws, physics: study.Physics
             p = study.combined_perturbation(factors, controller, physics)
             row.update(measure_contact(controller, {**params, **p.params}, p,
                                        env_stiffness_of(index)))
-        except Exception as exc:          # a failing run is data: penalised, never raised
+        except study.PHYSICS_FAILURES as exc:     # a physics failure: penalised
             row['reason'] = f'{type(exc).__name__}: {exc}'.replace('\n', ' ')
         row['cost'], row['feasible'] = contact_run_cost(row)
         rows.append(row)

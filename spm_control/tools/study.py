@@ -194,6 +194,8 @@ def run_all(specs, scheduler=None, workers=1, progress=True, physics=None):
             batch = which[fut.key]
             try:
                 rows = fut.result()
+            except core.PROGRAMMING_ERRORS:  # a bug, not a lost worker: loudly
+                raise
             except Exception as exc:       # the worker died: still rows, with the reason
                 rows = [_lost_row(spec, exc) for spec in batch]
             for spec, row in zip(batch, rows):

@@ -168,6 +168,8 @@ class Runner:
         controller, case, draws = self._jobs.pop(fut.key)
         try:
             rows = fut.result()
+        except core.PROGRAMMING_ERRORS:  # a bug, not a lost worker: loudly
+            raise
         except Exception as exc:          # the worker failed, not the run: recorded
             reason = f'worker failed: {type(exc).__name__}: {exc}'.replace('\n', ' ')
             rows = [{'case': case, 'controller': controller, 'draw': d, 'reason': reason,
