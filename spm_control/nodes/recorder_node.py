@@ -25,10 +25,17 @@ from spm_control.nodes.qos import STATUS_QOS
 
 
 def message_class(type_name: str):
-    """Import the Python class of a ROS type name such as 'sensor_msgs/msg/JointState'."""
-    pkg, kind, name = type_name.split('/')
-    module = __import__(f'{pkg}.{kind}', fromlist=[name])
-    return getattr(module, name)
+    """Import the Python class of a ROS type name such as 'sensor_msgs/msg/JointState'.
+
+    ValueError with the reason when the type cannot be loaded here (no such package or
+    message, a malformed name).
+    """
+    try:
+        pkg, kind, name = type_name.split('/')
+        module = __import__(f'{pkg}.{kind}', fromlist=[name])
+        return getattr(module, name)
+    except (ValueError, ImportError, AttributeError) as exc:
+        raise ValueError(f'type {type_name!r} cannot be loaded: {exc}') from exc
 
 
 def adapted_qos(infos) -> QoSProfile:
@@ -59,6 +66,7 @@ class RecorderNode(Node):
         self.wanted = {self.resolve_topic_name(t): t for t in p['topics']}
         self.connections = {}
         self.counts: dict[str, int] = {}
+        self.refused: dict[str, str] = {}     # topics not recorded: the reason
         self._subs = []
         self._pub_status = self.create_publisher(String, 'recorder_status', STATUS_QOS)
         self.create_timer(0.1, self.discover)
@@ -68,13 +76,21 @@ class RecorderNode(Node):
 
     def discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
-            if topic not in self.wanted or topic in self.connections or not types:
+            if topic not in self.wanted or topic in self.connections or not types or \
+                    topic in self.refused:
                 continue
             infos = self.get_publishers_info_by_topic(topic)
             if not infos:
                 continue
             type_name = types[0]
-            conn = self.writer.add_connection(topic, type_name, typestore=self.typestore)
+            try:                      # a type this machine cannot load: that topic only
+                msg_class = message_class(type_name)
+                conn = self.writer.add_connection(topic, type_name, typestore=self.typestore)
+            except Exception as exc:  # noqa: BLE001 - rosbags raises its own kinds too
+                self.refused[topic] = f'{type(exc).__name__}: {exc}'
+                self.get_logger().error(f'not recording {topic} [{type_name}]: '
+                                        f'{self.refused[topic]}; the other topics are')
+                continue
             self.connections[topic] = conn
             self.counts[topic] = 0
             qos = adapted_qos(infos)
@@ -83,14 +99,15 @@ class RecorderNode(Node):
                 self.writer.write(conn, time.time_ns(), data)
                 self.counts[topic] += 1
 
-            self._subs.append(self.create_subscription(message_class(type_name), topic,
+            self._subs.append(self.create_subscription(msg_class, topic,
                                                        callback, qos, raw=True))
             self.get_logger().info(f'recording {topic} [{type_name}], '
                                    f'{qos.reliability.name.lower()}')
 
     def publish_status(self) -> None:
         """recorder_status: the bag and the messages written per topic so far (JSON)."""
-        self._pub_status.publish(status_msg(bag=str(self.out), counts=self.counts))
+        self._pub_status.publish(status_msg(bag=str(self.out), counts=self.counts,
+                                            refused=self.refused))
 
     def destroy_node(self):
         """Close the bag (writes metadata.yaml) and report the counts."""
