@@ -44,6 +44,7 @@ class CommanderNode(Node):
         self.model = default_model()
         self.goal_phi = np.zeros(3)          # last accepted goal (the robot's target)
         self.current_phi = None              # latest measured orientation, if published
+        self.ignored_orientations = 0        # orientation messages refused
         self.pending: Segment | None = None
         self.seq = 0                         # of the last accepted set point
         self.refused = 0
@@ -62,10 +63,22 @@ class CommanderNode(Node):
 
     # ------------------------------------------------------------------ callbacks
     def on_orientation(self, msg: Vector3) -> None:
+        """Keep the measured orientation (the start of a smooth profile's duration) if valid.
+
+        Validated as every input: a non-finite one or one outside the workspace is ignored
+        with the reason (the last good one, or the last goal, is the start then).
+        """
         try:
-            self.current_phi = vector3_array(msg)
-        except MessageError:
-            pass
+            phi = vector3_array(msg)
+            bad = kin.workspace_violations(phi)
+            if bad:
+                raise ValueError('outside the workspace: ' + '; '.join(bad))
+        except (MessageError, ValueError) as exc:
+            self.ignored_orientations += 1
+            self.get_logger().warning(f'orientation ignored ({self.ignored_orientations} so '
+                                      f'far): {exc}', throttle_duration_sec=1.0)
+            return
+        self.current_phi = phi
 
     def on_setpoint(self, msg: Vector3) -> None:
         self._handle('setpoint', 'task', lambda: vector3_array(msg), lambda phi: phi, 'rad')
