@@ -91,7 +91,7 @@ TOPICS: tuple[Topic, ...] = (
           ('spm_controller', 'spm_visualizer', 'all'), STREAM, 'with every `joint_states`',
           'the simulated force/torque sensor at the tool flange: the wrench the contact of the '
           "tool's tip exerts, frame `spm_tool` [N, N m] (`sensor_noise`, `sensor_bias`); "
-          'stamped as its state ([interaction](interaction.md))', LOCKSTEP),
+          'stamped as its state ([interaction](interaction.md))', LOCKSTEP, SENSOR),
     Topic('contact_force_setpoint', 'std_msgs/msg/Float64', USER, ('spm_controller',),
           REFERENCE, 'any', "C4's desired contact force along the plane's normal [N]; 0 = "
           'pure impedance ([C4](c4.md))'),
