@@ -22,8 +22,8 @@ help:
 
 $(STAMP_V): requirements.txt
 	test -x $(PY) || python3 -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip 2>&1 | grep -v "is ignored" || true
-	$(PY) -m pip install --quiet -r requirements.txt 2>&1 | grep -v "is ignored" || true
+	set -o pipefail; $(PY) -m pip install --quiet --upgrade pip 2>&1 | { grep -v "is ignored" || true; }
+	set -o pipefail; $(PY) -m pip install --quiet -r requirements.txt 2>&1 | { grep -v "is ignored" || true; }
 	$(PY) -c "import rclpy, numpy, scipy, yaml, rosbags, mcap, matplotlib, colcon_core, numba, hypothesis, pytest, dask, distributed, optuna"
 	touch $@
 
