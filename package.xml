@@ -19,17 +19,25 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-pil</exec_depend>
+  <!-- the recorder, bagplot, case_study: rosbags (writes MCAP through it) -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- study and tune also need dask, distributed (Dask) and optuna: rosdep has no key for
+       them (ros/rosdistro rosdep/python.yaml, 2026-12-18), so they come from pip with the
+       pins of requirements.txt (`pip install -r requirements.txt`; make setup does it).
+       pip-only: dask distributed optuna -->
 
   <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
-  <test_depend>python3-scipy</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
