@@ -3,7 +3,7 @@
 ``python benchmarks/contact.py`` (no ROS needed) prints one JSON object:
 
 * ``bounce``: thrown at the default wall from home at 1 rad/s about x*, gravity thrusts held,
-  0.4 s (0.9 s at 1e3 N/m): energy drift with lambda = mu = 0 [J], peak force [N], and the
+  0.4 s (0.9 s at 1e3 N/m): energy drift with lambda = mu = 0 [J], peak force |F| [N], and the
   change of the force history when the sub-step fraction is halved (lambda = 0.3 k, mu =
   0.3), as a fraction of the peak;
 * ``pressed``: the tip held 2 mm deep by a PD about the pose (2 s), then 1000 steps timed:
@@ -45,6 +45,11 @@ def bounce(k, lam=0.0, mu=0.0, fraction=0.02, steps=400):
     return drift, np.array(forces)
 
 
+def peak_force(forces) -> float:
+    """Largest magnitude |F| [N] of a force history (n, 3), not its largest component."""
+    return float(np.linalg.norm(np.asarray(forces, dtype=float), axis=1).max())
+
+
 def pose_at_depth(depth):
     """Cardan angles (alpha, 0, 0) with the tip ``depth`` [m] into the default wall."""
     env = Environment.plane()
@@ -83,8 +88,9 @@ def main() -> int:
         _, f1 = bounce(k, 0.3 * k, 0.3, 0.02, steps)
         _, f2 = bounce(k, 0.3 * k, 0.3, 0.01, steps)
         out['bounce'][f'{k:g}'] = {
-            'energy_drift_J': drift, 'peak_N': float(np.abs(f).max()),
-            'halved_substep_change': float(np.abs(f1 - f2).max() / np.abs(f2).max())}
+            'energy_drift_J': drift, 'peak_N': peak_force(f),
+            'halved_substep_change': float(np.linalg.norm(f1 - f2, axis=1).max()
+                                           / peak_force(f2))}
     depth = 0.002
     phi = pose_at_depth(depth)
     for k in (1e2, 1e3, 1e4, 1e5, 1e6):
