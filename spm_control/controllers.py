@@ -518,6 +518,8 @@ class ImpedanceForce(Controller):
         self.f_touch = 0.0               # sensed force at the last touch [N]
         self.contact_losses = 0
         self._sensor_fault = ''          # the sensor fault of the last update ('' none)
+        self._retarget = False           # the set force changed: ramp again from F_n
+        self.approach_push = 0.0         # the approach servo's integral [N]
 
     def set_config(self, config: ImpedanceConfig) -> None:
         """Use new gains; the force loop's state (integral, contact) is kept."""
@@ -532,6 +534,8 @@ class ImpedanceForce(Controller):
             raise ValueError(f'contact_force_setpoint must be finite and >= 0 N, got {value}')
         if value == 0.0:
             self.integral = 0.0
+        if value != self.force_setpoint:
+            self._retarget = True            # in contact: a ramp from the force sensed now
         self.force_setpoint = value
 
     def update(self, state, ref, dt):
@@ -602,16 +606,23 @@ class ImpedanceForce(Controller):
                 self._guard_active = True
                 push = limit
             self.touched = False
+            self.approach_push = 0.0
             return push, push_torque
         depth = self.s_touch - s_tip
         in_contact = f_n > cfg.contact_threshold
-        if in_contact and not self.touched:                 # a touch: the ramp starts at 0
+        if in_contact and not self.touched:   # a touch: the ramp starts at the force sensed
             self.touched, self.t_touch, self.s_touch = True, t, s_tip
+            self.approach_push = 0.0
             self.f_touch = f_n
+            depth = 0.0
+        elif in_contact and self._retarget:   # a new set force while pressing: ramp from F_n
+            self.t_touch, self.s_touch, self.f_touch = t, s_tip, f_n
+            self.integral = 0.0
             depth = 0.0
         elif not in_contact and self.touched:               # contact lost
             self.touched = False
             self.contact_losses += 1
+        self._retarget = False
         wf, zeta = cfg.force_bandwidth, cfg.damping_ratio
         if self.touched:
             if depth > cfg.stiffness_min_depth:
@@ -620,7 +631,7 @@ class ImpedanceForce(Controller):
             b = 2.0 * zeta * math.sqrt(m_n * self.k_hat * (1.0 + kp))
             s = (t - self.t_touch) / cfg.force_ramp_time if cfg.force_ramp_time > 0 \
                 else 1.0
-            f_r = f_d * imp.quintic_ramp(s)
+            f_r = self.f_touch + (f_d - self.f_touch) * imp.quintic_ramp(s)
             err = f_r - f_n
             if s >= 1.0 and abs(err) < 0.05 * f_d:          # conditional integration
                 self.integral += dt * err / cfg.force_ti
@@ -629,7 +640,17 @@ class ImpedanceForce(Controller):
             push = f_r + kp * err + (1.0 + kp) * self.integral - b * v_push
         else:                                               # free space: approach, I held
             b = 2.0 * zeta * m_n * wf
-            push = min(b * (cfg.approach_speed - v_push), f_d)
+            # the servo's own integral (time force_ti) overcomes the actuators' friction:
+            # a P servo alone stalls short of the plane (its push b v_app below friction)
+            servo = b * (cfg.approach_speed - v_push)
+            self.approach_push = min(max(self.approach_push + dt * servo / cfg.force_ti,
+                                         0.0), f_d)
+            # behind the reference the impedance's own push brings the tip back faster; a
+            # motion away from the plane (a rebound) is braked as hard as the thrust limit
+            # allows (no contact to load), a motion towards it pushed with at most the set
+            # force
+            push = min(max(servo + self.approach_push, -tau_w / rw),
+                       f_d if v_push >= 0.0 else math.inf)
         # the guard: the set force is at most the limit, and once the sensed force nears
         # it the push may not exceed it either
         self._guard_active = self.force_setpoint > limit

@@ -257,7 +257,10 @@ class ControllerNode(Node):
         parked = self._parked
         if parked is not None and stamp >= parked[0]:
             self._parked = None
-            self._control(parked)
+            if stamp == parked[0]:
+                self._control(parked)
+            # a newer reading: its state follows it (the plant sends the reading first), and
+            # is answered with it; the parked one's own reading was lost (best effort)
 
     def _wrench_at(self, stamp_ns: int):
         """(stamp [ns], reading) of the newest sensor reading not after stamp_ns, or None."""
