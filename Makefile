@@ -58,7 +58,7 @@ bench: setup
 	$(ENV) $(PY) benchmarks/run.py --out results/bench.json
 
 chaos: setup
-	$(ENV) $(PY) benchmarks/chaos.py --rounds $${CHAOS_ROUNDS:-10} --determinism $${CHAOS_DETERMINISM:-20} --out results
+	$(ENV) $(PY) benchmarks/chaos.py --rounds $${CHAOS_ROUNDS:-10} --contact-rounds $${CHAOS_CONTACT_ROUNDS:-3} --determinism $${CHAOS_DETERMINISM:-20} --out results
 
 soak: setup
 	$(ENV) $(PY) benchmarks/soak.py --seconds $${SOAK_SECONDS:-600} --out results/soak.json

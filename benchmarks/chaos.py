@@ -6,8 +6,14 @@ random order - plant reset, plant killed and restarted, controller killed and re
 controller switched (C1 -> C2 -> C3 ...) - with a new set point between faults.  After every
 fault the robot must be back within 0.5 deg of its set point (C2, C3; C1 within its gravity
 sag) within 5 s of the graph being whole again, and no NaN or over-limit thrust may ever be
-published.  ``--determinism N`` then runs the lockstep case study N times and requires
-identical metrics and identical bags.  Writes ``results/chaos.json``; exits 1 on a failure.
+published.  ``--contact-rounds N`` (``CHAOS_CONTACT_ROUNDS``) adds rounds in which C4 presses
+20 N on the plane (1e4 N/m) while the faults of :data:`CONTACT_FAULTS` come in a random order
+with random delays (:func:`contact_round`); after each: no NaN or over-limit thrust, the force
+on the tip above ``max_contact_force`` for at most :data:`IMPACT_S`, and 20 N again within
+:data:`CONTACT_RECOVERY_S` of the graph being whole (``chaos.json`` ``contact_rounds``: per
+fault, recovered, worst force, time to recover).  ``--determinism N`` then runs the lockstep
+case study N times and requires identical metrics and identical bags.  Writes
+``results/chaos.json``; exits 1 on a failure.
 """
 from __future__ import annotations
 
@@ -37,6 +43,17 @@ SET_POINTS = [(15.0, 0.0, 0.0), (-15.0, -15.0, -15.0), (5.0, -8.0, 10.0), (-10.0
 TOLERANCE_DEG = {'C1': None, 'C2': 0.5, 'C3': 0.5}
 RECOVERY_S = 5.0
 LIMIT = 184.0
+#: the interaction rounds: the force C4 presses with [N], on a plane of this stiffness [N/m]
+PRESS_N, PRESS_K = 20.0, 1e4
+#: back at the press force within this [s] of the graph being whole, within PRESS_TOL [N]
+CONTACT_RECOVERY_S, PRESS_TOL = 1.0, 1.0
+#: the force on the tip may be above the guard (max_contact_force) this long [s]: an impact
+IMPACT_S = 0.1
+#: a force regulated at the guard (a set force above it) counts as at it within this fraction
+AT_GUARD = 0.05
+#: the faults of an interaction round, each once, in a random order
+CONTACT_FAULTS = ('plant_restart', 'controller_restart', 'switch_C3_C4', 'stiffness_jump',
+                  'setpoint_over_limit', 'sensor_dropout', 'sensor_freeze')
 
 
 #: the loop's opt-ins (docs/benchmarks.md), where permitted: set by run()
@@ -87,18 +104,45 @@ class Observer:
         self.state = None
         self.commands = 0
         self.bad = []
+        # from plant_status: (wall [s], |F| on the tip [N], plant run, sim time [s], the
+        # largest |F| since the status before [N])
+        self.forces = []
+        self.sensor_faults = set()      # the sensor faults controller_status reported
         self.status = {'commander_status': {}, 'controller_status': {}, 'plant_status': {}}
         self.node.create_subscription(JointState, 'joint_states', self._on_state, best)
         self.node.create_subscription(Float64MultiArray, 'force_command', self._on_command,
                                       best)
         for topic in self.status:
             self.node.create_subscription(
-                String, topic, lambda m, t=topic: self.status.__setitem__(t, json.loads(m.data)),
-                latched)
+                String, topic, lambda m, t=topic: self._on_status(t, m), latched)
         self.sp = self.node.create_publisher(
             Vector3, 'setpoint', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         self.reset_client = self.node.create_client(Trigger, 'reset')
         self._vector3, self._trigger = Vector3, Trigger
+        from std_msgs.msg import Float64
+        self.force_sp = self.node.create_publisher(Float64, 'contact_force_setpoint', latched)
+        self._float64 = Float64
+
+    def _on_status(self, topic, msg):
+        data = json.loads(msg.data)
+        self.status[topic] = data
+        if topic == 'plant_status' and 'contact_force' in data:
+            self.forces.append((time.monotonic(), float(np.linalg.norm(data['contact_force'])),
+                                data.get('run'), data.get('sim_time', math.nan),
+                                data.get('contact_force_peak', 0.0)))
+        elif topic == 'controller_status' and data.get('sensor_fault'):
+            text = data['sensor_fault']
+            self.sensor_faults.add(next((k for k, w in (('frozen', 'frozen'), ('stale', 'old'),
+                                                        ('missing', 'no tool_wrench'))
+                                         if w in text), text))
+
+    def press(self, force: float) -> None:
+        """contact_force_setpoint [N] (latched: a restarted controller gets it too)."""
+        self.force_sp.publish(self._float64(data=float(force)))
+
+    def force(self) -> float:
+        """The newest force on the tip [N] (plant_status), NaN before any."""
+        return self.forces[-1][1] if self.forces else math.nan
 
     def _on_state(self, msg):
         effort = np.array(msg.effort)
@@ -222,21 +266,165 @@ def chaos_round(obs: Observer, rng: random.Random, log_dir: Path) -> dict:
 
 def _set_controller(name: str) -> None:
     """What ``ros2 param set /spm_controller controller NAME`` does (through the service)."""
+    _set_parameter('spm_controller', 'controller', name)
+
+
+def _set_parameter(node_name: str, name: str, value) -> None:
+    """What ``ros2 param set /NODE NAME VALUE`` does (a string or a double)."""
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
     node = _OBS.node
-    cli = node.create_client(SetParameters, 'spm_controller/set_parameters')
+    cli = node.create_client(SetParameters, f'{node_name}/set_parameters')
+    if isinstance(value, str):
+        pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+    else:
+        pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=float(value))
     try:
         if not cli.wait_for_service(timeout_sec=15.0):
-            raise RuntimeError('no parameter service of spm_controller')
-        req = SetParameters.Request(parameters=[Parameter(
-            name='controller', value=ParameterValue(type=ParameterType.PARAMETER_STRING,
-                                                    string_value=name))])
-        fut = cli.call_async(req)
+            raise RuntimeError(f'no parameter service of {node_name}')
+        fut = cli.call_async(SetParameters.Request(parameters=[Parameter(name=name,
+                                                                         value=pv)]))
         if not _OBS.spin(10.0, fut.done) or not fut.result().results[0].successful:
-            raise RuntimeError(f'switch to {name} refused')
+            raise RuntimeError(f'{node_name} {name} := {value} refused')
     finally:
         node.destroy_client(cli)
+
+
+def _approach_pose() -> np.ndarray:
+    """Case C's approach pose: the tip 2 mm short of the plane of robot.yaml [rad]."""
+    from spm_control.config import contact_cases
+    from spm_sim.contact_case import case_environment, case_poses
+    return case_poses(dict(contact_cases()['C']), case_environment(PRESS_K))[0]
+
+
+#: pressing: the force within PRESS_TOL of PRESS_N over this long [s] (plant_status, 100 Hz)
+PRESS_HOLD = 0.2
+
+
+def _pressing(obs: Observer, since: float) -> bool:
+    """The force on the tip within PRESS_TOL of PRESS_N over the last PRESS_HOLD since."""
+    seen = [(x[0], x[1]) for x in obs.forces[-100:] if x[0] >= since]
+    if not seen or seen[-1][0] - seen[0][0] < PRESS_HOLD:
+        return False
+    return all(abs(f - PRESS_N) < PRESS_TOL for t, f in seen if t >= seen[-1][0] - PRESS_HOLD)
+
+
+def _over_guard_s(samples, limit: float) -> float:
+    """Longest time [s of sim time] the force on the tip was above limit, an upper bound.
+
+    From plant_status samples (their peak since the sample before): a stretch of samples
+    whose peak is over the limit lasts from the sample before it to its last one (a new
+    plant run ends a stretch).
+    """
+    worst, start, prev = 0.0, None, None
+    for _, _, run, sim, peak in samples:
+        if prev is not None and prev[0] != run:
+            start, prev = None, None
+        if peak > limit:
+            if start is None:
+                start = prev[1] if prev is not None else sim
+            worst = max(worst, sim - start)
+        else:
+            start = None
+        prev = (run, sim)
+    return worst
+
+
+def contact_round(obs: Observer, rng: random.Random, log_dir: Path,
+                  faults=CONTACT_FAULTS) -> dict:
+    """C4 presses PRESS_N on the plane; every fault of ``faults`` once, in a random order.
+
+    Per fault: recovered (PRESS_N again within CONTACT_RECOVERY_S of the graph being whole),
+    the worst force on the tip [N], the longest time above the guard [s], time to recover.
+    """
+    limit = 40.0
+    args = {'plant': ['environment:=plane', f'env_stiffness:={PRESS_K}',
+                      'status_rate_hz:=100.0'],
+            'controller': ['controller:=C4'], 'commander': []}
+    order = rng.sample(sorted(args), len(args))
+    nodes, events = {}, []
+    faults = list(faults)
+    rng.shuffle(faults)
+
+    def restart(exe):
+        nodes[exe].stop()
+        obs.spin(rng.uniform(0.0, 1.0))
+        if exe == 'plant':
+            obs.state = None
+        nodes[exe] = Node(exe, log_dir, *args[exe])
+
+    def whole():
+        return obs.spin(30.0, lambda: obs.status['plant_status'].get('brake') is False
+                        and obs.state is not None
+                        and obs.status['controller_status'].get('controller') == 'C4')
+
+    try:
+        for exe in order:
+            nodes[exe] = Node(exe, log_dir, *args[exe])
+            obs.spin(rng.uniform(0.0, 2.0))
+        obs.spin(30.0, lambda: obs.sp.get_subscription_count() > 0)
+        obs.set_point(_approach_pose())
+        obs.press(PRESS_N)
+        t0 = time.monotonic()
+        ok = whole() and obs.spin(20.0, lambda: _pressing(obs, t0))
+        events.append({'fault': f'start {"/".join(order)}, press {PRESS_N:g} N',
+                       'recovered': ok, 'seconds': time.monotonic() - t0,
+                       'worst_force_N': max((x[4] for x in obs.forces if x[0] >= t0),
+                                            default=math.nan)})
+        for fault in faults:
+            t_pre = time.monotonic()
+            obs.spin(10.0, lambda: _pressing(obs, t_pre))      # pressing again first
+            obs.spin(rng.uniform(0.2, 1.0))
+            t_fault = time.monotonic()
+            if fault in ('plant_restart', 'controller_restart'):
+                restart(fault.split('_')[0])
+            elif fault == 'switch_C3_C4':
+                _set_controller('C3')
+                obs.spin(rng.uniform(0.3, 1.0))
+                _set_controller('C4')
+            elif fault == 'stiffness_jump':
+                _set_parameter('spm_plant', 'env_stiffness', 1e3)
+                t_soft = time.monotonic()
+                obs.spin(10.0, lambda: _pressing(obs, t_soft))  # pressing the soft plane
+                t_fault = time.monotonic()
+                _set_parameter('spm_plant', 'env_stiffness', 1e5)
+            elif fault == 'setpoint_over_limit':
+                obs.press(1.5 * limit)
+                obs.spin(rng.uniform(0.5, 1.5))
+                obs.press(PRESS_N)
+            elif fault == 'sensor_dropout':
+                _set_parameter('spm_plant', 'sensor_fault', 'silent')
+                obs.spin(rng.uniform(0.3, 1.0))
+                _set_parameter('spm_plant', 'sensor_fault', 'none')
+            elif fault == 'sensor_freeze':
+                _set_parameter('spm_plant', 'sensor_fault', 'frozen')
+                obs.spin(0.1)
+                obs.press(PRESS_N + 5.0)            # a force loop on the frozen value winds up
+                obs.spin(rng.uniform(0.3, 1.0))
+                _set_parameter('spm_plant', 'sensor_fault', 'none')
+                obs.press(PRESS_N)
+            is_whole = whole()
+            t_whole = time.monotonic()
+            back = is_whole and obs.spin(CONTACT_RECOVERY_S + 4.0,
+                                         lambda: _pressing(obs, t_whole))
+            # from whole to the start of the window that shows it pressing again
+            seconds = max(time.monotonic() - PRESS_HOLD - t_whole, 0.0) if back else math.inf
+            seen = [x for x in obs.forces if x[0] >= t_fault]
+            # regulated at the guard (a set force above it): within AT_GUARD of it is at it
+            guard = limit * (1.0 + AT_GUARD) if fault == 'setpoint_over_limit' else limit
+            over = _over_guard_s(seen, guard)
+            events.append({'fault': fault, 'whole': is_whole,
+                           'recovered': bool(back and seconds <= CONTACT_RECOVERY_S
+                                             and over <= IMPACT_S),
+                           'seconds': seconds, 'worst_force_N': max(
+                               (x[4] for x in seen), default=math.nan),
+                           'over_guard_s': over})
+            if fault == 'stiffness_jump':
+                _set_parameter('spm_plant', 'env_stiffness', PRESS_K)
+    finally:
+        codes = {exe: n.stop() for exe, n in nodes.items()}
+    return {'order': order, 'faults': faults, 'events': events, 'exit_codes': codes,
+            'sensor_faults_reported': sorted(obs.sensor_faults)}
 
 
 _OBS: Observer | None = None
@@ -294,7 +482,8 @@ def lockstep_determinism(runs: int, out: Path, duration: float = 1.0) -> dict:
 
 
 def run(rounds: int, seed: int, load: bool, determinism: int, out_dir: Path,
-        opt_in: bool | None = None) -> dict:
+        opt_in: bool | None = None, contact_rounds: int = 0,
+        contact_faults=CONTACT_FAULTS) -> dict:
     """The chaos run; returns its report (``ok`` says whether everything held).
 
     ``opt_in`` (default: when running as root) runs plant and controller with the loop's
@@ -305,8 +494,8 @@ def run(rounds: int, seed: int, load: bool, determinism: int, out_dir: Path,
     rng = random.Random(seed)
     log_dir = Path(tempfile.mkdtemp(prefix='spm_chaos_'))
     busy = busy_processes(os.cpu_count() or 2) if load else []
-    report = {'rounds': [], 'seed': seed, 'load': load, 'opt_in': OPT_IN['on'],
-              'logs': str(log_dir)}
+    report = {'rounds': [], 'contact_rounds': [], 'seed': seed, 'load': load,
+              'opt_in': OPT_IN['on'], 'logs': str(log_dir)}
     try:
         _OBS = Observer()
         for r in range(rounds):
@@ -315,6 +504,14 @@ def run(rounds: int, seed: int, load: bool, determinism: int, out_dir: Path,
             print(f'  chaos round {r + 1}/{rounds}: {time.monotonic() - t0:.0f} s, '
                   f'{sum(e["recovered"] for e in report["rounds"][-1]["events"])}/'
                   f'{len(report["rounds"][-1]["events"])} recovered', file=sys.stderr)
+        for r in range(contact_rounds):
+            t0 = time.monotonic()
+            _OBS.sensor_faults.clear()
+            rnd = contact_round(_OBS, rng, log_dir, contact_faults)
+            report['contact_rounds'].append(rnd)
+            print(f'  contact round {r + 1}/{contact_rounds}: {time.monotonic() - t0:.0f} s, '
+                  f'{sum(e["recovered"] for e in rnd["events"])}/{len(rnd["events"])} '
+                  'recovered', file=sys.stderr)
         report['bad_messages'] = _OBS.bad[:20]
         report['commands_checked'] = _OBS.commands
         _OBS.close()
@@ -327,11 +524,16 @@ def run(rounds: int, seed: int, load: bool, determinism: int, out_dir: Path,
             p.wait(5)
         if _OBS is not None:
             _OBS.close()
-    events = [e for r in report['rounds'] for e in r['events']]
+    events = [e for r in report['rounds'] + report['contact_rounds'] for e in r['events']]
     report['faults'] = len(events)
     report['recovered'] = sum(e['recovered'] for e in events)
     report['worst_recovery_s'] = max((e['seconds'] for e in events), default=0.0)
-    report['clean_exits'] = all(c == 0 for r in report['rounds']
+    contact = [e for r in report['contact_rounds'] for e in r['events']]
+    report['contact_faults'] = len(contact)
+    report['contact_recovered'] = sum(e['recovered'] for e in contact)
+    report['worst_contact_force_N'] = max((e['worst_force_N'] for e in contact),
+                                          default=0.0)
+    report['clean_exits'] = all(c == 0 for r in report['rounds'] + report['contact_rounds']
                                 for c in r['exit_codes'].values())
     report['ok'] = (report['recovered'] == len(events) and not report['bad_messages']
                     and report['clean_exits']
@@ -345,6 +547,8 @@ def main(argv=None) -> int:
     """Run the chaos rounds (and the determinism runs), print the summary."""
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument('--rounds', type=int, default=10)
+    ap.add_argument('--contact-rounds', type=int, default=0,
+                    help='rounds of faults while C4 presses on the plane')
     ap.add_argument('--seed', type=int, default=1)
     ap.add_argument('--determinism', type=int, default=20,
                     help='lockstep case study runs that must be identical (0: none)')
@@ -354,13 +558,21 @@ def main(argv=None) -> int:
                          'default when root)')
     ap.add_argument('--out', default=str(ROOT / 'results'))
     ns = ap.parse_args(argv)
-    if ns.rounds < 0 or ns.determinism < 0:
-        ap.error('--rounds and --determinism must be >= 0')
+    if ns.rounds < 0 or ns.determinism < 0 or ns.contact_rounds < 0:
+        ap.error('--rounds, --contact-rounds and --determinism must be >= 0')
     rep = run(ns.rounds, ns.seed, not ns.no_load, ns.determinism, Path(ns.out),
-              False if ns.no_opt_in else None)
+              False if ns.no_opt_in else None, ns.contact_rounds)
     print(f"faults {rep['faults']}, recovered {rep['recovered']}, worst recovery "
           f"{rep['worst_recovery_s']:.2f} s, bad messages {len(rep['bad_messages'])} of "
           f"{rep['commands_checked']} commands checked, clean exits {rep['clean_exits']}")
+    if rep['contact_rounds']:
+        print(f"while pressing: faults {rep['contact_faults']}, recovered "
+              f"{rep['contact_recovered']}, worst force {rep['worst_contact_force_N']:.1f} N")
+        for r in rep['contact_rounds']:
+            for e in r['events']:
+                print(f"  {e['fault']:22} recovered {e['recovered']!s:5} worst "
+                      f"{e['worst_force_N']:7.1f} N  above the guard "
+                      f"{e.get('over_guard_s', 0.0):.3f} s  recovery {e['seconds']:.2f} s")
     if 'determinism' in rep:
         d = rep['determinism']
         print(f"lockstep determinism: {d['runs']} runs, identical {d['identical']}")

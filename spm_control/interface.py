@@ -86,7 +86,8 @@ TOPICS: tuple[Topic, ...] = (
           '`latency_ms_p50`/`latency_ms_p99` (wall time from a state to its command, last '
           '20 000 commands), `latency_window`; the contact: `environment`, `plane_point`, '
           '`plane_normal`, `contact_force` (the true force on the tip, base frame [N]), '
-          '`contact_depth` [m], `in_contact`'),
+          '`contact_force_peak` (the largest \\|F\\| on the tip since the last status [N]), '
+          '`contact_depth` [m], `in_contact`, `sensor_fault`'),
     Topic('tool_wrench', 'geometry_msgs/msg/WrenchStamped', 'spm_plant',
           ('spm_controller', 'spm_visualizer', 'all'), STREAM, 'with every `joint_states`',
           'the simulated force/torque sensor at the tool flange: the wrench the contact of the '

@@ -130,6 +130,7 @@ class PlantNode(Node):
         self._pub_status = self.create_publisher(String, 'plant_status', STATUS_QOS)
         self._pub_wrench = self.create_publisher(WrenchStamped, 'tool_wrench', state_qos)
         self._frozen_wrench = None                   # sensor_fault frozen: the reading kept
+        self._peak_force = 0.0                       # largest |F|^2 on the tip since a status
         # the 1 kHz topics go as bytes (spm_control.nodes.wire): rclpy's conversion of a
         # message to and from Python costs more than the DDS write itself
         self.create_subscription(Float64MultiArray, 'force_command', self.on_force_command,
@@ -367,6 +368,9 @@ class PlantNode(Node):
                 self.stats['braked_steps'] += 1
             else:
                 self.plant.step(self.command, self.dt)
+            if self.plant.in_contact:             # the largest force between two statuses
+                f = self.plant.contact_force
+                self._peak_force = max(self._peak_force, float(f @ f))
             self.stats['steps'] += 1
             if self._fresh:
                 self.stats['fresh_steps'] += 1
@@ -432,6 +436,7 @@ class PlantNode(Node):
                    contact_force=self.plant.contact_force.tolist(),
                    contact_depth=self.plant.contact_depth, in_contact=self.plant.in_contact,
                    sensor_fault=self.params.values['sensor_fault'],
+                   contact_force_peak=math.sqrt(self._peak_force),
                    missed_fraction=1.0 - out['fresh_steps'] / max(
                        out['steps'] - out['braked_steps'], 1))
         if self._latency_n:
@@ -446,6 +451,7 @@ class PlantNode(Node):
         self._foreign = {k: t for k, t in self._foreign.items()
                          if now - t < 10 * self.params.values['command_timeout']}
         self._pub_status.publish(status_msg(**self.status()))
+        self._peak_force = 0.0
 
     def destroy_node(self):
         """Write the final counters to ``stats_file`` (if set), then destroy the node."""
