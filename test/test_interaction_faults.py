@@ -208,3 +208,30 @@ def test_c3_derivative_on_measurement_acts_on_minus_phi(path):
     expected = (tf * 0.0 + pid.kp * pid.td * (-phi - (-phi0))) / (tf + DT)
     np.testing.assert_allclose(pid.derivative, expected, rtol=1e-6, atol=1e-9)
     np.testing.assert_allclose(pid.derivative_input, -phi, atol=1e-12)
+
+
+def test_after_a_stiffness_jump_throws_the_tool_off_c4_presses_again():
+    from spm_sim.contact_case import case_environment as env_of
+    press = _pressing()
+    press.plant.set_environment(env_of(1e3))
+    press.run(0.3)
+    press.plant.set_environment(env_of(1e5))       # 1e5 N/m with the tip mm deep: thrown off
+    t0 = press.plant.time
+    press.run(2.0)
+    assert max(f for _, f, _, _ in press.since(t0)) > press.p['max_contact_force']
+    back = next(t for t, f, _, _ in press.since(t0) if abs(f - 20.0) < 1.0)
+    assert back - t0 < 1.5, back - t0
+    assert abs(press.force() - 20.0) < 1.0
+
+
+def test_a_lower_set_force_while_pressing_is_reached():
+    press = _pressing()
+    press.ctrl.set_force_setpoint(60.0)            # above the guard: pressed at 40 N
+    press.run(1.0)
+    assert abs(press.force() - press.p['max_contact_force']) < 1.0
+    press.ctrl.set_force_setpoint(20.0)
+    t0 = press.plant.time
+    press.run(1.0)
+    forces = [f for _, f, _, _ in press.since(t0)]
+    assert abs(press.force() - 20.0) < 0.5
+    assert min(forces) > 15.0                      # ramped down from the sensed force
