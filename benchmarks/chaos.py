@@ -112,9 +112,14 @@ class Observer:
         self.node.create_subscription(JointState, 'joint_states', self._on_state, best)
         self.node.create_subscription(Float64MultiArray, 'force_command', self._on_command,
                                       best)
+        # plant_status at 100 Hz: a deep reader queue (DDS fills it whatever this thread
+        # does), so that no status and no force peak is lost
+        deep = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
         for topic in self.status:
             self.node.create_subscription(
-                String, topic, lambda m, t=topic: self._on_status(t, m), latched)
+                String, topic, lambda m, t=topic: self._on_status(t, m),
+                deep if topic == 'plant_status' else latched)
         self.sp = self.node.create_publisher(
             Vector3, 'setpoint', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         self.reset_client = self.node.create_client(Trigger, 'reset')
@@ -376,6 +381,7 @@ def contact_round(obs: Observer, rng: random.Random, log_dir: Path,
             obs.spin(10.0, lambda: _pressing(obs, t_pre))      # pressing again first
             obs.spin(rng.uniform(0.2, 1.0))
             t_fault = time.monotonic()
+            before = obs.force()
             if fault in ('plant_restart', 'controller_restart'):
                 restart(fault.split('_')[0])
             elif fault == 'switch_C3_C4':
@@ -386,7 +392,7 @@ def contact_round(obs: Observer, rng: random.Random, log_dir: Path,
                 _set_parameter('spm_plant', 'env_stiffness', 1e3)
                 t_soft = time.monotonic()
                 obs.spin(10.0, lambda: _pressing(obs, t_soft))  # pressing the soft plane
-                t_fault = time.monotonic()
+                t_fault, before = time.monotonic(), obs.force()
                 _set_parameter('spm_plant', 'env_stiffness', 1e5)
             elif fault == 'setpoint_over_limit':
                 obs.press(1.5 * limit)
@@ -413,7 +419,7 @@ def contact_round(obs: Observer, rng: random.Random, log_dir: Path,
             # regulated at the guard (a set force above it): within AT_GUARD of it is at it
             guard = limit * (1.0 + AT_GUARD) if fault == 'setpoint_over_limit' else limit
             over = _over_guard_s(seen, guard)
-            events.append({'fault': fault, 'whole': is_whole,
+            events.append({'fault': fault, 'whole': is_whole, 'force_before_N': before,
                            'recovered': bool(back and seconds <= CONTACT_RECOVERY_S
                                              and over <= IMPACT_S),
                            'seconds': seconds, 'worst_force_N': max(
