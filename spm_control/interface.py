@@ -138,15 +138,17 @@ TOPICS: tuple[Topic, ...] = (
           'followed), `reference_t0` (sim time the segment in force starts [s], what `plot` '
           'takes as its step time), `watchdog`, `silences` (mode lockstep: silences longer '
           'than `watchdog_timeout`), `invalid_messages`, `contact_guard`, '
-          '`contact_force_setpoint`, `max_contact_force`, `event` (what happened last, in '
-          'words)'),
+          '`contact_force_setpoint`, `max_contact_force`, `sensor_fault` (empty, or why '
+          'the `tool_wrench` reading is not used: stale, missing, frozen), `event` (what '
+          'happened last, in words)'),
     Topic('robot_markers', 'visualization_msgs/msg/MarkerArray', 'spm_visualizer',
           ('RViz2', 'Foxglove'), RELIABLE, '`rate_hz` (30 Hz)', 'the robot in 3D, frame '
           '`spm_base`; the platform marker (`ns: platform`) has the platform rotation as its '
           'pose orientation ([namespaces](#robot_markers))'),
     Topic('recorder_status', 'std_msgs/msg/String', 'spm_recorder', ('all',), STATUS,
           '5 Hz of wall time', 'JSON: `bag` (its directory), `counts` (messages written per '
-          'topic so far: what `case_study` waits for before it stops the recorder)'),
+          'topic so far: what `case_study` waits for before it stops the recorder), '
+          '`refused` (topics not recorded, with the reason: a type it cannot load)'),
 )
 
 
