@@ -34,6 +34,8 @@ class DocumentedC4:
         self.integral, self.touched, self.t_touch, self.s_touch = 0.0, False, 0.0, 0.0
         self.k_hat, self.f_touch = self.cfg.env_stiffness_prior, 0.0
         self.integrated = False
+        self.approach = 0.0                 # the approach servo's integral [N]
+        self.f_d = 0.0
 
     def thrust(self, state, ref, f_d_set, dt):
         """Thrust f [N] (saturated) of one update, docs/c4.md steps 1-5 and the force loop."""
@@ -60,8 +62,11 @@ class DocumentedC4:
         limit = ctrl.max_contact_force
         f_d = min(f_d_set, limit)
         integral = self.integral
+        retarget = f_d_set != self.f_d
+        self.f_d = f_d_set
         if state.wrench is None or f_d <= 0.0:                    # pure impedance
             self.touched = False
+            self.approach = 0.0
             f_n = math.nan if state.wrench is None else n @ (rot @ ctrl.sensor_home
                                                              @ state.wrench[:3])
             if -tau_w / rw > limit and f_n > cfg.contact_threshold:   # the guard's cap
@@ -69,32 +74,42 @@ class DocumentedC4:
         else:
             f_n = n @ (rot @ ctrl.sensor_home @ state.wrench[:3])
             u = self.push(state.t, f_n, n @ tip, imp.normal_mass(w, lam), -(omega @ w), f_d,
-                          dt)
+                          dt, -tau_w / rw, retarget)
             tau = tau - w * (tau_w / rw + u)                      # selection
         f = jinv_t @ (imp.generalized_force(jw, tau) + grav)      # step 5
         if np.any(np.abs(f) >= ctrl.force_limit) and self.integrated:
             self.integral = integral                              # anti-windup
         return np.clip(f, -ctrl.force_limit, ctrl.force_limit)
 
-    def push(self, t, f_n, s_tip, m_n, v_push, f_d, dt):
-        """Push u [N] along -n of the force loop (docs/c4.md, "The force loop")."""
+    def push(self, t, f_n, s_tip, m_n, v_push, f_d, dt, u_imp, retarget):
+        """Push u [N] along -n of the force loop (docs/c4.md, "The force loop").
+
+        u_imp: the impedance's own push along -n [N]; retarget: a new set force.
+        """
         cfg, limit = self.cfg, self.ctrl.max_contact_force
         self.integrated = False
         zeta, wf = cfg.damping_ratio, cfg.force_bandwidth
         in_contact = f_n > cfg.contact_threshold
         if in_contact and not self.touched:
             self.touched, self.t_touch, self.s_touch, self.f_touch = True, t, s_tip, f_n
+            self.approach = 0.0
+        elif in_contact and retarget:
+            self.t_touch, self.s_touch, self.f_touch = t, s_tip, f_n
+            self.integral = 0.0
         elif not in_contact:
             self.touched = False
         if not self.touched:                                      # free space: approach
-            return min(2 * zeta * m_n * wf * (cfg.approach_speed - v_push), f_d)
+            servo = 2 * zeta * m_n * wf * (cfg.approach_speed - v_push)
+            self.approach = min(max(self.approach + dt * servo / cfg.force_ti, 0.0), f_d)
+            return min(max(servo + self.approach, u_imp), f_d if v_push >= 0.0 else math.inf)
         depth = self.s_touch - s_tip
         if depth > cfg.stiffness_min_depth:
             self.k_hat = min(max((f_n - self.f_touch) / depth, 1.0), 1e9)
         k_p = max(m_n * wf ** 2 / self.k_hat - 1.0, 0.0)
         b = 2 * zeta * math.sqrt(m_n * self.k_hat * (1.0 + k_p))
         s = (t - self.t_touch) / cfg.force_ramp_time if cfg.force_ramp_time > 0.0 else 1.0
-        f_r = f_d * s ** 3 * (10 - 15 * s + 6 * s ** 2) if s < 1.0 else f_d
+        f_r = self.f_touch + (f_d - self.f_touch) * s ** 3 * (10 - 15 * s + 6 * s ** 2) \
+            if s < 1.0 else f_d
         if s >= 1.0 and abs(f_r - f_n) < 0.05 * f_d:
             self.integral += dt * (f_r - f_n) / cfg.force_ti
             self.integrated = True
