@@ -270,7 +270,7 @@ class ControllerNode(Node):
         return None
 
     def _sensed(self, stamp_ns: int, t: float):
-        """(reading or None, sensor fault '' or why) for the state at stamp_ns = t [s]."""
+        """Return (reading or None, sensor fault '' or why) for the state at stamp_ns = t [s]."""
         found = self._wrench_at(stamp_ns)
         mon = self.wrench_monitor
         was = mon.kind

@@ -111,4 +111,3 @@ def run_nodes(node_factories, args=None) -> int:
         disarm_stop_watchdog()
         ignore_signals()
     return code
-

@@ -55,7 +55,7 @@ def install_stop_handlers() -> None:
 
 
 def disarm_stop_watchdog() -> None:
-    """The teardown is over: a watchdog armed by it (no stop request) is cancelled.
+    """Cancel a watchdog armed by the teardown (no stop request): the teardown is over.
 
     One armed by a stop request stays: the interpreter's finalisation is bounded too.
     """

@@ -2,9 +2,9 @@
 
 The tool's F/T sensor is published with every state (``tool_wrench``, frame ``spm_tool``);
 the environment the tool touches (``environment``, ``plane_*``, ``env_*``, ``sensor_*``
-parameters) is validated by ``spm_sim.contact`` when set and used from the next step on.  ``sensor_fault``
-(settable live) breaks the sensor for fault injection: ``silent`` publishes no reading,
-``frozen`` repeats the last reading with new stamps.
+parameters) is validated by ``spm_sim.contact`` when set and used from the next step on.
+``sensor_fault`` (settable live) breaks the sensor for fault injection: ``silent`` publishes
+no reading, ``frozen`` repeats the last reading with new stamps.
 
 Brakes: engaged from start until the first valid command, and again when the controller
 goes silent for ``command_timeout`` (``on_command_loss: brake``; ``free`` lets the robot fall).
