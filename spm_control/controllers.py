@@ -183,7 +183,7 @@ class Controller:
         return (self._guard_ref or ref), f
 
     def _trip(self, state: RobotState, ref: Reference, key) -> None:
-        F|F| was below half the limit (else this one)."""
+        """Trip the guard: hold the last pose with |F| below half the limit (else this one)."""
         a_hold = self._safe_a if self._safe_a is not None else np.array(state.a, float)
         try:
             phi_hold = kin.dpk(a_hold, hint=ref.phi, geom=self.geom)
