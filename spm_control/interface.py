@@ -58,6 +58,7 @@ class Topic:
     content: str
     lockstep: Qos | None = None        # plant mode:=lockstep, others feedback_reliable:=true
     read: Qos | None = None            # the loop's readers, when not the writer's profile
+    pub: str = ''                      # a user's input: the `ros2 topic pub` line that works
 
 
 LOOP_READ = 'the loop reads best effort, depth 1 (newest wins)'
@@ -93,13 +94,19 @@ TOPICS: tuple[Topic, ...] = (
           "tool's tip exerts, frame `spm_tool` [N, N m] (`sensor_noise`, `sensor_bias`); "
           'stamped as its state ([interaction](interaction.md))', LOCKSTEP),
     Topic('contact_force_setpoint', 'std_msgs/msg/Float64', USER, ('spm_controller',),
-          REFERENCE, 'any', "C4's desired contact force along the plane's normal [N]; 0 = "
-          'pure impedance ([C4](c4.md))'),
+          RELIABLE, 'any', "C4's desired contact force along the plane's normal [N]; 0 = "
+          'pure impedance ([C4](c4.md)); the one in force is echoed (`controller_status`, '
+          '`controller_state`)',
+          pub='ros2 topic pub --once -w 1 /contact_force_setpoint std_msgs/msg/Float64 '
+          '"{data: 20.0}"'),
     Topic('setpoint', 'geometry_msgs/msg/Vector3', USER, ('spm_commander', 'spm_visualizer'),
-          RELIABLE, 'any', 'target phi [rad] (x, y, z = phi_x, phi_y, phi_z)'),
+          RELIABLE, 'any', 'target phi [rad] (x, y, z = phi_x, phi_y, phi_z)',
+          pub='ros2 topic pub --once -w 2 /setpoint geometry_msgs/msg/Vector3 '
+          '"{x: -0.2618, y: -0.2618, z: -0.2618}"'),
     Topic('joint_setpoint', 'std_msgs/msg/Float64MultiArray', USER, ('spm_commander',),
           RELIABLE, 'any', 'target strokes a1, a2, a3 [m] (the DPK branch nearest the last '
-          'goal)'),
+          'goal)', pub='ros2 topic pub --once -w 1 /joint_setpoint '
+          'std_msgs/msg/Float64MultiArray "{data: [0.5164, 0.4306, 0.4456]}"'),
     Topic('reference', 'std_msgs/msg/Float64MultiArray', 'spm_commander',
           ('spm_controller', 'spm_visualizer'), REFERENCE, 'one per accepted set point '
           '(coalesced at `publish_rate_hz`, 50 Hz)', 'one trajectory segment, latched: '
@@ -113,12 +120,16 @@ TOPICS: tuple[Topic, ...] = (
           'all'), RELIABLE, '`orientation_rate_hz` (100 Hz of sim time)', 'phi [rad] by DPK '
           '(tracking) of the first `joint_states` of every 10 ms of sim time', LOCKSTEP),
     Topic('ipk_request', 'geometry_msgs/msg/Vector3', USER, ('spm_kinematics',), RELIABLE,
-          'any', 'phi [rad]; answered on `ipk_response`'),
+          'any', 'phi [rad]; answered on `ipk_response`',
+          pub='ros2 topic pub --once -w 1 /ipk_request geometry_msgs/msg/Vector3 '
+          '"{x: -0.2618, y: -0.2618, z: -0.2618}"'),
     Topic('ipk_response', 'std_msgs/msg/Float64MultiArray', 'spm_kinematics', (USER,),
           RELIABLE, 'one per request', 'strokes [m]; empty `data` when unreachable (the '
           'reason on `kinematics_status`)'),
     Topic('dpk_request', 'std_msgs/msg/Float64MultiArray', USER, ('spm_kinematics',),
-          RELIABLE, 'any', 'strokes a1, a2, a3 [m]; answered on `dpk_response`'),
+          RELIABLE, 'any', 'strokes a1, a2, a3 [m]; answered on `dpk_response`',
+          pub='ros2 topic pub --once -w 1 /dpk_request std_msgs/msg/Float64MultiArray '
+          '"{data: [0.5164, 0.4306, 0.4456]}"'),
     Topic('dpk_response', 'std_msgs/msg/Float64MultiArray', 'spm_kinematics', (USER,),
           RELIABLE, 'one per request', 'every real solution, k x 3 (layout dims `[k, 3]`, '
           'dim 0 labelled `solutions(<n> feasible)`), feasible first; empty when none'),
@@ -130,13 +141,15 @@ TOPICS: tuple[Topic, ...] = (
           'fields in `layout.dim[0].label`: `t, controller, a_d(3), a(3), joint_error(3), '
           'phi_d(3), phi(3), task_error(3), gravity(3), thrust_unsat(3), thrust(3), '
           'integral(3), saturated(3), singularity, loop_period, compute_time, watchdog, '
-          'invalid_messages`', LOCKSTEP),
+          'invalid_messages, contact_force_setpoint` (the set force in force [N]: what `plot` '
+          'takes its presses from)', LOCKSTEP),
     Topic('controller_status', 'std_msgs/msg/String', 'spm_controller', ('all',), STATUS,
           'on every change', 'JSON: `controller`, `id`, `reference_seq` (the last accepted '
           "segment's `seq`: what `case_study` waits for), `goal`, `run` (the plant run "
           'followed), `reference_t0` (sim time the segment in force starts [s], what `plot` '
           'takes as its step time), `watchdog`, `silences` (mode lockstep: silences longer '
-          'than `watchdog_timeout`), `invalid_messages`, `contact_guard`, '
+          'than `watchdog_timeout`), `invalid_messages` (ignored or refused messages: '
+          'states, readings, set forces), `contact_guard`, '
           '`contact_force_setpoint`, `max_contact_force`, `event` (what happened last, in '
           'words)'),
     Topic('robot_markers', 'visualization_msgs/msg/MarkerArray', 'spm_visualizer',
@@ -215,6 +228,11 @@ def node_names() -> list[str]:
     nodes = {t.publisher for t in TOPICS} | {r for t in TOPICS for r in t.readers}
     nodes |= {s.server for s in SERVICES}
     return sorted(n for n in nodes if n.startswith('spm_'))
+
+
+def user_inputs() -> list[Topic]:
+    """Return the topics a user publishes (each with its ``ros2 topic pub`` line)."""
+    return [t for t in TOPICS if t.publisher == USER]
 
 
 def published_by(node: str) -> list[Topic]:

@@ -38,8 +38,8 @@ from spm_control.nodes.messages import (MessageError, array_bytes, command_bytes
                                         read_wrench, status_msg)
 from spm_control.nodes.parameter_binding import NodeParameters
 from spm_control.nodes.process import run_node
-from spm_control.nodes.qos import (LOCKSTEP_QOS, REFERENCE_QOS, RELIABLE_QOS, SENSOR_QOS,
-                                   STATUS_QOS, STREAM_QOS)
+from spm_control.nodes.qos import (INPUT_QOS, LOCKSTEP_QOS, REFERENCE_QOS, RELIABLE_QOS,
+                                   SENSOR_QOS, STATUS_QOS, STREAM_QOS)
 from spm_control.nodes.throttle import ReasonThrottle, problem_kind
 from spm_control.trajectory import ReferenceSampler, Segment
 from spm_control.warmup import warm_up
@@ -50,7 +50,8 @@ STATE_FIELDS = (
     + [f'{n}_{i}' for n in ('a_d', 'a', 'joint_error', 'phi_d', 'phi', 'task_error', 'gravity',
                             'thrust_unsat', 'thrust', 'integral', 'saturated')
        for i in (1, 2, 3)]
-    + ['singularity', 'loop_period', 'compute_time', 'watchdog', 'invalid_messages'])
+    + ['singularity', 'loop_period', 'compute_time', 'watchdog', 'invalid_messages',
+       'contact_force_setpoint'])
 STATE_LABEL = ','.join(STATE_FIELDS)
 
 #: measured strokes beyond the travel by more than this [m] are not a measurement
@@ -129,8 +130,9 @@ class ControllerNode(Node):
         self._sub_wrench = self.create_subscription(WrenchStamped, 'tool_wrench',
                                                     self.on_tool_wrench, feedback_qos,
                                                     raw=True)
+        # a user's input, read volatile: it matches any writer (`ros2 topic pub` is volatile)
         self.create_subscription(Float64, 'contact_force_setpoint',
-                                 self.on_contact_force_setpoint, REFERENCE_QOS)
+                                 self.on_contact_force_setpoint, INPUT_QOS)
         # the watchdog looks 5 times per timeout; while holding it re-sends the hold thrust
         # on the wall clock (steady), never on /clock: a stalled plant stops /clock too
         self.create_timer(p['watchdog_timeout'] / 5.0, self.on_watchdog_tick,
@@ -223,14 +225,15 @@ class ControllerNode(Node):
     def on_contact_force_setpoint(self, msg: Float64) -> None:
         value = float(msg.data)
         if not (math.isfinite(value) and value >= 0.0):
-            self._problems.warn('setpoint', f'contact_force_setpoint refused: {value} N is not '
-                                'finite and >= 0')
+            self._ignore('setpoint', f'contact_force_setpoint refused: {value} N is not '
+                         'finite and >= 0')
             self._event = f'contact_force_setpoint refused: {value}'
         else:
             self.force_setpoint = value
             if hasattr(self.controller, 'set_force_setpoint'):
                 self.controller.set_force_setpoint(value)
             self._event = f'contact_force_setpoint {value} N'
+            self._last_state_pub = -math.inf    # controller_state echoes it at the next step
         self.publish_status()
 
     def on_tool_wrench(self, data: bytes) -> None:
@@ -472,7 +475,7 @@ class ControllerNode(Node):
             phi, ref.phi - phi, out.gravity, out.thrust_unsat, thrust, out.integral,
             np.abs(thrust) >= self.params.values['force_limit'] - 1e-9,
             [cond, self.loop_period, self.compute_time, float(self.in_watchdog),
-             float(self.invalid)]])
+             float(self.invalid), self.force_setpoint]])
         self._pub_state.publish(array_bytes(row, [(STATE_LABEL, len(STATE_FIELDS))]))
 
     def destroy_node(self):

@@ -13,6 +13,11 @@ STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
 #: user requests and low-rate topics: reliable.
 RELIABLE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                           history=HistoryPolicy.KEEP_LAST)
+#: what a node reads a user's input with (a set point, a request): reliable and volatile, so
+#: that every writer matches - ``ros2 topic pub`` (reliable, volatile, depth 1), a script, a
+#: latched writer; a latched reader would refuse the volatile ones.  No latched sample on a
+#: late join: an input acts when it is sent.
+INPUT_QOS = RELIABLE_QOS
 #: status topics: latched in ROS's convention (depth 1, transient local): a late reader,
 #: ``ros2 topic echo --once`` included, gets the newest message.
 STATUS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,

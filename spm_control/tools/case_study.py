@@ -246,13 +246,15 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
             graph.start('controller', *params, **loop)
             graph.start('commander', *params)
 
-        def commander_matched():
-            # the commander's own reader, matched by our writer (a recorder's reader of
-            # setpoint may come first; the set point goes once, so it must reach the commander)
-            readers = node.get_subscriptions_info_by_topic(pub.topic_name)
-            return (any(r.node_name == 'spm_commander' for r in readers)
-                    and pub.get_subscription_count() >= len(readers))
-        spin_until(lambda: commander_matched()
+        def matched(writer, reader):
+            # the node's own reader, matched by our writer (a recorder's reader may come
+            # first; a set point goes once, so it must reach the node that acts on it; the
+            # controller reads the set force volatile: no latched sample for a late reader)
+            readers = node.get_subscriptions_info_by_topic(writer.topic_name)
+            return (any(r.node_name == reader for r in readers)
+                    and writer.get_subscription_count() >= len(readers))
+        spin_until(lambda: matched(pub, 'spm_commander')
+                   and matched(pub_force, 'spm_controller')
                    and all(s.get_publisher_count() > 0 for s in subs[:2]), 60.0,
                    'the commander and the controller')
         phi = ([math.radians(v) for v in CASES[case]] if contact is None

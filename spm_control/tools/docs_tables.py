@@ -7,10 +7,10 @@ A page holds a generated table between two markers::
     <!-- end -->
 
 Blocks: ``topics`` (every topic), ``topics:<node>`` (what one node publishes and reads),
-``services``, ``executables`` and ``parameters:<node>``.  ``--write`` rewrites every block of
-README.md and docs/*.md from :mod:`spm_control.interface` and
-:mod:`spm_control.nodes.parameters`; ``--check`` (the default) exits 1 naming each stale
-block.  No ROS is imported.
+``inputs`` (the ``ros2 topic pub`` line of each user input), ``services``, ``executables``
+and ``parameters:<node>``.  ``--write`` rewrites every block of README.md and docs/*.md
+from :mod:`spm_control.interface` and :mod:`spm_control.nodes.parameters`; ``--check``
+(the default) exits 1 naming each stale block.  No ROS is imported.
 """
 from __future__ import annotations
 
@@ -70,6 +70,14 @@ def node_topics_table(node: str) -> str:
     return '\n'.join(lines) + '\n'
 
 
+def inputs_table() -> str:
+    """Return the table of the user inputs: the ``ros2 topic pub`` line of each."""
+    lines = ['| topic | read by | `ros2 topic pub` |', '|---|---|---|']
+    lines += [f'| `{t.name}` | {", ".join(t.readers)} | `{_cell(t.pub)}` |'
+              for t in itf.user_inputs()]
+    return '\n'.join(lines) + '\n'
+
+
 def services_table() -> str:
     """Return the table of the services."""
     lines = ['| service | type | server | does |', '|---|---|---|---|']
@@ -91,6 +99,8 @@ def render(name: str) -> str:
     kind, _, arg = name.partition(':')
     if kind == 'topics' and (not arg or arg in itf.node_names()):
         return node_topics_table(arg) if arg else topics_table()
+    if kind == 'inputs' and not arg:
+        return inputs_table()
     if kind == 'services' and not arg:
         return services_table()
     if kind == 'executables' and not arg:
