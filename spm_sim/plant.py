@@ -147,6 +147,13 @@ class SpmPlant:
         if hasattr(self, 'phi'):
             self._update_contact()
 
+    def warm_contact(self) -> None:
+        """Load the contact's compiled kernels now (once per process), not at the first plane.
+
+        What a node calls before its loop: an environment set live then costs no pause.
+        """
+        _warm_contact_kernels(self)
+
     def set_sensor(self, sensor: ForceSensor) -> None:
         """Validate ``sensor`` (InvalidEnvironment) and use its noise and bias from now on."""
         self.sensor = sensor.validate()
@@ -442,9 +449,9 @@ _WARM_CONTACT = []
 def _warm_contact_kernels(plant: SpmPlant) -> None:
     """Call the contact's kernels once per process, when an environment is first active.
 
-    Free space loads none of them (a plant's construction, which a composed graph waits
-    for, stays as short as without a tool); setting a plane pays the loading once, before
-    the next step.
+    Free space loads none of them at construction (a plant of the ROS-free loop stays as
+    short to build as without a tool); the plant node loads them before its loop
+    (:meth:`SpmPlant.warm_contact`), so that a plane set live never stalls it.
     """
     if _WARM_CONTACT:
         return

@@ -182,3 +182,22 @@ def test_visualizer_draws_the_tool_the_plane_and_the_sensed_force(start_node, ro
     assert ros_node.spin_until(lambda: any(
         m.ns == 'environment' and m.action == Marker.DELETE for arr in got[-5:]
         for m in arr.markers), 20.0), 'the plane was not removed'
+
+
+def test_the_plant_node_loads_the_contact_kernels_before_its_loop(tmp_path):
+    """In free space too: a plane set live (`ros2 param set`) then never stalls the loop."""
+    import subprocess
+    import sys
+    code = ('import rclpy, spm_sim.plant as p\n'
+            'from spm_sim.nodes.plant_node import PlantNode\n'
+            'rclpy.init()\n'
+            'assert not p._WARM_CONTACT\n'
+            'node = PlantNode()\n'
+            "assert node.plant.environment.kind == 'none'\n"
+            'print(bool(p._WARM_CONTACT))\n'
+            'node.destroy_node()\n'
+            'rclpy.shutdown()\n')
+    res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=300, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert res.stdout.strip().splitlines()[-1] == 'True', res.stdout

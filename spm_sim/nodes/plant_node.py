@@ -103,6 +103,7 @@ class PlantNode(Node):
             sensor=sensor_of(p))
         self.plant.reset(p['initial_strokes'])
         self.plant.step(np.zeros(3), self.dt)      # compiles the dynamics before the loop starts
+        self.plant.warm_contact()       # and the contact's: a plane set live never stalls it
         self.stats = {'steps': 0, 'fresh_steps': 0, 'commands': 0, 'refused': 0,
                       'refused_foreign': 0, 'timeouts': 0, 'resends': 0, 'published': 0,
                       'stale': 0, 'handovers': 0, 'resets': 0, 'braked_steps': 0,
