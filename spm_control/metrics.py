@@ -86,9 +86,15 @@ def contact_metrics(t, f_normal, f_norm, f_d: float, press_time: float, release_
     * ``contact_force_error``: |mean F_n over the last 0.2 s of the press - f_d| / f_d;
     * ``contact_losses``: times F_n fell to <= 0.1 N after the first touch, before the release;
     * ``peak_contact_force`` [N]: max |F| over the run; ``max_contact_force`` [N]: the guard.
+
+    A sample whose force is NaN (no reading, e.g. missing from a bag) is left out: a gap is
+    not a loss, losses come only from readings that say so.
     """
     t = np.asarray(t, dtype=float)
     fn = np.asarray(f_normal, dtype=float)
+    f_norm = np.asarray(f_norm, dtype=float)
+    read = np.isfinite(fn) & np.isfinite(f_norm)
+    t, fn, f_norm = t[read], fn[read], f_norm[read]
     press = (t >= press_time) & (t < release_time)
     touching = fn > CONTACT_FORCE_EPS
     first = np.flatnonzero(press & touching)

@@ -1,6 +1,7 @@
 """case_study --case C over DDS (lockstep): C4 presses as in the ROS-free loop."""
 import json
 import subprocess
+import sys
 
 import pytest
 
@@ -31,3 +32,24 @@ def test_lockstep_case_c_meets_the_targets_and_matches_the_ros_free_loop(tmp_pat
     assert abs(m['peak_contact_force'] - ref['peak_contact_force']) < 0.05 * 20.0, (m, ref)
     assert abs(m['contact_settling_time'] - ref['contact_settling_time']) < 0.02, (m, ref)
     assert abs(m['contact_force_error'] - ref['contact_force_error']) < 0.005, (m, ref)
+    # plot on the same bag: the press found from the set force the controller applied, its
+    # metrics by the same functions (the press starts at the first state the controller
+    # answered with it, 1 ms at most after the plan's press_time)
+    out = tmp_path / 'plots'
+    res = subprocess.run([sys.executable, '-m', 'spm_control.tools.bagplot',
+                          str(tmp_path / 'caseC_C4' / 'bag'), '--out', str(out), '--labels',
+                          'C4'], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert '| C4 press 1 |' in res.stdout, res.stdout
+    presses = json.loads((out / 'metrics.json').read_text())['C4']['presses']
+    assert len(presses) == 1, presses
+    press = presses[0]
+    assert press['force_setpoint'] == m['force_setpoint']
+    assert 0.0 <= press['press_time'] - 1.2 <= 0.0015, press           # cases.yaml's times
+    assert 0.0 <= press['release_time'] - 2.4 <= 0.0015, press
+    assert press['contact_losses'] == m['contact_losses']
+    for key in ('contact_force_overshoot', 'peak_contact_force', 'touch_time'):
+        assert press[key] == pytest.approx(m[key], rel=1e-9), (key, press, m)
+    assert press['contact_force_error'] == pytest.approx(m['contact_force_error'], abs=1e-3)
+    assert press['contact_settling_time'] == pytest.approx(m['contact_settling_time'], abs=2e-3)
+    assert (out / 'C4' / 'contact_force.png').stat().st_size > 10000

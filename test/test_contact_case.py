@@ -51,3 +51,31 @@ def test_contact_metrics_by_hand():
     assert m['peak_contact_force'] == 22.0
     none = contact_metrics(t, 0 * t, 0 * t, 20.0, 0.5, 1.9, 40.0)
     assert math.isinf(none['contact_settling_time']) and none['contact_losses'] == 0
+
+
+def test_a_gap_in_the_readings_is_no_contact_loss():
+    """A steady 40 N press with readings missing (NaN): no loss, the metrics of the rest."""
+    t = np.arange(0.0, 2.0, 1e-3)
+    fn = np.where(t >= 0.6, 40.0, 0.0)
+    gaps = fn.copy()
+    gaps[np.arange(700, 1900, 9)] = np.nan            # 134 readings missing from the bag
+    m = contact_metrics(t, gaps, np.abs(gaps), 40.0, 0.5, 1.9, 80.0)
+    assert m['contact_losses'] == 0, m
+    assert m == contact_metrics(t[np.isfinite(gaps)], fn[np.isfinite(gaps)],
+                                fn[np.isfinite(gaps)], 40.0, 0.5, 1.9, 80.0)
+    assert m['contact_force_error'] == 0.0 and m['peak_contact_force'] == 40.0
+
+
+def test_a_bag_without_a_reading_has_no_force_there():
+    """bagplot's sensed force is NaN where the bag holds no tool_wrench (never 0 N)."""
+    from spm_control.tools.bagplot import BagSignals
+    n = 5
+    wrench = np.zeros((n, 6))
+    wrench[:, 2] = -40.0                              # pressing along the tool axis
+    wrench[2] = np.nan                                # that state's reading is missing
+    sig = BagSignals(name='b', t=np.arange(n) * 1e-3, a=np.full((n, 3), 0.49),
+                     effort=np.zeros((n, 3)), phi=np.zeros((n, 3)), state={}, segments=[],
+                     counts={}, wrench=wrench)
+    f_n, f_abs = sig.contact_forces()
+    assert np.isnan(f_n[2]) and np.isnan(f_abs[2])
+    assert np.all(np.isfinite(np.delete(f_n, 2))) and np.all(np.delete(f_abs, 2) == 40.0)

@@ -6,6 +6,10 @@ controller_state's ``t``), never the receive time, so realtime and lockstep bags
 
 Usage: ``plot BAG [BAG ...] --out DIR [--step-time 0.5] [--labels C1 C2 C3] [--animate]``
 
+A bag with ``tool_wrench`` and a set force (``controller_state``'s ``contact_force_setpoint``,
+the one the controller applied) also gives case C's contact metrics per press (each set force
+> 0, until the next change) and ``DIR/<label>/contact_force.png``.
+
 ``--animate`` also writes ``DIR/<label>.gif`` per bag (and ``.mp4`` where ``ffmpeg`` is on
 PATH): the robot moving in 3D (the drawing of :mod:`spm_control.visual`, frame ``spm_base``,
 z up), beside its orientation and thrust traces with a moving time cursor; with the plane of
@@ -47,6 +51,9 @@ class BagSignals:
     wrench: np.ndarray | None = None   # tool_wrench at the joint_states stamps (n, 6), NaN
     #                                    where none [N, N m], frame spm_tool
     environment: object | None = None    # the last plant_status's plane (kind, point, normal)
+    set_forces: list = dataclasses.field(default_factory=list)   # (sim time [s], set force
+    #                                    [N]) at each change of the one the controller applied
+    max_contact_force: float | None = None   # the controller's guard [N] (controller_status)
 
     def phi_d(self, until: float = math.inf) -> np.ndarray:
         """Return the set point in force at the last controller_state before ``until`` [rad]."""
@@ -89,15 +96,48 @@ class BagSignals:
                                max_contact_force)
 
     def contact_forces(self, normal=None):
-        """(F_n along the plane's normal, |F|) [N] at the joint_states stamps, from tool_wrench."""
+        """(F_n along the plane's normal, |F|) [N] at the joint_states stamps, from tool_wrench.
+
+        NaN where the bag holds no reading for a state (a gap, not a zero force).  The normal
+        is the bag's plane (plant_status) when it has one, else robot.yaml's.
+        """
         from spm_control.controllers import tool_geometry
         tool = tool_geometry()
-        n = np.asarray(tool['normal'] if normal is None else normal, dtype=float)
-        f_s = np.nan_to_num(self.wrench[:, :3]) if self.wrench is not None \
+        if normal is None:
+            normal = self.environment.normal if self.environment else tool['normal']
+        n = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+        f_s = self.wrench[:, :3] if self.wrench is not None \
             else np.zeros((len(self.t), 3))
         f_n = np.array([n @ (kin.base_rotation(p) @ (tool['sensor'] @ f)) if np.all(
-            np.isfinite(p)) else 0.0 for p, f in zip(self.phi, f_s)])
+            np.isfinite(p)) else math.nan for p, f in zip(self.phi, f_s)])
         return f_n, np.linalg.norm(f_s, axis=1)
+
+    def presses(self) -> list[tuple[float, float, float]]:
+        """Return (set force [N], from [s], until [s]) of every press of the bag.
+
+        A press: each set force > 0 the controller applied, until the next change (or the end
+        of the bag).
+        """
+        end = float(self.t[-1]) + 1e-9
+        out = []
+        for k, (t0, f) in enumerate(self.set_forces):
+            until = self.set_forces[k + 1][0] if k + 1 < len(self.set_forces) else end
+            if f > 0.0 and until > t0:
+                out.append((float(f), float(t0), float(until)))
+        return out
+
+    def press_metrics(self, max_contact_force: float | None = None) -> list[dict]:
+        """Case C's contact metrics (:meth:`contact_metrics`) of every press of the bag."""
+        if max_contact_force is None:
+            max_contact_force = self.max_contact_force
+        if max_contact_force is None:
+            from spm_control.config import node_parameters
+            max_contact_force = float(node_parameters('spm_controller')['max_contact_force'])
+        out = []
+        for f_d, t0, t1 in self.presses():
+            m = self.contact_metrics(f_d, t0, t1, max_contact_force)
+            out.append(dict(m, force_setpoint=f_d, press_time=t0, release_time=t1))
+        return out
 
 
 def read_bag(path) -> BagSignals:
@@ -106,6 +146,7 @@ def read_bag(path) -> BagSignals:
     from rosbags.typesys import Stores, get_typestore
     store = get_typestore(Stores.ROS2_JAZZY)
     js, cs, segs, counts, labels, wr, env = [], [], [], {}, None, {}, None
+    set_topic, max_force = [], None          # contact_force_setpoint as recorded [ns], value
     starts: dict[int, float] = {}            # reference seq -> t0 the controller followed
     received = []                            # (recorded [ns], sim time [s]) of joint_states
     seg_received = []                        # recorded [ns] of each reference segment
@@ -128,6 +169,9 @@ def read_bag(path) -> BagSignals:
                 status = json.loads(store.deserialize_cdr(raw, conn.msgtype).data)
                 if status.get('reference_t0', -1.0) >= 0 and status.get('reference_seq'):
                     starts.setdefault(int(status['reference_seq']), status['reference_t0'])
+                max_force = status.get('max_contact_force', max_force)
+            elif conn.topic.endswith('contact_force_setpoint'):
+                set_topic.append((recorded, store.deserialize_cdr(raw, conn.msgtype).data))
             elif conn.topic.endswith('tool_wrench'):
                 m = store.deserialize_cdr(raw, conn.msgtype)
                 f, q = m.wrench.force, m.wrench.torque
@@ -165,7 +209,31 @@ def read_bag(path) -> BagSignals:
     return BagSignals(name=Path(path).name, t=js[:, 0], a=js[:, 1:4], effort=js[:, 4:7],
                       phi=phi, state=state, segments=segs, counts=counts, wrench=wrench,
                       environment=env,
-                      step_times=_step_times(segs, seg_received, starts, received))
+                      step_times=_step_times(segs, seg_received, starts, received),
+                      set_forces=_set_forces(state, set_topic, received),
+                      max_contact_force=max_force)
+
+
+def _set_forces(state: dict, set_topic: list, received: list) -> list[tuple[float, float]]:
+    """(sim time [s], set force [N]) at each change of the contact force set point.
+
+    What the controller applied, from its own echo (controller_state's
+    ``contact_force_setpoint``); in a bag without it, the values recorded on
+    ``contact_force_setpoint`` at the sim time of the last state recorded before each
+    (values the controller may have refused included).
+    """
+    if 'contact_force_setpoint' in state:
+        pairs = zip(state['t'], state['contact_force_setpoint'])
+    else:
+        rec = np.array([r for r, _ in received], dtype=np.int64)
+        sim = [t for _, t in received]
+        pairs = [(sim[max(int(np.searchsorted(rec, when, side='right')) - 1, 0)], value)
+                 for when, value in sorted(set_topic) if math.isfinite(value) and value >= 0]
+    out = []
+    for t, f in pairs:
+        if not out or f != out[-1][1]:
+            out.append((float(t), float(f)))
+    return out
 
 
 def _step_times(segs, seg_received, starts, received) -> list[float]:
@@ -265,16 +333,24 @@ def plot_run(sig: BagSignals, out: Path, title: str = '') -> list[Path]:
     return files
 
 
-def plot_contact(sig: BagSignals, path: Path, f_d: float, max_contact_force: float,
+def plot_contact(sig: BagSignals, path: Path, f_d: float | None, max_contact_force: float,
                  title: str = '') -> Path:
-    """Case C: the sensed normal force and the orientation against sim time (one figure)."""
+    """Case C: the sensed normal force and the orientation against sim time (one figure).
+
+    ``f_d`` [N] the set force; None: the set forces the controller applied, as they changed.
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     f_n, _ = sig.contact_forces()
     fig, (ax, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     ax.plot(sig.t, f_n, label='F_n sensed')
-    ax.axhline(f_d, color='k', ls='--', lw=0.8, label=f'set force {f_d:g} N')
+    if f_d is not None:
+        ax.axhline(f_d, color='k', ls='--', lw=0.8, label=f'set force {f_d:g} N')
+    elif sig.set_forces:
+        ts, fs = zip(*sig.set_forces)
+        ax.step(list(ts) + [sig.t[-1]], list(fs) + [fs[-1]], where='post', color='k', ls='--',
+                lw=0.8, label='set force')
     ax.axhline(max_contact_force, color='tab:red', ls=':', lw=0.8, label='max_contact_force')
     ax.set_ylabel('force along the normal [N]')
     ax.set_title(title)
@@ -321,6 +397,19 @@ def _panels(runs: dict, signal, ylabels, title: str, path: Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def press_table(presses: dict) -> str:
+    """Markdown table of the contact metrics of {label: press metrics}, one row per press."""
+    keys = ('force_setpoint', 'press_time', 'release_time', 'contact_force_overshoot',
+            'contact_settling_time', 'contact_force_error', 'contact_losses',
+            'peak_contact_force')
+    lines = ['| press | set force [N] | from [s] | until [s] | overshoot | settling [s] | '
+             'force error | losses | peak [N] |', '|---|---|---|---|---|---|---|---|---|']
+    for label, m in presses.items():
+        cells = [f'{m[k]:.4g}' if isinstance(m[k], float) else str(m[k]) for k in keys]
+        lines.append(f'| {label} | ' + ' | '.join(cells) + ' |')
+    return '\n'.join(lines) + '\n'
 
 
 def metrics_table(metrics: dict) -> str:
@@ -509,7 +598,7 @@ def main(argv=None) -> int:
         ap.error('give one label per bag')
     out = Path(ns.out)
     runs, metrics = {}, {}
-    rows = {}
+    rows, presses = {}, {}
     for label, bag in zip(labels, ns.bags):
         sig = read_bag(bag)
         runs[label] = sig
@@ -525,6 +614,12 @@ def main(argv=None) -> int:
         for k, m in enumerate(steps):
             rows[label if len(steps) == 1 else f'{label} step {k + 1}'] = m
         plot_run(sig, out / label, label)
+        if sig.wrench is not None and sig.presses():        # a contact bag: case C's metrics
+            metrics[label]['presses'] = sig.press_metrics()
+            for k, m in enumerate(metrics[label]['presses']):
+                presses[f'{label} press {k + 1}'] = m
+            plot_contact(sig, out / label / 'contact_force.png', None,
+                         metrics[label]['presses'][0]['max_contact_force'], label)
         if ns.animate:
             for path in animate_run(sig, out / label, label, ns.fps, ns.max_frames,
                                     progress=_progress_line(label)):
@@ -533,6 +628,8 @@ def main(argv=None) -> int:
         plot_comparison(runs, out)
     (out / 'metrics.json').write_text(json.dumps(metrics, indent=2))
     print(metrics_table(rows), end='')
+    if presses:
+        print(press_table(presses), end='')
     return 0
 
 
