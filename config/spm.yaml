@@ -109,7 +109,7 @@ spm_visualizer:
 
 spm_recorder:
   ros__parameters:
-    output: ''                  # bag directory; '' = spm_bag_<date>_<time>
+    output: ''                  # bag directory; '' = spm_bag_YYYY_MM_DD-HH_MM_SS (now)
     topics: [joint_states, force_command, controller_state, reference, setpoint,
              joint_setpoint, orientation, commander_status, controller_status, plant_status,
              kinematics_status, robot_markers, tool_wrench, contact_force_setpoint, /clock]

@@ -6,21 +6,41 @@
     ros2 launch spm_control spm.launch.py params_file:=results/tune/tuned.yaml   # tuned gains
 
 All nodes read config/spm.yaml, then ``params_file`` (default: spm.yaml again), e.g. the
-``tuned.yaml`` of ``tune``; the arguments override what they name.  By default plant,
+``tuned.yaml`` of ``tune``, composed or not alike; the arguments override what they name.
+``record:=true`` writes a bag of its own per run, ``spm_bag_YYYY_MM_DD-HH_MM_SS`` in the working
+directory (as ``ros2 bag record`` names its own), unless ``bag:=DIR``.  A node that exits with
+an error (a recorder whose ``bag:=`` exists, a composed graph that died) stops the launch, with
+the reason logged as an error and exit code 1.  By default plant,
 kinematics, controller and commander are composed in one process (``graph``: the 1 kHz loop
 wakes no other process); the recorder and the visualizer run in their own.  The composed
 process has no ``name=`` (it would rename every node in it).  The plant is the clock source,
 so it never uses sim time itself.
 """
 import os
+import time
 
 import yaml
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, RegisterEventHandler
 from launch.conditions import IfCondition, UnlessCondition
+from launch.event_handlers import OnProcessExit
 from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node
+
+#: the default bag of a run, timestamped (spm_recorder's own default name, rosbag2's style)
+BAG_NAME = 'spm_bag_%Y_%m_%d-%H_%M_%S'
+
+
+def _stop_on_failure(event, context):
+    """OnProcessExit: a node that failed stops the launch, loudly (never a silent graph).
+
+    Raised, the error is what ``ros2 launch`` logs (``Caught exception in launch``) before it
+    shuts every node down and exits 1; a node stopped by the launch's own shutdown is no failure.
+    """
+    if event.returncode != 0 and not context.is_shutdown:
+        raise RuntimeError(f'{event.process_name} exited with {event.returncode}: a failed node '
+                           'stops the launch (its log above says why)')
 
 
 def generate_launch_description():
@@ -48,18 +68,19 @@ def generate_launch_description():
                                    *inside, " else '')"])
     record_apart = IfCondition(PythonExpression(["'", record, "' == 'true' and not (", *inside,
                                                  ")"]))
-    return LaunchDescription([
+    arguments = [
         DeclareLaunchArgument('controller', default_value='C1',
                               description='C1 | C2 | C3 | C4'),
         DeclareLaunchArgument('mode', default_value='realtime', description='realtime | lockstep'),
         DeclareLaunchArgument('params_file', default_value=params,
-                              description='a params file read after spm.yaml by the controller '
-                                          '(and the composed graph), e.g. tune\'s tuned.yaml'),
+                              description='a params file every node reads after spm.yaml '
+                                          '(composed or not), e.g. tune\'s tuned.yaml'),
         DeclareLaunchArgument('use_sim_time', default_value='false',
                               description='controller, commander, kinematics on /clock'),
         DeclareLaunchArgument('record', default_value='false',
                               description='also start spm_recorder (rosbag2 MCAP)'),
-        DeclareLaunchArgument('bag', default_value='spm_bag', description='bag directory'),
+        DeclareLaunchArgument('bag', default_value=time.strftime(BAG_NAME),
+                              description='bag directory (default: one per run, timestamped)'),
         DeclareLaunchArgument('rt_priority', default_value=str(loop_priority),
                               description='SCHED_FIFO priority of the thread that runs the 1 kHz '
                                           'loop (thread_priority of plant and controller; 0 = '
@@ -71,6 +92,8 @@ def generate_launch_description():
         DeclareLaunchArgument('visualize', default_value='true',
                               description='also start spm_visualizer (robot_markers for RViz2 '
                                           '/ Foxglove)'),
+    ]
+    nodes = [
         # composed: every override reaches every node in the process that declares it
         Node(package='spm_control', executable='graph',
              arguments=['--nodes', loop_nodes],
@@ -81,11 +104,11 @@ def generate_launch_description():
                                          'output': LaunchConfiguration('bag')}],
              output='screen', condition=IfCondition(composed)),
         Node(package='spm_control', executable='plant', name='spm_plant',
-             parameters=[params, {'mode': mode, 'thread_priority': priority}], output='screen',
-             condition=apart),
+             parameters=[params, extra, {'mode': mode, 'thread_priority': priority}],
+             output='screen', condition=apart),
         Node(package='spm_control', executable='kinematics', name='spm_kinematics',
-             parameters=[params, {'use_sim_time': use_sim_time,
-                                  'feedback_reliable': lockstep}], output='screen',
+             parameters=[params, extra, {'use_sim_time': use_sim_time,
+                                         'feedback_reliable': lockstep}], output='screen',
              condition=apart),
         Node(package='spm_control', executable='controller', name='spm_controller',
              parameters=[params, extra, {'controller': controller,
@@ -94,12 +117,15 @@ def generate_launch_description():
                                          'mode': mode, 'feedback_reliable': lockstep}],
              output='screen', condition=apart),
         Node(package='spm_control', executable='commander', name='spm_commander',
-             parameters=[params, {'use_sim_time': use_sim_time}], output='screen',
+             parameters=[params, extra, {'use_sim_time': use_sim_time}], output='screen',
              condition=apart),
         Node(package='spm_control', executable='record', name='spm_recorder',
-             parameters=[params, {'output': LaunchConfiguration('bag')}], output='screen',
-             condition=record_apart),
+             parameters=[params, extra, {'output': LaunchConfiguration('bag')}],
+             output='screen', condition=record_apart),
         Node(package='spm_control', executable='visualizer', name='spm_visualizer',
-             parameters=[params, {'use_sim_time': use_sim_time}], output='screen',
+             parameters=[params, extra, {'use_sim_time': use_sim_time}], output='screen',
              condition=IfCondition(LaunchConfiguration('visualize'))),
-    ])
+    ]
+    return LaunchDescription(arguments + nodes + [
+        RegisterEventHandler(OnProcessExit(target_action=n, on_exit=_stop_on_failure))
+        for n in nodes])

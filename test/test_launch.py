@@ -20,11 +20,13 @@ class _Recorder:
 def _stub_modules():
     mods = {}
     for name in ('launch', 'launch.actions', 'launch.conditions', 'launch.substitutions',
-                 'launch_ros', 'launch_ros.actions', 'ament_index_python',
+                 'launch.event_handlers', 'launch_ros', 'launch_ros.actions', 'ament_index_python',
                  'ament_index_python.packages'):
         mods[name] = types.ModuleType(name)
     mods['launch'].LaunchDescription = lambda entities: list(entities)
     mods['launch.actions'].DeclareLaunchArgument = type('DeclareLaunchArgument', (_Recorder,), {})
+    mods['launch.actions'].RegisterEventHandler = type('RegisterEventHandler', (_Recorder,), {})
+    mods['launch.event_handlers'].OnProcessExit = type('OnProcessExit', (_Recorder,), {})
     mods['launch.conditions'].IfCondition = type('IfCondition', (_Recorder,), {})
     mods['launch.conditions'].UnlessCondition = type('UnlessCondition', (_Recorder,), {})
     mods['launch.substitutions'].LaunchConfiguration = type('LaunchConfiguration', (_Recorder,),
@@ -65,8 +67,10 @@ def test_launch_file_builds_description(monkeypatch):
     # params_file (tune's tuned.yaml): read after spm.yaml by the controller, spm.yaml again
     # by default
     assert args.pop('params_file').endswith('share/spm_control/config/spm.yaml')
+    # each run its own bag by default, timestamped as ros2 bag record names its own
+    assert re.fullmatch(r'spm_bag_\d{4}_\d\d_\d\d-\d\d_\d\d_\d\d', args.pop('bag'))
     assert args == {'controller': 'C1', 'mode': 'realtime', 'use_sim_time': 'false',
-                    'record': 'false', 'bag': 'spm_bag', 'visualize': 'true',
+                    'record': 'false', 'visualize': 'true',
                     'rt_priority': '50', 'composed': 'true'}
     nodes = {e.kwargs['executable']: e.kwargs for e in desc if type(e).__name__ == 'Node'}
     assert set(nodes) == {'graph', 'plant', 'kinematics', 'controller', 'commander', 'record',
@@ -98,9 +102,48 @@ def test_launch_file_builds_description(monkeypatch):
         assert 'prefix' not in nodes[exe], exe
     params_file = nodes['plant']['parameters'][0]
     assert params_file.endswith('share/spm_control/config/spm.yaml')
-    for exe in ('graph', 'controller'):
+    # params_file: read by every node, composed or not (the plant apart too)
+    for exe in nodes:
         extra = nodes[exe]['parameters'][1]
         assert extra.args[0] == 'params_file', (exe, nodes[exe]['parameters'])
+
+
+def test_a_failed_node_stops_the_launch_loudly(monkeypatch):
+    """A recorder whose bag exists, a composed graph that died: an error, not a silent run."""
+    module, real = _load(monkeypatch)
+    if real:
+        pytest.skip('checked with the stand-ins (launch installed: ros2 launch itself)')
+    desc = module.generate_launch_description()
+    nodes = [e for e in desc if type(e).__name__ == 'Node']
+    handlers = [e.args[0] for e in desc if type(e).__name__ == 'RegisterEventHandler']
+    assert [h.kwargs['target_action'] for h in handlers] == nodes
+    on_exit = {h.kwargs['on_exit'] for h in handlers}
+    assert len(on_exit) == 1
+    stop = on_exit.pop()
+    running = types.SimpleNamespace(is_shutdown=False)
+    for code in (2, 1, -11):
+        with pytest.raises(RuntimeError, match=f'record-1 exited with {code}'):
+            stop(types.SimpleNamespace(returncode=code, process_name='record-1'), running)
+    assert stop(types.SimpleNamespace(returncode=0, process_name='record-1'), running) is None
+    stopping = types.SimpleNamespace(is_shutdown=True)          # the launch's own Ctrl-C
+    assert stop(types.SimpleNamespace(returncode=-15, process_name='graph-1'), stopping) is None
+
+
+def test_each_launch_gets_a_new_default_bag(monkeypatch):
+    """A second ``record:=true`` run never meets the first one's bag (a new timestamp)."""
+    module, real = _load(monkeypatch)
+    if real:
+        pytest.skip('checked with the stand-ins')
+    import time
+    clock = iter([1_766_000_000.0, 1_766_000_001.0])      # two runs, a second apart
+    monkeypatch.setattr(module, 'time', types.SimpleNamespace(
+        strftime=lambda fmt: time.strftime(fmt, time.localtime(next(clock)))))
+    bags = []
+    for _ in range(2):
+        desc = module.generate_launch_description()
+        bags += [e.kwargs['default_value'] for e in desc
+                 if type(e).__name__ == 'DeclareLaunchArgument' and e.args[0] == 'bag']
+    assert len(set(bags)) == 2, bags
 
 
 def test_every_launched_executable_is_installed_by_setup_py():

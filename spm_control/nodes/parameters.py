@@ -238,7 +238,7 @@ TABLES: dict[str, list[Param]] = {
         Param('frame_id', 'string', 'frame of the markers (origin O, z up)', read_only=True),
     ],
     'spm_recorder': [
-        Param('output', 'string', "bag directory; '' = spm_bag_<date>_<time>",
+        Param('output', 'string', "bag directory; '' = spm_bag_YYYY_MM_DD-HH_MM_SS (now)",
               read_only=True),
         Param('topics', 'string[]', 'topics to record (relative names follow the namespace)',
               read_only=True),

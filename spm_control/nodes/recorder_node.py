@@ -24,6 +24,10 @@ from spm_control.nodes.process import run_node
 from spm_control.nodes.qos import STATUS_QOS
 
 
+#: the default bag directory of a run, timestamped as ``ros2 bag record`` names its own
+BAG_NAME = 'spm_bag_%Y_%m_%d-%H_%M_%S'
+
+
 def message_class(type_name: str):
     """Import the Python class of a ROS type name such as 'sensor_msgs/msg/JointState'."""
     pkg, kind, name = type_name.split('/')
@@ -50,9 +54,10 @@ class RecorderNode(Node):
         super().__init__('spm_recorder')
         self.params = NodeParameters(self, 'spm_recorder')
         p = self.params.values
-        self.out = Path(p['output'] or f'spm_bag_{time.strftime("%Y%m%d_%H%M%S")}')
+        self.out = Path(p['output'] or time.strftime(BAG_NAME))
         if self.out.exists():
-            raise FileExistsError(f'bag directory {self.out} exists already')
+            raise FileExistsError(f'bag directory {self.out} exists already: give another '
+                                  "output (the launch file's bag:=), or '' for a new one")
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self.writer = Writer(self.out, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
