@@ -199,6 +199,8 @@ def _tune(out: Path, workers: int, controller='C2'):
            str(workers), '--out', str(out)]
     res = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stdout + res.stderr
+    # a good run ends clean: no worker outlives its scheduler and logs a failed heartbeat
+    assert 'Traceback' not in res.stderr and 'CommClosedError' not in res.stderr, res.stderr
     return res
 
 

@@ -399,17 +399,29 @@ def _panels(runs: dict, signal, ylabels, title: str, path: Path) -> Path:
     return path
 
 
+def markdown_table(header: list[str], rows: list[list[str]]) -> str:
+    """Markdown table of ``rows`` (lists of cells) under ``header``."""
+    lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
+    return '\n'.join(lines + ['| ' + ' | '.join(r) + ' |' for r in rows]) + '\n'
+
+
+def metric_cells(m: dict, keys) -> list[str]:
+    """The cells of metrics ``m`` at ``keys``: floats to 4 significant digits."""
+    return [f'{m[k]:.4g}' if isinstance(m[k], float) else str(m[k]) for k in keys]
+
+
+#: the contact metrics of a press, as plot prints them
+PRESS_KEYS = ('force_setpoint', 'press_time', 'release_time', 'contact_force_overshoot',
+              'contact_settling_time', 'contact_force_error', 'contact_losses',
+              'peak_contact_force')
+
+
 def press_table(presses: dict) -> str:
     """Markdown table of the contact metrics of {label: press metrics}, one row per press."""
-    keys = ('force_setpoint', 'press_time', 'release_time', 'contact_force_overshoot',
-            'contact_settling_time', 'contact_force_error', 'contact_losses',
-            'peak_contact_force')
-    lines = ['| press | set force [N] | from [s] | until [s] | overshoot | settling [s] | '
-             'force error | losses | peak [N] |', '|---|---|---|---|---|---|---|---|---|']
-    for label, m in presses.items():
-        cells = [f'{m[k]:.4g}' if isinstance(m[k], float) else str(m[k]) for k in keys]
-        lines.append(f'| {label} | ' + ' | '.join(cells) + ' |')
-    return '\n'.join(lines) + '\n'
+    return markdown_table(['press', 'set force [N]', 'from [s]', 'until [s]', 'overshoot',
+                           'settling [s]', 'force error', 'losses', 'peak [N]'],
+                          [[label] + metric_cells(m, PRESS_KEYS) for label, m in
+                           presses.items()])
 
 
 def metrics_table(metrics: dict) -> str:

@@ -387,12 +387,10 @@ def contact_table(results: dict) -> str:
     """Markdown table of case C's contact metrics, one row per controller."""
     keys = ('contact_force_overshoot', 'contact_settling_time', 'contact_force_error',
             'contact_losses', 'peak_contact_force', 'max_contact_force')
-    lines = ['| run | k_e [N/m] | overshoot | settling [s] | force error | losses | peak [N] | '
-             'max [N] |', '|---|---|---|---|---|---|---|---|']
-    for name, m in results.items():
-        cells = [f"{m[k]:.4g}" if isinstance(m[k], float) else str(m[k]) for k in keys]
-        lines.append(f"| C {name} | {m['env_stiffness']:g} | " + ' | '.join(cells) + ' |')
-    return '\n'.join(lines) + '\n'
+    return bagplot.markdown_table(
+        ['run', 'k_e [N/m]', 'overshoot', 'settling [s]', 'force error', 'losses', 'peak [N]',
+         'max [N]'], [[f'C {name}', f"{m['env_stiffness']:g}"] + bagplot.metric_cells(m, keys)
+                      for name, m in results.items()])
 
 
 def main(argv=None) -> int:
