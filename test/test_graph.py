@@ -4,6 +4,7 @@ import math
 import os
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -52,12 +53,20 @@ def test_set_point_by_topic_is_reached_and_recorded(start_node, ros_node, tmp_pa
         lambda: np.abs(np.array(states[-1].position) - goal).max() < 5e-4, 30.0)
     assert reached, f'a = {states[-1].position}, goal {goal}'
     # the recorder writes the 1 kHz stream as fast as it gets the CPU: on a busy machine it is
-    # behind; its own counts (recorder_status) say when 500 states are in the bag
-    recorded = {}
+    # behind, and what it has written may end before the goal was reached.  The plant stops
+    # (the robot at the goal): once the recorder's own counts (recorder_status) stand still,
+    # the bag holds what the plant sent to the end
+    assert plant.stop() == 0
+    recorded, quiet = {}, {'counts': None, 'since': 0.0}
     ros_node.create_subscription(String, 'recorder_status',
                                  lambda m: recorded.update(json.loads(m.data)), LATCHED)
-    assert ros_node.spin_until(
-        lambda: recorded.get('counts', {}).get('/joint_states', 0) > 500, 60.0), recorded
+
+    def recorded_all():
+        counts = recorded.get('counts', {}).get('/joint_states', 0)
+        if counts != quiet['counts']:
+            quiet.update(counts=counts, since=time.monotonic())
+        return counts > 500 and time.monotonic() - quiet['since'] > 1.0
+    assert ros_node.spin_until(recorded_all, 60.0), recorded
     assert rec.stop() == 0
     sig = bagplot.read_bag(bag)
     assert sig.counts['/setpoint'] == 1 and sig.counts['/joint_states'] > 500

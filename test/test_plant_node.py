@@ -83,8 +83,15 @@ def test_brakes_hold_until_the_first_command_then_thrust_is_obeyed(
 
 def test_free_on_command_loss_lets_the_robot_fall(start_node, ros_node, plant_io):
     states, cmd = plant_io
-    _start(start_node, ros_node, states, 'on_command_loss:=free')
-    cmd.publish(Float64MultiArray(data=[0.0, 0.0, 0.0]))   # releases the brakes, no thrust
+    proc = _start(start_node, ros_node, states, 'on_command_loss:=free')
+    # the plant's states reaching us does not mean our command reaches it: its reader of
+    # force_command matches our writer on its own time (a busy machine: later), and it
+    # reads best effort - the command goes until the brakes are off
+    assert ros_node.spin_until(lambda: cmd.get_subscription_count() > 0, 30.0), proc.log()
+    for _ in range(100):
+        cmd.publish(Float64MultiArray(data=[0.0, 0.0, 0.0]))   # releases the brakes, no thrust
+        if ros_node.spin_until(lambda: 'brakes released' in proc.log(), 0.1):
+            break
     assert ros_node.spin_until(lambda: min(states[-1].position) > 0.53, 5.0), \
         f'no thrust: the robot should have fallen, a = {list(states[-1].position)}'
 
