@@ -24,12 +24,16 @@ $(STAMP_V): requirements.txt
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip 2>&1 | grep -v "is ignored" || true
 	$(PY) -m pip install --quiet -r requirements.txt 2>&1 | grep -v "is ignored" || true
-	$(PY) -c "import rclpy, numpy, scipy, yaml, rosbags, mcap, matplotlib, colcon_core, numba, hypothesis, pytest, dask, distributed, optuna"
+	$(PY) -c "import rclpy, urdf_parser_py, numpy, scipy, yaml, rosbags, mcap, matplotlib, colcon_core, numba, hypothesis, pytest, dask, distributed, optuna"
 	touch $@
 
-$(STAMP_B): $(STAMP_V) $(PKG_SRC)
-	set -o pipefail; $(ENV) $(PY) -m colcon build --symlink-install --base-paths . \
-	  --event-handlers console_direct- 2>&1 | { grep -v "local_setup" || true; }
+$(STAMP_B): $(STAMP_V) $(PKG_SRC) $(wildcard tf2_msgs_build/* tf2_msgs_build/msg/*)
+	# tf2_msgs: an installed one (ROS 2) if there is one, else built from tf2_msgs_build/
+	set -o pipefail; skip=$$($(ENV) $(PY) scripts/which_tf2_msgs.py which) && \
+	  $(ENV) $(PY) -m colcon build --symlink-install --base-paths . $$skip \
+	  --event-handlers console_direct- 2>&1 | { grep -v "local_setup" || true; } || \
+	  { echo "make setup: colcon build failed (log/latest_build/*/stdout_stderr.log)" >&2; exit 1; }
+	$(ENV) $(PY) scripts/which_tf2_msgs.py check
 	test -x install/spm_control/lib/spm_control/kinematics
 	# numba's cache does not notice a change in a kernel's callees in another file: recompile
 	find spm_control spm_sim -name '*.nb[ic]' -delete
