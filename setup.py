@@ -15,6 +15,7 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.rviz')
          + glob('config/*.json')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+        ('share/' + package_name + '/urdf', ['config/spm.urdf']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

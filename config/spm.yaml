@@ -35,6 +35,7 @@ spm_kinematics:
   ros__parameters:
     orientation_rate_hz: 100.0  # [Hz of joint_states time]; 0 = every message
     feedback_reliable: false    # true in lockstep graphs: no state missed
+    tf_publish: tf              # tf | joint_states (for a robot_state_publisher) | none
 
 spm_controller:
   ros__parameters:
@@ -112,5 +113,6 @@ spm_recorder:
     output: ''                  # bag directory; '' = spm_bag_<date>_<time>
     topics: [joint_states, force_command, controller_state, reference, setpoint,
              joint_setpoint, orientation, commander_status, controller_status, plant_status,
-             kinematics_status, robot_markers, tool_wrench, contact_force_setpoint, /clock]
+             kinematics_status, robot_markers, tool_wrench, contact_force_setpoint, /clock,
+             /tf, /tf_static, robot_description]
     stats_file: ''              # write the message counts (JSON) here at exit

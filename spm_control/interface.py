@@ -40,6 +40,8 @@ RELIABLE = Qos()                                     # requests, low-rate topics
 STATUS = Qos(durability='transient_local', depth=1)  # latched: the newest to a late reader
 LOCKSTEP = Qos(durability='transient_local', depth=1000)   # a lockstep graph: a complete bag
 REFERENCE = STATUS                                   # the latched trajectory segment
+TF = Qos(depth=100)                                  # tf2_ros's /tf profile
+TF_STATIC = STATUS                                   # /tf_static, robot_description: latched
 
 #: who else reads: 'user' (you, a script, ``ros2 topic``), 'all' (any node or tool)
 USER = 'user'
@@ -143,6 +145,16 @@ TOPICS: tuple[Topic, ...] = (
           ('RViz2', 'Foxglove'), RELIABLE, '`rate_hz` (30 Hz)', 'the robot in 3D, frame '
           '`spm_base`; the platform marker (`ns: platform`) has the platform rotation as its '
           'pose orientation ([namespaces](#robot_markers))'),
+    Topic('/tf', 'tf2_msgs/msg/TFMessage', 'spm_kinematics', ('RViz2', 'Foxglove', 'all'), TF,
+          'with `orientation` (100 Hz of sim time)', 'every moving joint of the URDF: the '
+          'platform\'s virtual chain, each leg\'s slider, link 1, link 2; stamped as the '
+          '`joint_states` they come from ([frames](frames.md))'),
+    Topic('/tf_static', 'tf2_msgs/msg/TFMessage', 'spm_kinematics', ('RViz2', 'Foxglove',
+          'all'), TF_STATIC, 'once, latched', 'the fixed frames: `spm_tool` (the F/T sensor '
+          'of `tool_wrench`) on `spm_platform`, `spm_tool_tip` on `spm_tool`'),
+    Topic('robot_description', 'std_msgs/msg/String', 'spm_kinematics', ('RViz2', 'Foxglove',
+          'all'), TF_STATIC, 'once, latched', 'the URDF (`share/spm_control/urdf/spm.urdf`), '
+          "as robot_state_publisher offers it"),
     Topic('recorder_status', 'std_msgs/msg/String', 'spm_recorder', ('all',), STATUS,
           '5 Hz of wall time', 'JSON: `bag` (its directory), `counts` (messages written per '
           'topic so far: what `case_study` waits for before it stops the recorder)'),

@@ -59,6 +59,10 @@ ANGLE_STOP_TOL = math.radians(0.2)   # [rad] likewise for the passive joints
 FORCE_SCALE = 0.004         # [m/N] drawn length of the contact force (25 N: 0.1 m)
 FORCE_MAX_LENGTH = 0.3      # [m] the force arrow is drawn at most this long
 PLANE_SIZE = 0.4            # [m] side of the square drawn for a plane
+#: [m] drawn sizes: sphere diameter, cube edge, line width (the markers' and the URDF's)
+SIZES = {'base': 0.03, 'axis': 0.004, 'rail': 0.02, 'slider': 0.05, 'link1': 0.02,
+         'link2': 0.015, 'ujoint': 0.035, 'platform_axes': 0.008, 'tool': 0.012,
+         'tool_tip': 0.02}
 
 
 def view_frame(geom: Geometry | None = None) -> np.ndarray:
@@ -190,11 +194,12 @@ def base_parts(geom: Geometry | None = None) -> list[Part]:
     g = default_geometry() if geom is None else geom
     e = np.eye(3) @ view_frame(g)
     return [
-        Part('base', 'spheres', np.zeros((1, 3)), _colours(COLOURS['base'], 1), 0.03),
+        Part('base', 'spheres', np.zeros((1, 3)), _colours(COLOURS['base'], 1),
+             SIZES['base']),
         Part('base_axes', 'lines', _segments(np.zeros((3, 3)), 1.1 * g.a_max * e),
-             _colours(COLOURS['axis'], 6), 0.004),
+             _colours(COLOURS['axis'], 6), SIZES['axis']),
         Part('base_rails', 'lines', _segments(g.a_lo * e, g.a_hi * e),
-             _colours(COLOURS['rail'], 6), 0.02),
+             _colours(COLOURS['rail'], 6), SIZES['rail']),
     ]
 
 
@@ -214,7 +219,7 @@ def platform_parts(rotation, colour, ns: str, geom: Geometry | None = None,
         if colour[3] < 1.0:
             cols[:, 3] = colour[3]
         parts.append(Part(ns + '_axes', 'lines', _segments(np.zeros((3, 3)), ends), cols,
-                          0.008, rotation=rotation))
+                          SIZES['platform_axes'], rotation=rotation))
     return parts
 
 
@@ -230,12 +235,13 @@ def robot_parts(pose: RobotPose, saturated=(False,) * 3, at_stop=(False,) * 3,
     link1_c = np.array([COLOURS['stop'] if s else COLOURS['link1'] for s in at_stop])
     link2_c = np.array([COLOURS['stop'] if s else COLOURS['link2'] for s in at_stop])
     return [
-        Part('sliders', 'cubes', pose.slider, slider_c, 0.05),
+        Part('sliders', 'cubes', pose.slider, slider_c, SIZES['slider']),
         Part('link1', 'lines', _segments(pose.slider, pose.knee), np.repeat(link1_c, 2, 0),
-             0.02),
+             SIZES['link1']),
         Part('link2', 'lines', _segments(pose.knee, pose.ujoint), np.repeat(link2_c, 2, 0),
-             0.015),
-        Part('ujoints', 'spheres', pose.ujoint, _colours(COLOURS['ujoint'], 3), 0.035),
+             SIZES['link2']),
+        Part('ujoints', 'spheres', pose.ujoint, _colours(COLOURS['ujoint'], 3),
+             SIZES['ujoint']),
         *platform_parts(pose.rotation, COLOURS['platform'], 'platform', geom),
     ]
 
@@ -263,10 +269,11 @@ def tool_parts(pose: RobotPose, tool: Tool | None = None, contact_force=None,
     if length > FORCE_MAX_LENGTH:
         f = f * (FORCE_MAX_LENGTH / length)
     return [
-        Part('tool', 'lines', np.array([flange, tip]), _colours(COLOURS['tool'], 2), 0.012,
+        Part('tool', 'lines', np.array([flange, tip]), _colours(COLOURS['tool'], 2),
+             SIZES['tool'],
              rotation=pose.rotation),
         Part('tool_tip', 'spheres', np.zeros((1, 3)), _colours(COLOURS['tool_tip'], 1),
-             0.02, position=tip_now),
+             SIZES['tool_tip'], position=tip_now),
         Part('contact_force', 'lines', np.array([np.zeros(3), FORCE_SCALE * f]),
              _colours(COLOURS['contact_force'], 2), 0.01, position=tip_now),
     ]

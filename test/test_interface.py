@@ -85,7 +85,8 @@ def test_qos_profiles_are_the_nodes_ones():
 
     from spm_control.nodes import qos as common
     pairs = {'SENSOR': itf.SENSOR, 'STREAM': itf.STREAM, 'RELIABLE': itf.RELIABLE,
-             'STATUS': itf.STATUS, 'LOCKSTEP': itf.LOCKSTEP, 'REFERENCE': itf.REFERENCE}
+             'STATUS': itf.STATUS, 'LOCKSTEP': itf.LOCKSTEP, 'REFERENCE': itf.REFERENCE,
+             'TF': itf.TF, 'TF_STATIC': itf.TF_STATIC}
     for name, ours in pairs.items():
         theirs = getattr(common, f'{name}_QOS')
         rel = {ReliabilityPolicy.RELIABLE: 'reliable',

@@ -13,11 +13,12 @@ from spm_control.nodes.messages import (MessageError, array_msg, float_array, ra
 from spm_control.nodes.parameter_binding import NodeParameters
 from spm_control.nodes.process import run_node
 from spm_control.nodes.qos import LOCKSTEP_QOS, RELIABLE_QOS, SENSOR_QOS, STATUS_QOS, STREAM_QOS
+from spm_control.nodes.tf_publisher import TfPublisher
 from spm_control.warmup import warm_up
 
 
 class KinematicsNode(Node):
-    """Publishes ``orientation`` (decimated) and answers ``ipk_request`` / ``dpk_request``."""
+    """Publishes ``orientation`` and TF (decimated), answers ``ipk_request`` / ``dpk_request``."""
 
     def __init__(self):
         super().__init__('spm_kinematics')
@@ -36,6 +37,8 @@ class KinematicsNode(Node):
         self._pub_ipk = self.create_publisher(Float64MultiArray, 'ipk_response', RELIABLE_QOS)
         self._pub_dpk = self.create_publisher(Float64MultiArray, 'dpk_response', RELIABLE_QOS)
         self._pub_status = self.create_publisher(String, 'kinematics_status', STATUS_QOS)
+        #: the frames of the same states as orientation (docs/frames.md)
+        self._tf = TfPublisher(self, self.params.values['tf_publish'])
         # joint_states comes at 1 kHz: taken raw, only the stamp is read, and only the states
         # chosen are deserialised (a few microseconds per message otherwise)
         self.create_subscription(
@@ -44,7 +47,8 @@ class KinematicsNode(Node):
         self.create_subscription(Vector3, 'ipk_request', self.on_ipk_request, RELIABLE_QOS)
         self.create_subscription(Float64MultiArray, 'dpk_request', self.on_dpk_request,
                                  RELIABLE_QOS)
-        self.get_logger().info(f'orientation of joint_states at {rate:g} Hz of sim time')
+        self.get_logger().info(f'orientation and TF ({self._tf.mode}) of joint_states at '
+                               f'{rate:g} Hz of sim time')
 
     def _refuse(self, what: str, reason: str) -> None:
         self.get_logger().warning(f'{what} refused: {reason}')
@@ -73,6 +77,7 @@ class KinematicsNode(Node):
             return
         self._pub_orientation.publish(Vector3(x=float(self._phi[0]), y=float(self._phi[1]),
                                               z=float(self._phi[2])))
+        self._tf.publish(t, self._phi)
 
     def on_ipk_request(self, msg: Vector3) -> None:
         try:

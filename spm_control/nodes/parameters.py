@@ -230,6 +230,10 @@ TABLES: dict[str, list[Param]] = {
               '0 = every state', 0.0, 1e5, read_only=True),
         Param('feedback_reliable', 'bool', 'joint_states over reliable QoS (lockstep graphs: '
               'no state missed, so the decimation is deterministic)', read_only=True),
+        Param('tf_publish', 'string', 'tf: the frames on /tf (at orientation_rate_hz, stamped '
+              'as their state), /tf_static and robot_description; joint_states: the URDF '
+              "joints' values on tf_joint_states for a robot_state_publisher instead; none",
+              choices=('tf', 'joint_states', 'none'), read_only=True),
     ],
     'spm_visualizer': [
         Param('rate_hz', 'double', 'robot_markers rate [Hz of the node clock]', 0.1, 200.0),

@@ -28,3 +28,9 @@ LOCKSTEP_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
 REFERENCE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                            history=HistoryPolicy.KEEP_LAST,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: /tf: tf2_ros's DynamicBroadcasterQoS (reliable, volatile, depth 100), what every listener reads
+TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                    history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
+#: /tf_static and robot_description: latched (tf2_ros's StaticBroadcasterQoS,
+#: robot_state_publisher's robot_description): reliable, transient local, depth 1
+TF_STATIC_QOS = STATUS_QOS

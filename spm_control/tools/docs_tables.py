@@ -7,10 +7,10 @@ A page holds a generated table between two markers::
     <!-- end -->
 
 Blocks: ``topics`` (every topic), ``topics:<node>`` (what one node publishes and reads),
-``services``, ``executables`` and ``parameters:<node>``.  ``--write`` rewrites every block of
-README.md and docs/*.md from :mod:`spm_control.interface` and
-:mod:`spm_control.nodes.parameters`; ``--check`` (the default) exits 1 naming each stale
-block.  No ROS is imported.
+``services``, ``executables``, ``frames`` and ``parameters:<node>``.  ``--write`` rewrites
+every block of README.md and docs/*.md from :mod:`spm_control.interface`,
+:mod:`spm_control.frames` and :mod:`spm_control.nodes.parameters`; ``--check`` (the
+default) exits 1 naming each stale block.  No ROS is imported.
 """
 from __future__ import annotations
 
@@ -86,6 +86,16 @@ def executables_table() -> str:
     return '\n'.join(lines) + '\n'
 
 
+def frames_table() -> str:
+    """Return the table of the frames (spm_control.frames): parent, joint, what it is."""
+    from spm_control import frames
+    lines = ['| frame | parent | joint (kind) | what |', '|---|---|---|---|',
+             f'| `{frames.BASE}` | - | - | {_cell(frames.frame_role(frames.BASE))} |']
+    lines += [f'| `{j.child}` | `{j.parent}` | `{j.name}` ({j.kind}) | '
+              f'{_cell(frames.frame_role(j.child))} |' for j in frames.joints()]
+    return '\n'.join(lines) + '\n'
+
+
 def render(name: str) -> str:
     """Return the content of block ``name`` (ValueError for an unknown one)."""
     kind, _, arg = name.partition(':')
@@ -95,6 +105,8 @@ def render(name: str) -> str:
         return services_table()
     if kind == 'executables' and not arg:
         return executables_table()
+    if kind == 'frames' and not arg:
+        return frames_table()
     if kind == 'parameters' and arg in TABLES:
         return markdown_table(arg)
     raise ValueError(f'unknown generated block {name!r}')

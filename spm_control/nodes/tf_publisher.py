@@ -1,0 +1,69 @@
+"""The robot's frames on /tf and /tf_static and its URDF on robot_description (docs/frames.md).
+
+What a ``robot_state_publisher`` would publish from the URDF of :mod:`spm_control.urdf`, done
+here in Python (robot_state_publisher is C++, not on a machine without a ROS install): every
+moving joint's transform on ``/tf``, stamped with the state it was computed from, the fixed
+ones once on ``/tf_static`` (latched), the URDF on ``robot_description`` (latched).  Mode
+``joint_states`` publishes instead the values of the URDF's moving joints on
+``tf_joint_states`` for a real ``robot_state_publisher`` (remapped to read it), so that one
+publisher only ever owns a frame.
+"""
+from __future__ import annotations
+
+from geometry_msgs.msg import TransformStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
+
+from spm_control import frames, urdf, visual
+from spm_control.nodes.qos import RELIABLE_QOS, TF_QOS, TF_STATIC_QOS
+
+MODES = ('tf', 'joint_states', 'none')
+
+
+def transform_msg(parent: str, child: str, rot, xyz, sec: int = 0,
+                  nanosec: int = 0) -> TransformStamped:
+    """Return a TransformStamped of the child frame in the parent's (rotation matrix, xyz [m])."""
+    msg = TransformStamped()
+    msg.header.frame_id, msg.child_frame_id = parent, child
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    t = msg.transform.translation
+    t.x, t.y, t.z = (float(v) for v in xyz)
+    q = msg.transform.rotation
+    q.x, q.y, q.z, q.w = (float(v) for v in visual.quaternion_xyzw(rot))
+    return msg
+
+
+class TfPublisher:
+    """Publishes the frames of one pose per call of :meth:`publish` (mode ``tf``)."""
+
+    def __init__(self, node, mode: str):
+        if mode not in MODES:
+            raise ValueError(f'tf_publish must be one of {MODES}, got {mode!r}')
+        self.mode = mode
+        self.tree = frames.joints()
+        self._moving = [j.name for j in self.tree if j.kind != 'fixed']
+        if mode == 'tf':
+            self._pub = node.create_publisher(TFMessage, '/tf', TF_QOS)
+            self._pub_static = node.create_publisher(TFMessage, '/tf_static', TF_STATIC_QOS)
+            self._pub_urdf = node.create_publisher(String, 'robot_description', TF_STATIC_QOS)
+            self._pub_static.publish(TFMessage(transforms=[
+                transform_msg(*t) for t in frames.static_transforms(self.tree)]))
+            self._pub_urdf.publish(String(data=urdf.urdf_text()))
+        elif mode == 'joint_states':
+            self._pub = node.create_publisher(JointState, 'tf_joint_states', RELIABLE_QOS)
+
+    def publish(self, stamp_ns: int, phi) -> None:
+        """Publish the frames at the user-frame angles ``phi`` [rad], stamped ``stamp_ns`` [ns]."""
+        if self.mode == 'none':
+            return
+        values = frames.joint_values(phi)
+        sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        if self.mode == 'tf':
+            self._pub.publish(TFMessage(transforms=[
+                transform_msg(*t, sec, nanosec)
+                for t in frames.moving_transforms(values, self.tree)]))
+            return
+        msg = JointState(name=self._moving, position=[values[n] for n in self._moving])
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+        self._pub.publish(msg)

@@ -1,0 +1,140 @@
+"""The URDF of the robot, written from config/robot.yaml by code (no ROS needed).
+
+The tree and the joints are :func:`spm_control.frames.joints`; the links carry the geometry
+:mod:`spm_control.visual` draws (its colours and sizes): the base with its rails, each leg's
+slider (a cube), link 1 (the prismatic guide, a cylinder along n_i), link 2 (a rod of length c
+along -e_i ending in the U joint), the platform (the triangle of the U joints as three rods)
+and the tool (the stylus and its tip).  The installed copy,
+``share/spm_control/urdf/spm.urdf``, is ``config/spm.urdf``; a test keeps that file equal
+to what :func:`urdf_text` writes (``python -m spm_control.urdf --write`` regenerates it).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
+
+from . import frames, kinematics as kin, visual
+from .config import RobotModel, default_robot
+
+ROOT = Path(__file__).resolve().parents[1]
+URDF_FILE = ROOT / 'config' / 'spm.urdf'
+ROBOT_NAME = 'spm'
+
+
+def rpy_of(rot) -> tuple[float, float, float]:
+    """URDF roll, pitch, yaw [rad] of R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    r = np.asarray(rot, dtype=float)
+    pitch = math.asin(max(-1.0, min(1.0, -r[2, 0])))
+    if abs(r[2, 0]) < 1.0 - 1e-12:
+        return math.atan2(r[2, 1], r[2, 2]), pitch, math.atan2(r[1, 0], r[0, 0])
+    return math.atan2(-r[1, 2], r[1, 1]), pitch, 0.0
+
+
+def _num(values) -> str:
+    return ' '.join(repr(float(v)) for v in values)
+
+
+def _origin(rot, xyz) -> str:
+    return f'<origin xyz="{_num(xyz)}" rpy="{_num(rpy_of(rot))}"/>'
+
+
+def _material(name: str) -> str:
+    return f'<material name="{name}"><color rgba="{_num(visual.COLOURS[name])}"/></material>'
+
+
+def _visual(shape: str, colour: str, rot=np.eye(3), xyz=(0.0, 0.0, 0.0)) -> str:
+    return (f'    <visual>{_origin(rot, xyz)}<geometry>{shape}</geometry>'
+            f'<material name="{colour}"/></visual>')
+
+
+def _rod(start, end, width: float, colour: str) -> str:
+    """Return a cylinder of diameter ``width`` from ``start`` to ``end`` (link coordinates) [m]."""
+    start, end = np.asarray(start, float), np.asarray(end, float)
+    d = end - start
+    length = float(np.linalg.norm(d))
+    z = d / length
+    x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+    x /= np.linalg.norm(x)
+    rot = np.column_stack([x, np.cross(z, x), z])
+    return _visual(f'<cylinder radius="{width / 2!r}" length="{length!r}"/>', colour, rot,
+                   (start + end) / 2)
+
+
+def _sphere(diameter: float, colour: str, xyz=(0.0, 0.0, 0.0)) -> str:
+    return _visual(f'<sphere radius="{diameter / 2!r}"/>', colour, xyz=xyz)
+
+
+def _link_visuals(robot: RobotModel) -> dict[str, list[str]]:
+    g, s = robot.geometry, visual.SIZES
+    w = visual.view_frame(g)
+    e = np.eye(3) @ w                                   # rows: the axes e_i in spm_base
+    out = {frames.BASE: [_sphere(s['base'], 'base')]
+           + [_rod(g.a_lo * e[i], g.a_hi * e[i], s['rail'], 'rail') for i in range(3)]}
+    tri = kin.universal_joint_centres(np.eye(3), g) @ w
+    out[frames.PLATFORM] = [_rod(tri[i], tri[(i + 1) % 3], s['link2'], 'platform')
+                            for i in range(3)]
+    if robot.tool is not None:
+        out[frames.TOOL] = [_rod((0, 0, 0), (0, 0, robot.tool.length), s['tool'], 'tool')]
+        out[frames.TIP] = [_sphere(s['tool_tip'], 'tool_tip')]
+    for i in frames.LEGS:
+        slider, link1, link2 = frames.leg_links(i)
+        edge = s['slider']
+        out[slider] = [_visual(f'<box size="{_num((edge,) * 3)}"/>', 'slider')]
+        out[link1] = [_rod((0, 0, 0), (g.b_max, 0, 0), s['link1'], 'link1')]
+        out[link2] = [_rod((0, 0, 0), (0, 0, -g.c), s['link2'], 'link2'),
+                      _sphere(s['ujoint'], 'ujoint', (0.0, 0.0, -g.c))]
+    return out
+
+
+def urdf_text(robot: RobotModel | None = None) -> str:
+    """Return the URDF (XML text) of ``robot`` (default: config/robot.yaml)."""
+    r = default_robot() if robot is None else robot
+    tree = frames.joints(r)
+    visuals = _link_visuals(r)
+    force, speed = r.motors.force_limit, r.motors.nominal_speed
+    lines = ['<?xml version="1.0"?>',
+             '<!-- Generated from config/robot.yaml by spm_control/urdf.py (its main, write):',
+             '     do not edit (docs/frames.md).  The platform hangs on a virtual chain of',
+             '     three revolute joints (spm_phi_x, _y, _z: the user-frame Cardan angles phi',
+             '     [rad]); each leg is a serial chain a_i [m], theta_i [rad], b_i [m] from the',
+             '     base, its closing U joint left out. -->',
+             f'<robot name="{ROBOT_NAME}">']
+    lines += ['  ' + _material(name) for name in
+              ('base', 'rail', 'slider', 'link1', 'link2', 'ujoint', 'platform', 'tool',
+               'tool_tip')]
+    for name in frames.frame_names(tree):
+        body = visuals.get(name, [])
+        lines += [f'  <link name="{name}">'] + body + ['  </link>'] if body else \
+            [f'  <link name="{name}"/>']
+    for j in tree:
+        lines.append(f'  <joint name="{j.name}" type="{j.kind}">')
+        lines.append(f'    <parent link="{j.parent}"/><child link="{j.child}"/>')
+        lines.append(f'    {_origin(j.rotation, j.xyz)}')
+        if j.kind != 'fixed':
+            lines.append(f'    <axis xyz="{_num(j.axis)}"/>')
+            effort, velocity = (force, speed) if j.kind == 'prismatic' else (1e3, 10.0)
+            lines.append(f'    <limit lower="{j.lower!r}" upper="{j.upper!r}" '
+                         f'effort="{effort!r}" velocity="{velocity!r}"/>')
+        lines.append('  </joint>')
+    lines.append('</robot>')
+    return '\n'.join(lines) + '\n'
+
+
+def main(argv=None) -> int:
+    """``python -m spm_control.urdf [--write]``: print the URDF, or write config/spm.urdf."""
+    ap = argparse.ArgumentParser(prog='spm_control.urdf', description=__doc__.split('\n')[0])
+    ap.add_argument('--write', action='store_true', help=f'write {URDF_FILE}')
+    ns = ap.parse_args(argv)
+    text = urdf_text()
+    if ns.write:
+        URDF_FILE.write_text(text)
+    else:
+        print(text, end='')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
