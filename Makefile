@@ -30,7 +30,7 @@ $(STAMP_V): requirements.txt
 $(STAMP_B): $(STAMP_V) $(PKG_SRC) $(wildcard tf2_msgs_build/* tf2_msgs_build/msg/*)
 	# tf2_msgs: an installed one (ROS 2) if there is one, else built from tf2_msgs_build/
 	set -o pipefail; skip=$$($(ENV) $(PY) scripts/which_tf2_msgs.py which) && \
-	  $(ENV) $(PY) -m colcon build --symlink-install --base-paths . $$skip \
+	  $(ENV) $(PY) -m colcon build --symlink-install --base-paths . tf2_msgs_build $$skip \
 	  --event-handlers console_direct- 2>&1 | { grep -v "local_setup" || true; } || \
 	  { echo "make setup: colcon build failed (log/latest_build/*/stdout_stderr.log)" >&2; exit 1; }
 	$(ENV) $(PY) scripts/which_tf2_msgs.py check
