@@ -8,7 +8,8 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 NODE_SOURCES = sorted((ROOT / 'spm_control' / 'nodes').glob('*_node.py')) \
-    + sorted((ROOT / 'spm_sim' / 'nodes').glob('*_node.py'))
+    + sorted((ROOT / 'spm_sim' / 'nodes').glob('*_node.py')) \
+    + [ROOT / 'spm_control' / 'nodes' / 'tf_publisher.py']
 
 
 def published_topics() -> set:
@@ -68,6 +69,30 @@ def test_rviz_opens_on_spm_base_with_the_marker_array():
     assert vm['Global Options']['Fixed Frame'] == 'spm_base'
     arrays = [d for d in vm['Displays'] if d['Class'] == 'rviz_default_plugins/MarkerArray']
     assert [d['Topic']['Value'] for d in arrays] == ['robot_markers'] and arrays[0]['Enabled']
+
+
+def test_rviz_shows_the_urdf_tf_and_the_tool_wrench():
+    displays = {d['Class']: d for d in yaml.safe_load(
+        (ROOT / 'config' / 'spm.rviz').read_text())['Visualization Manager']['Displays']}
+    model = displays['rviz_default_plugins/RobotModel']
+    assert model['Description Source'] == 'Topic' and model['Enabled']
+    # latched: robot_description is transient local, depth 1 (a late RViz2 still gets it)
+    assert model['Description Topic']['Value'].lstrip('/') in published_topics()
+    assert model['Description Topic']['Durability Policy'] == 'Transient Local'
+    assert displays['rviz_default_plugins/TF']['Enabled']
+    wrench = displays['rviz_default_plugins/Wrench']
+    assert wrench['Topic']['Value'].lstrip('/') == 'tool_wrench' and wrench['Enabled']
+    assert {'tf', 'tf_static', 'robot_description'} <= published_topics()
+
+
+def test_foxglove_3d_panel_takes_the_urdf_and_the_layout_plots_the_wrench():
+    panels = json.loads((ROOT / 'config' / 'foxglove_layout.json').read_text())['configById']
+    three_d = next(p for k, p in panels.items() if k.startswith('3D!'))
+    urdf_layers = [v for v in three_d['layers'].values() if v['layerId'] == 'foxglove.Urdf']
+    assert [(u['sourceType'], u['topic']) for u in urdf_layers] == [('topic',
+                                                                     '/robot_description')]
+    paths = [p['value'] for k, q in panels.items() if k.startswith('Plot!') for p in q['paths']]
+    assert '/tool_wrench.wrench.force.x' in paths
 
 
 def test_foxglove_layout_has_a_3d_panel_and_the_papers_plots():
