@@ -25,7 +25,7 @@ import dataclasses
 
 import numpy as np
 
-from . import visual
+from . import kinematics as kin, visual
 from .config import Geometry, RobotModel, default_robot
 
 BASE, PLATFORM, TOOL, TIP = 'spm_base', 'spm_platform', 'spm_tool', 'spm_tool_tip'
@@ -120,14 +120,57 @@ def joints(robot: RobotModel | None = None) -> list[Joint]:
 
 
 def joint_values(phi, geom: Geometry | None = None) -> dict[str, float]:
-    """Every moving joint's value at the user-frame angles ``phi`` [rad] (the kinematics)."""
-    pose = visual.robot_pose(phi, geom)
-    values = dict(zip(VIRTUAL_JOINTS, (float(v) for v in pose.phi)))
+    """Every moving joint's value at the user-frame angles ``phi`` [rad] (the kinematics).
+
+    The only calls into :mod:`spm_control.kinematics` here: eq. (8) (``base_rotation``),
+    eq. (3) (``strokes_from_rotation``), ``prismatic_strokes`` and ``joint_angles``.
+    """
+    phi = np.asarray(phi, dtype=float)
+    rot = kin.base_rotation(phi, geom)
+    a = kin.strokes_from_rotation(rot, geom)
+    b = kin.prismatic_strokes(a, geom)
+    theta, _ = kin.joint_angles(rot, geom)
+    values = dict(zip(VIRTUAL_JOINTS, (float(v) for v in phi)))
     for i in LEGS:
         ja, jt, jb = leg_joints(i)
-        values[ja], values[jt], values[jb] = (float(pose.a[i - 1]), float(pose.theta[i - 1]),
-                                              float(pose.b[i - 1]))
+        values[ja], values[jt], values[jb] = float(a[i - 1]), float(theta[i - 1]), \
+            float(b[i - 1])
     return values
+
+
+class MovingPoses:
+    """Every moving joint's transform at once, as rows (x, y, z, qx, qy, qz, qw) (fast path).
+
+    What :meth:`Joint.transform` gives, for the joints of ``tree`` that move, in their order,
+    without a matrix per joint: a revolute joint's quaternion is the origin's times
+    (axis sin(v/2), cos(v/2)), linear in (sin, cos); a prismatic one moves along R0 axis.
+    """
+
+    def __init__(self, tree: list[Joint]):
+        self.joints = [j for j in tree if j.kind != 'fixed']
+        self.names = [j.name for j in self.joints]
+        n = len(self.joints)
+        self._xyz, self._step = np.empty((n, 3)), np.zeros((n, 3))
+        self._u, self._v = np.zeros((n, 4)), np.empty((n, 4))
+        self._revolute = np.array([j.kind == 'revolute' for j in self.joints])
+        for k, j in enumerate(self.joints):
+            q0 = visual.quaternion_xyzw(j.rotation)
+            v0, w0 = q0[:3], q0[3]
+            self._xyz[k], self._v[k] = j.xyz, q0
+            if j.kind == 'revolute':
+                self._u[k, :3] = w0 * j.axis + np.cross(v0, j.axis)
+                self._u[k, 3] = -(v0 @ j.axis)
+            else:
+                self._step[k] = j.rotation @ j.axis
+
+    def __call__(self, values: dict) -> np.ndarray:
+        """Rows (x, y, z [m], qx, qy, qz, qw) of the moving joints at ``values``."""
+        v = np.array([values[name] for name in self.names])
+        half = np.where(self._revolute, 0.5 * v, 0.0)
+        out = np.empty((len(v), 7))
+        out[:, :3] = self._xyz + np.where(self._revolute, 0.0, v)[:, None] * self._step
+        out[:, 3:] = np.sin(half)[:, None] * self._u + np.cos(half)[:, None] * self._v
+        return out
 
 
 def moving_transforms(values: dict, tree: list[Joint]):

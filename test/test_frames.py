@@ -213,3 +213,41 @@ def test_tf2_msgs_check_says_which_it_uses(tmp_path):
     out = subprocess.run([sys.executable, str(ROOT / 'scripts/which_tf2_msgs.py'), 'check'],
                          capture_output=True, text=True, env=env, timeout=60)
     assert out.returncode == 1 and 'RIHS01_00' in out.stderr, out
+
+
+def test_the_fast_tf_path_is_the_joints_transforms():
+    tree = frames.joints()
+    fast = frames.MovingPoses(tree)
+    for phi in workspace_poses(50, seed=9):
+        values = frames.joint_values(phi)
+        rows = fast(values)
+        for row, (parent, child, r, p) in zip(rows, frames.moving_transforms(values, tree)):
+            q = visual.quaternion_xyzw(r)
+            assert np.abs(row[:3] - p).max() < 1e-12
+            assert min(np.abs(row[3:] - q).max(), np.abs(row[3:] + q).max()) < 1e-12
+
+
+def test_tf_bytes_are_what_rclpy_serialises():
+    pytest.importorskip('rclpy')
+    from rclpy.serialization import deserialize_message
+    from tf2_msgs.msg import TFMessage
+
+    from spm_control.nodes.tf_publisher import transform_msg
+    from spm_control.nodes.wire import encode_tf_message
+    tree = frames.joints()
+    fast = frames.MovingPoses(tree)
+    values = frames.joint_values([0.1, -0.2, 0.3])
+    data = encode_tf_message(7, 8, [(j.parent, j.child) for j in fast.joints],
+                             fast(values).tolist())
+    got = deserialize_message(data, TFMessage)
+    want = [transform_msg(*t, 7, 8) for t in frames.moving_transforms(values, tree)]
+    assert [t.child_frame_id for t in got.transforms] == [t.child_frame_id for t in want]
+    for g, w in zip(got.transforms, want):
+        assert (g.header.stamp.sec, g.header.stamp.nanosec, g.header.frame_id) == \
+            (7, 8, w.header.frame_id)
+        gt, wt = g.transform, w.transform
+        assert np.allclose([gt.translation.x, gt.translation.y, gt.translation.z],
+                           [wt.translation.x, wt.translation.y, wt.translation.z], atol=1e-12)
+        gq = np.array([gt.rotation.x, gt.rotation.y, gt.rotation.z, gt.rotation.w])
+        wq = np.array([wt.rotation.x, wt.rotation.y, wt.rotation.z, wt.rotation.w])
+        assert min(np.abs(gq - wq).max(), np.abs(gq + wq).max()) < 1e-12

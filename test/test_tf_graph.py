@@ -130,8 +130,8 @@ def test_joint_states_mode_leaves_tf_to_a_robot_state_publisher(start_node, ros_
     assert not ros_node.get_publishers_info_by_topic('/tf_static')
 
 
-def test_a_late_recorder_gets_the_latched_frames_and_plot_reads_the_bag(start_node, ros_node,
-                                                                         tmp_path):
+def test_a_late_recorder_gets_the_latched_frames_and_plot_reads_the_bag(
+        start_node, ros_node, tmp_path):
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
 

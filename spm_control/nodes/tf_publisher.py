@@ -17,6 +17,7 @@ from tf2_msgs.msg import TFMessage
 
 from spm_control import frames, urdf, visual
 from spm_control.nodes.qos import RELIABLE_QOS, TF_QOS, TF_STATIC_QOS
+from spm_control.nodes.wire import encode_tf_message
 
 MODES = ('tf', 'joint_states', 'none')
 
@@ -42,7 +43,11 @@ class TfPublisher:
             raise ValueError(f'tf_publish must be one of {MODES}, got {mode!r}')
         self.mode = mode
         self.tree = frames.joints()
-        self._moving = [j.name for j in self.tree if j.kind != 'fixed']
+        #: the moving joints' transforms, vectorised, sent as CDR bytes: a Python message of
+        #: 12 transforms costs about a millisecond of the loop's thread (measured)
+        self._poses = frames.MovingPoses(self.tree)
+        self._moving = self._poses.names
+        self._edges = [(j.parent, j.child) for j in self._poses.joints]
         if mode == 'tf':
             self._pub = node.create_publisher(TFMessage, '/tf', TF_QOS)
             self._pub_static = node.create_publisher(TFMessage, '/tf_static', TF_STATIC_QOS)
@@ -60,9 +65,8 @@ class TfPublisher:
         values = frames.joint_values(phi)
         sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
         if self.mode == 'tf':
-            self._pub.publish(TFMessage(transforms=[
-                transform_msg(*t, sec, nanosec)
-                for t in frames.moving_transforms(values, self.tree)]))
+            self._pub.publish(encode_tf_message(sec, nanosec, self._edges,
+                                                self._poses(values).tolist()))
             return
         msg = JointState(name=self._moving, position=[values[n] for n in self._moving])
         msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec

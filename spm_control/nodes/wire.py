@@ -20,7 +20,7 @@ import struct
 __all__ = ['WireError', 'decode_stamp', 'decode_joint_state', 'encode_joint_state',
            'decode_float64_array', 'encode_float64_array', 'decode_joint_state3',
            'encode_joint_state3', 'decode_float64_array3', 'encode_float64_array3',
-           'encode_wrench_stamped', 'decode_wrench_stamped']
+           'encode_wrench_stamped', 'decode_wrench_stamped', 'encode_tf_message']
 
 _HEADER = {1: b'\x00\x01\x00\x00', 0: b'\x00\x00\x00\x00'}
 #: longest string or sequence accepted when reading [elements]: a guard against a bad count
@@ -263,3 +263,20 @@ def decode_wrench_stamped(data: bytes) -> tuple:
         return sec, nanosec, frame_id, v[:3], v[3:]
     except (struct.error, UnicodeDecodeError) as exc:
         raise WireError(f'WrenchStamped: truncated or malformed ({exc})') from None
+
+
+def encode_tf_message(sec: int, nanosec: int, edges, poses) -> bytes:
+    """CDR (little-endian) of a tf2_msgs/TFMessage, every transform stamped (sec, nanosec).
+
+    ``edges`` (parent, child) frame names, ``poses`` rows (x, y, z, qx, qy, qz, qw).
+    """
+    out = bytearray(_HEADER[1])
+    out.extend(struct.pack('<I', len(edges)))
+    for (parent, child), pose in zip(edges, poses):
+        _pad(out, 4)
+        out.extend(struct.pack('<iI', sec, nanosec))
+        _put_string(out, parent)
+        _put_string(out, child)
+        _pad(out, 8)
+        out.extend(struct.pack('<7d', *pose))
+    return bytes(out)
