@@ -27,7 +27,7 @@ $(STAMP_V): requirements.txt
 	$(PY) -c "import rclpy, urdf_parser_py, numpy, scipy, yaml, rosbags, mcap, matplotlib, colcon_core, numba, hypothesis, pytest, dask, distributed, optuna"
 	touch $@
 
-$(STAMP_B): $(STAMP_V) $(PKG_SRC) $(wildcard tf2_msgs_build/* tf2_msgs_build/msg/*)
+$(STAMP_B): $(STAMP_V) $(PKG_SRC) config/spm.urdf $(wildcard tf2_msgs_build/* tf2_msgs_build/msg/*)
 	# tf2_msgs: an installed one (ROS 2) if there is one, else built from tf2_msgs_build/
 	set -o pipefail; skip=$$($(ENV) $(PY) scripts/which_tf2_msgs.py which) && \
 	  $(ENV) $(PY) -m colcon build --symlink-install --base-paths . tf2_msgs_build $$skip \

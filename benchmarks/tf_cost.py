@@ -37,6 +37,10 @@ def main(argv=None) -> int:
             plain, bench.start = _with_params(['-p', f'tf_publish:={mode}'])
             try:
                 r = bench._realtime_graph(ns.seconds)
+            except KeyError as exc:          # no plant_status in time (a loaded machine)
+                print(f'round {k + 1}/{ns.rounds} tf_publish={mode}: no reading ({exc})',
+                      flush=True)
+                continue
             finally:
                 bench.start = plain
             cores[mode].append(r['cpu_us_per_cycle'] * bench.LOOP_HZ * 1e-6)
