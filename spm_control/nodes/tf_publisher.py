@@ -43,8 +43,9 @@ class TfPublisher:
             raise ValueError(f'tf_publish must be one of {MODES}, got {mode!r}')
         self.mode = mode
         self.tree = frames.joints()
-        #: the moving joints' transforms, vectorised, sent as CDR bytes: a Python message of
-        #: 12 transforms costs about a millisecond of the loop's thread (measured)
+        #: the moving joints' transforms, vectorised, sent as CDR bytes: composed, this runs
+        #: on the loop's thread, where Python TransformStamped messages made the loop miss
+        #: a tenth of its cycles (docs/results.md)
         self._poses = frames.MovingPoses(self.tree)
         self._moving = self._poses.names
         self._edges = [(j.parent, j.child) for j in self._poses.joints]
