@@ -148,7 +148,7 @@ TOPICS: tuple[Topic, ...] = (
     Topic('/tf', 'tf2_msgs/msg/TFMessage', 'spm_kinematics', ('RViz2', 'Foxglove', 'all'), TF,
           'with `orientation` (100 Hz of sim time)', 'every moving joint of the URDF: the '
           'platform\'s virtual chain, each leg\'s slider, link 1, link 2; stamped as the '
-          '`joint_states` they come from ([frames](frames.md))'),
+          '`joint_states` they come from ([frames](frames.md))', LOCKSTEP),
     Topic('/tf_static', 'tf2_msgs/msg/TFMessage', 'spm_kinematics', ('RViz2', 'Foxglove',
           'all'), TF_STATIC, 'once, latched', 'the fixed frames: `spm_tool` (the F/T sensor '
           'of `tool_wrench`) on `spm_platform`, `spm_tool_tip` on `spm_tool`'),

@@ -38,7 +38,8 @@ class KinematicsNode(Node):
         self._pub_dpk = self.create_publisher(Float64MultiArray, 'dpk_response', RELIABLE_QOS)
         self._pub_status = self.create_publisher(String, 'kinematics_status', STATUS_QOS)
         #: the frames of the same states as orientation (docs/frames.md)
-        self._tf = TfPublisher(self, self.params.values['tf_publish'])
+        self._tf = TfPublisher(self, self.params.values['tf_publish'],
+                               lockstep=self.params.values['feedback_reliable'])
         # joint_states comes at 1 kHz: taken raw, only the stamp is read, and only the states
         # chosen are deserialised (a few microseconds per message otherwise)
         self.create_subscription(

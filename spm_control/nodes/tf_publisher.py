@@ -16,7 +16,7 @@ from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
 from spm_control import frames, urdf, visual
-from spm_control.nodes.qos import RELIABLE_QOS, TF_QOS, TF_STATIC_QOS
+from spm_control.nodes.qos import LOCKSTEP_QOS, RELIABLE_QOS, TF_QOS, TF_STATIC_QOS
 from spm_control.nodes.wire import encode_tf_message
 
 MODES = ('tf', 'joint_states', 'none')
@@ -36,9 +36,15 @@ def transform_msg(parent: str, child: str, rot, xyz, sec: int = 0,
 
 
 class TfPublisher:
-    """Publishes the frames of one pose per call of :meth:`publish` (mode ``tf``)."""
+    """Publishes the frames of one pose per call of :meth:`publish` (mode ``tf``).
 
-    def __init__(self, node, mode: str):
+    ``lockstep``: ``/tf`` is written as every lockstep stream is (transient local, depth
+    1000), so that a recorder whose match completes late still gets every transform from the
+    first: a lockstep bag is complete and repeats bit for bit; tf2 listeners (volatile)
+    read it all the same.
+    """
+
+    def __init__(self, node, mode: str, lockstep: bool = False):
         if mode not in MODES:
             raise ValueError(f'tf_publish must be one of {MODES}, got {mode!r}')
         self.mode = mode
@@ -50,7 +56,8 @@ class TfPublisher:
         self._moving = self._poses.names
         self._edges = [(j.parent, j.child) for j in self._poses.joints]
         if mode == 'tf':
-            self._pub = node.create_publisher(TFMessage, '/tf', TF_QOS)
+            self._pub = node.create_publisher(TFMessage, '/tf',
+                                              LOCKSTEP_QOS if lockstep else TF_QOS)
             self._pub_static = node.create_publisher(TFMessage, '/tf_static', TF_STATIC_QOS)
             self._pub_urdf = node.create_publisher(String, 'robot_description', TF_STATIC_QOS)
             self._pub_static.publish(TFMessage(transforms=[
