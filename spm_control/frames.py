@@ -17,7 +17,8 @@ turns with it by theta_i about e_i, link 2 slides along the prismatic axis n_i (
 b_i; the U-joint centre is at ``(0, 0, -c)`` in link 2.  ``spm_tool`` is the F/T sensor at the
 flange (``tool_wrench``'s frame), ``spm_tool_tip`` the stylus tip, with the sensor's axes.
 
-The kinematics enter in :func:`joint_values` only (a pose -> every joint value).
+The kinematics enter in :func:`joint_values` (a pose -> every joint value) and, for the legs'
+axes at home, through :func:`spm_control.visual.robot_pose` in :func:`leg_home_axes`.
 """
 from __future__ import annotations
 
