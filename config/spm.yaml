@@ -16,6 +16,7 @@ spm_plant:
     clock_rate_hz: 100.0        # /clock publication rate [Hz of sim time]
     publish_clock: true
     status_rate_hz: 1.0         # plant_status (JSON counters) [Hz]
+    robot_file: ''              # the true robot: robot.yaml or an overlay ('' = robot.yaml)
     mass_scale: 1.0             # model mismatch: true masses / nominal
     stroke_offsets: [0.0, 0.0, 0.0]       # [m] encoder calibration offsets
     encoder_resolution: 0.0     # [m] 0 = ideal
@@ -41,6 +42,7 @@ spm_controller:
     controller: C1              # C1 joint PID | C2 joint PID + gravity | C3 task PID + gravity
                                 # | C4 impedance in SO(3) + optional normal force loop
     mode: realtime              # the plant's mode: realtime | lockstep (no watchdog hold)
+    robot_file: ''              # the controller's model: robot.yaml or an overlay ('' = robot.yaml)
     # Table 1 of the paper, per axis.  C1/C2: K_P [N/m]; C3: K'_P [N m/rad] (task space).
     C1:
       kp: [25000.0, 25000.0, 25000.0]

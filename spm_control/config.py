@@ -332,6 +332,47 @@ def default_robot() -> RobotModel:
     return robot_from_dict(load_yaml('robot.yaml'))
 
 
+def _merge(base: dict, over: dict) -> dict:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(base[k], v) if isinstance(v, dict) and isinstance(base.get(k), dict) \
+            else v
+    return out
+
+
+@functools.lru_cache(maxsize=32)
+def robot_from_file(path: str = '') -> RobotModel:
+    """The robot of a robot.yaml, or of an overlay of it ('' : config/robot.yaml itself).
+
+    An overlay holds some of robot.yaml's sections and keys (e.g. the ``identified.yaml`` of
+    ``identify``); every key it names replaces robot.yaml's, the rest stay.  ConfigError, with
+    the file named, when it is missing, not YAML, names a key robot.yaml lacks or a value
+    out of range.
+    """
+    if not path:
+        return default_robot()
+    try:
+        with open(path, encoding='utf-8') as f:
+            over = yaml.safe_load(f)
+    except (OSError, yaml.YAMLError) as exc:
+        raise ConfigError(f'robot file {path!r}: {exc}') from exc
+    if not isinstance(over, dict):
+        raise ConfigError(f'robot file {path!r}: not a mapping of robot.yaml sections')
+    base = load_yaml('robot.yaml')
+
+    def unknown(b, o, where):
+        for k, v in o.items():
+            if k not in b:
+                raise ConfigError(f'robot file {path!r}: {where}{k} is not a key of robot.yaml')
+            if isinstance(v, dict) and isinstance(b[k], dict):
+                unknown(b[k], v, f'{where}{k}.')
+    unknown(base, over, '')
+    try:
+        return robot_from_dict(_merge(base, over))
+    except (ConfigError, ValueError, TypeError) as exc:
+        raise ConfigError(f'robot file {path!r}: {exc}') from exc
+
+
 def default_geometry() -> Geometry:
     """Return the kinematic geometry of ``config/robot.yaml``."""
     return default_robot().geometry

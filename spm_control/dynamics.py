@@ -489,3 +489,21 @@ def potential_energy(phi, model: RigidBodyModel | None = None) -> float:
 def velocity_terms(phi, phi_dot, model: RigidBodyModel | None = None) -> np.ndarray:
     """Coriolis and centrifugal generalised forces [N m] (Christoffel symbols of M)."""
     return (model or default_model()).velocity_terms(phi, phi_dot)
+
+
+@kernel
+def inverse_dynamics_many(phis, vs, accs, gv, mv):
+    """Generalised forces tau = M phi_ddot + c + G [N m] of eq. (13) and J_A, row by row.
+
+    phis, vs, accs (n, 3) [rad, rad/s, rad/s^2]; returns (tau (n, 3), J_A (n, 3, 3)): the
+    inverse dynamics the identification's regressor is made of (spm_control.identification).
+    """
+    n = phis.shape[0]
+    tau, jas = np.empty((n, 3)), np.empty((n, 3, 3))
+    for k in range(n):
+        mass, c, grav, ja = dynamics_terms(phis[k], vs[k], gv, mv)
+        ma = mat_vec(mass, accs[k])
+        for i in range(3):
+            tau[k, i] = ma[i] + c[i] + grav[i]
+        jas[k] = ja
+    return tau, jas

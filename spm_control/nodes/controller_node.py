@@ -28,10 +28,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 
 from spm_control import kinematics as kin
-from spm_control.config import default_robot
+from spm_control.config import default_robot, robot_from_file
 from spm_control.controllers import (CONTROLLER_NAMES, RobotState, controller_from_params,
                                      impedance_config_from_params, pid_config_from_params)
-from spm_control.dynamics import default_model
+from spm_control.dynamics import RigidBodyModel
 from spm_control.nodes.command_label import command_label
 from spm_control.nodes.latency import LowLatency
 from spm_control.nodes.messages import (MessageError, array_bytes, command_bytes, read_joint_state,
@@ -76,7 +76,7 @@ class ControllerNode(Node):
         # realtime only: in lockstep nothing waits on the wall clock
         self._low_latency = LowLatency(self.get_logger()) \
             if p['low_latency'] and p['mode'] != 'lockstep' else None
-        self.model = default_model()
+        self.model = RigidBodyModel(robot_from_file(p['robot_file']))   # validated: ConfigError
         g = self.model.robot.geometry
         self._a_lo, self._a_hi = g.a_min - STROKE_MARGIN, g.a_max + STROKE_MARGIN
         self.controller = controller_from_params(p, model=self.model)

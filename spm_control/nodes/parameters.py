@@ -130,6 +130,10 @@ TABLES: dict[str, list[Param]] = {
         Param('command_timeout', 'double', 'a controller silent this long has lost the plant '
               '[s of wall time]: brake or free fall, and another controller may take over',
               1e-3, 1e3),
+        Param('robot_file', 'string', "the plant's true robot (masses, CoGs, inertias; its "
+              'friction: damping and friction below): a robot.yaml or an overlay of it (e.g. '
+              "identify's identified.yaml); '' = config/robot.yaml. Read and validated at "
+              'start-up', read_only=True),
         Param('force_limit', 'double', 'thrust saturation [N]', 1.0, 1e4, read_only=True,
               default='robot:motors.force_limit'),
         Param('damping', 'double', 'viscous damping per actuator [N s/m]', 0.0, 1e5,
@@ -182,6 +186,10 @@ TABLES: dict[str, list[Param]] = {
               'thrust when joint_states stop) or lockstep (reliable feedback; the plant steps '
               'only on our answers, so a silence is only said, nothing is held)',
               choices=('realtime', 'lockstep'), read_only=True),
+        Param('robot_file', 'string', "the controller's model of the robot: a robot.yaml or an "
+              'overlay of it (e.g. '
+              "identify's identified.yaml); '' = config/robot.yaml. Read and validated at "
+              'start-up', read_only=True),
         *_gains(),
         *_impedance(),
         Param('max_contact_force', 'double', 'contact guard of every controller on the '

@@ -30,6 +30,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
+from spm_control.config import robot_from_file
 from spm_control import kinematics as kin
 from spm_control.nodes.latency import LowLatency
 from spm_control.nodes.messages import (RUN_PREFIX, MessageError, joint_state_bytes, read_command,
@@ -96,7 +97,7 @@ class PlantNode(Node):
             if p['low_latency'] and self.mode == 'realtime' else None
         self.dt = 1.0 / p['rate_hz']
         self.plant = SpmPlant(
-            damping=p['damping'], friction=p['friction'], force_limit=p['force_limit'],
+            robot_from_file(p['robot_file']), damping=p['damping'], friction=p['friction'], force_limit=p['force_limit'],
             mass_scale=p['mass_scale'], stroke_offsets=p['stroke_offsets'],
             encoder_resolution=p['encoder_resolution'], encoder_noise=p['encoder_noise'],
             seed=p['seed'], max_substep=min(1e-3, self.dt), environment=environment_of(p),
