@@ -32,6 +32,7 @@ setup(
             'commander = spm_control.nodes:commander',
             'record = spm_control.nodes:record',
             'case_study = spm_control.tools.case_study:main',
+            'identify = spm_control.tools.identify:main',
             'plot = spm_control.tools.bagplot:main',
             'visualizer = spm_control.nodes:visualizer',
             'graph = spm_sim.nodes:graph',

@@ -30,3 +30,18 @@ contact_case:
     force_setpoint: 20.0      # default desired contact force [N] (--force-setpoint)
     position_depth: 0.01      # C1-C3: set point this far past the plane [m]
     # the environment stiffness of the case (--env-stiffness) defaults to robot.yaml's
+
+# Case study E (issue 29): an identification excitation (spm_control.excitation, a finite
+# Fourier series per Cardan angle about home, designed by seed) followed by the controller
+# from start_time, recorded with the encoders as a real robot's are: quantised and noisy.
+excitation_case:
+  E:
+    start_time: 0.5           # [s] of sim time
+    period: 4.0               # T [s] of the series
+    harmonics: 4              # H
+    periods: 2                # whole periods run [-]; the bag lasts start_time + periods T + tail
+    tail: 0.5                 # [s] at rest after the excitation
+    candidates: 8             # seeded designs tried, the best conditioned kept
+    # ASSUMPTION: a 1 um encoder (a typical linear scale) with 1 um of white noise.
+    encoder_resolution: 1.0e-6   # [m]
+    encoder_noise: 1.0e-6        # [m] standard deviation

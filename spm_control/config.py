@@ -420,6 +420,17 @@ def case_set_point(name: str) -> np.ndarray:
     return np.radians(cases[name])
 
 
+@functools.lru_cache(maxsize=None)
+def excitation_cases() -> dict:
+    """Case E of ``config/cases.yaml`` (``excitation_case``): {name: settings}."""
+    try:
+        data = load_yaml('cases.yaml').get('excitation_case', {})
+        return {str(n): {k: _non_negative(k, v) for k, v in spec.items()}
+                for n, spec in data.items()}
+    except (AttributeError, TypeError, ValueError, OSError) as exc:
+        raise ConfigError(f'cases.yaml excitation_case is malformed: {exc}') from exc
+
+
 #: the fields of a contact case (cases.yaml ``contact_case``), all finite and >= 0
 CONTACT_CASE_FIELDS = ('approach_time', 'approach_duration', 'gap', 'press_time',
                        'release_time', 'duration', 'force_setpoint', 'position_depth')

@@ -124,8 +124,9 @@ def design(seed: int = 0, period: float = 4.0, harmonics: int = 4, periods: int 
     best = None
     t_c = np.linspace(0.0, period, 200, endpoint=False)
     for _ in range(candidates):
-        a = (rng.standard_normal((3, harmonics - 1)) @ na.T) * decay
-        b = (rng.standard_normal((3, harmonics - 1)) @ nb.T) * decay
+        # weights first, then the projection onto the constraints (rest at both ends)
+        a = (rng.standard_normal((3, harmonics)) * decay) @ (na @ na.T)
+        b = (rng.standard_normal((3, harmonics)) * decay) @ (nb @ nb.T)
         unit = Excitation(period, a, b, periods)
         peak = np.abs(unit.sample(t_c)[0]).max()
         a, b = a / peak, b / peak

@@ -158,6 +158,10 @@ class BaseParameters:
     def __len__(self) -> int:
         return len(self.independent)
 
+    def columns(self, w: np.ndarray) -> np.ndarray:
+        """The base regressor: the independent columns of W (W theta = W_b (K theta))."""
+        return w[:, list(self.independent)]
+
 
 def _qr_base(w: np.ndarray, tol: float):
     """Column selection in order (QR without pivoting) and the regrouping coefficients."""
@@ -221,7 +225,7 @@ class Estimate:
 
     def predict(self, w: np.ndarray) -> np.ndarray:
         """Thrusts [N] the estimate predicts from a regressor of :func:`regressor`."""
-        return w @ self.base.matrix.T @ self.value
+        return self.base.columns(w) @ self.value
 
 
 class RankDeficient(IdentificationError):
@@ -244,7 +248,7 @@ def estimate(w: np.ndarray, f: np.ndarray, base: BaseParameters,
     w, f = np.asarray(w, dtype=float), np.asarray(f, dtype=float).reshape(-1)
     if not (np.all(np.isfinite(w)) and np.all(np.isfinite(f))):
         raise IdentificationError('the data hold NaN or inf: nothing estimated')
-    wb = w @ base.matrix.T
+    wb = base.columns(w)
     nb = wb.shape[1]
     if wb.shape[0] < 2 * nb:
         raise IdentificationError(f'{wb.shape[0]} equations for {nb} base parameters: too few')
@@ -275,7 +279,7 @@ def estimate(w: np.ndarray, f: np.ndarray, base: BaseParameters,
 
 def condition_number(w: np.ndarray, base: BaseParameters) -> float:
     """Condition number of the column-scaled base regressor (the excitation's criterion)."""
-    wb = w @ base.matrix.T
+    wb = base.columns(w)
     sc = np.linalg.norm(wb, axis=0)
     if np.any(sc == 0.0):
         return math.inf

@@ -15,7 +15,9 @@ import numpy as np
 
 from . import kinematics as kin
 
-PROFILES = ('step', 'quintic', 'trapezoid')
+#: 'fourier': an identification excitation (spm_control.excitation) about ``start``, its
+#: coefficients after the fields (a reference segment of 11 + 2 + 6 H values)
+PROFILES = ('step', 'quintic', 'trapezoid', 'fourier')
 SPACES = ('task', 'joint')
 #: field order of a segment packed into a flat array (the ``reference`` topic)
 FIELDS = ('seq', 't0', 'duration', 'space', 'profile', 'start_1', 'start_2', 'start_3',
@@ -67,6 +69,7 @@ class Segment:
     space: str = 'task'
     profile: str = 'step'
     seq: int = 0
+    coefficients: tuple = ()          # 'fourier': Excitation.to_array()
 
     def __post_init__(self):
         if self.space not in SPACES:
@@ -79,6 +82,23 @@ class Segment:
                              f'{self.t0}, {self.duration}')
         object.__setattr__(self, 'start', tuple(kin.as_vector3(self.start, 'start')))
         object.__setattr__(self, 'goal', tuple(kin.as_vector3(self.goal, 'goal')))
+        if (self.profile == 'fourier') != bool(len(self.coefficients)):
+            raise ValueError('coefficients go with the fourier profile, and only with it')
+        if self.profile == 'fourier':
+            if self.space != 'task':
+                raise ValueError('a fourier segment is in task space')
+            exc = self.excitation()
+            if abs(exc.duration - self.duration) > 1e-9 * max(1.0, self.duration):
+                raise ValueError(f'a fourier segment lasts whole periods of {exc.period} s, '
+                                 f'got {self.duration} s')
+            object.__setattr__(self, 'goal', self.start)
+            object.__setattr__(self, 'coefficients', tuple(float(x) for x in self.coefficients))
+
+    def excitation(self):
+        """The fourier segment's :class:`spm_control.excitation.Excitation`."""
+        from .excitation import Excitation
+        exc = Excitation.from_array(self.coefficients)
+        return Excitation(exc.period, exc.a, exc.b, max(1, round(self.duration / exc.period)))
 
     def sample(self, t: float):
         """Return (value, rate) at sim time t [s]: the start before t0, the goal after."""
@@ -87,6 +107,9 @@ class Segment:
             return start, np.zeros(3)
         if self.profile == 'step' or self.duration <= 0.0 or t >= self.t0 + self.duration:
             return goal, np.zeros(3)
+        if self.profile == 'fourier':
+            phi, rate, _ = self.excitation().sample(t - self.t0)
+            return start + phi[0], rate[0]
         tau = (t - self.t0) / self.duration
         s, ds = (quintic_profile if self.profile == 'quintic' else trapezoid_profile)(tau)
         delta = goal - start
@@ -95,21 +118,25 @@ class Segment:
     def to_array(self) -> np.ndarray:
         """Pack into the flat array of :data:`FIELDS`."""
         return np.array([self.seq, self.t0, self.duration, SPACES.index(self.space),
-                         PROFILES.index(self.profile), *self.start, *self.goal], dtype=float)
+                         PROFILES.index(self.profile), *self.start, *self.goal,
+                         *self.coefficients], dtype=float)
 
     @classmethod
     def from_array(cls, data) -> 'Segment':
         """Unpack a flat array of :data:`FIELDS`; ValueError when malformed."""
         arr = np.asarray(data, dtype=float).reshape(-1)
-        if arr.size != len(FIELDS):
-            raise ValueError(f'a segment has {len(FIELDS)} values, got {arr.size}')
+        fourier = arr.size > 4 and arr[4] == PROFILES.index('fourier')
+        if arr.size != len(FIELDS) and not (fourier and arr.size > len(FIELDS)):
+            raise ValueError(f'a segment has {len(FIELDS)} values (fourier: and its '
+                             f'coefficients), got {arr.size}')
         if not np.all(np.isfinite(arr)):
             raise ValueError(f'segment values must be finite, got {arr.tolist()}')
         space, profile = int(arr[3]), int(arr[4])
-        if space not in (0, 1) or profile not in (0, 1, 2):
+        if space not in (0, 1) or profile not in range(len(PROFILES)):
             raise ValueError(f'unknown space {arr[3]} or profile {arr[4]}')
         return cls(t0=float(arr[1]), duration=float(arr[2]), start=arr[5:8], goal=arr[8:11],
-                   space=SPACES[space], profile=PROFILES[profile], seq=int(arr[0]))
+                   space=SPACES[space], profile=PROFILES[profile], seq=int(arr[0]),
+                   coefficients=tuple(arr[len(FIELDS):]))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -29,6 +29,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 import rclpy
 from geometry_msgs.msg import Vector3
 from rcl_interfaces.srv import SetParameters
@@ -36,11 +38,12 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64, String
+from std_msgs.msg import Float64, Float64MultiArray, String
 
 from spm_control.config import config_dir
+from spm_control.nodes.qos import REFERENCE_QOS
 from spm_control.tools import bagplot
-from spm_control.config import CASES, STEP_TIME, contact_cases
+from spm_control.config import CASES, STEP_TIME, contact_cases, excitation_cases, robot_from_file
 
 
 #: the recorder's counts standing still this long [s of wall time] end a run
@@ -158,8 +161,15 @@ def contact_plan(case: str, env_stiffness: float | None, force_setpoint: float |
 
 def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
             profile: str, node, rt_priority: int = 0, low_latency: bool | None = None,
-            composed: bool = True, contact: dict | None = None) -> dict:
-    """Run one controller on one case; returns its metrics."""
+            composed: bool = True, contact: dict | None = None,
+            excitation: dict | None = None, plant_robot: str = '',
+            controller_robot: str = '') -> dict:
+    """Run one controller on one case; returns its metrics.
+
+    excitation: case E (:func:`excitation_plan`); plant_robot, controller_robot: robot files
+    (a robot.yaml or an overlay; '' = robot.yaml) of the plant's true robot and of the
+    controller's model.
+    """
     out.mkdir(parents=True, exist_ok=True)
     bag = out / 'bag'
     if bag.exists():
@@ -179,6 +189,15 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
                       'start_after_subscribers': 3, 'stop_time': duration,
                       'hold_start': composed},
     }
+    settings['spm_controller']['robot_file'] = str(controller_robot)
+    settings['spm_plant']['robot_file'] = str(plant_robot)
+    if plant_robot:                             # the file's friction, not robot.yaml's
+        fr = robot_from_file(str(plant_robot)).friction
+        settings['spm_plant'].update(damping=fr.viscous, friction=fr.coulomb)
+    if excitation is not None:
+        settings['spm_plant'].update(encoder_resolution=excitation['encoder_resolution'],
+                                     encoder_noise=excitation['encoder_noise'],
+                                     seed=excitation['seed'])
     if low_latency is not None:                 # else the nodes' default
         for name in ('spm_controller', 'spm_plant'):
             settings[name]['low_latency'] = low_latency
@@ -222,6 +241,7 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
                 't', m.clock.sec + m.clock.nanosec * 1e-9), 10)]
     pub = node.create_publisher(Vector3, 'setpoint', latched)     # a late recorder gets it
     pub_force = node.create_publisher(Float64, 'contact_force_setpoint', latched)
+    pub_ref = node.create_publisher(Float64MultiArray, 'reference', REFERENCE_QOS)
     set_plant = node.create_client(SetParameters, 'spm_plant/set_parameters')
     set_commander = node.create_client(SetParameters, 'spm_commander/set_parameters')
 
@@ -252,17 +272,23 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
             readers = node.get_subscriptions_info_by_topic(pub.topic_name)
             return (any(r.node_name == 'spm_commander' for r in readers)
                     and pub.get_subscription_count() >= len(readers))
-        spin_until(lambda: commander_matched()
-                   and all(s.get_publisher_count() > 0 for s in subs[:2]), 60.0,
-                   'the commander and the controller')
-        phi = ([math.radians(v) for v in CASES[case]] if contact is None
-               else contact['approach'])
-        # once: the commander takes every set point it receives as a new one, and only the
-        # first one starts at start_time (a second would start "now"). Reliable delivery once
-        # our writer has matched its reader; how long it takes may decide only when to give up.
-        pub.publish(Vector3(x=phi[0], y=phi[1], z=phi[2]))
-        spin_until(lambda: status['commander_status'].get('seq', 0) >= 1, 60.0,
-                   'the commander to accept the set point')
+        if excitation is not None:      # case E: the excitation segment, to the controller
+            spin_until(lambda: pub_ref.get_subscription_count() > 0
+                       and subs[0].get_publisher_count() > 0, 60.0, 'the controller')
+            pub_ref.publish(Float64MultiArray(data=excitation['segment']))
+        else:
+            spin_until(lambda: commander_matched()
+                       and all(s.get_publisher_count() > 0 for s in subs[:2]), 60.0,
+                       'the commander and the controller')
+            phi = ([math.radians(v) for v in CASES[case]] if contact is None
+                   else contact['approach'])
+            # once: the commander takes every set point it receives as a new one, and only
+            # the first one starts at start_time (a second would start "now"). Reliable
+            # delivery once our writer has matched its reader; how long it takes may decide
+            # only when to give up.
+            pub.publish(Vector3(x=phi[0], y=phi[1], z=phi[2]))
+            spin_until(lambda: status['commander_status'].get('seq', 0) >= 1, 60.0,
+                       'the commander to accept the set point')
         spin_until(lambda: status['controller_status'].get('reference_seq', 0) >= 1, 60.0,
                    'the controller to accept the reference')
         if composed:                 # the set point is in: let the plant start
@@ -333,11 +359,17 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
             node.destroy_subscription(s)
         node.destroy_publisher(pub)
         node.destroy_publisher(pub_force)
+        node.destroy_publisher(pub_ref)
         node.destroy_client(set_plant)
         node.destroy_client(set_commander)
         executor.remove_node(node)
     sig = bagplot.read_bag(bag)
-    metrics = sig.metrics(STEP_TIME if contact is None else contact['approach_time'])
+    if excitation is not None:
+        metrics = {k: excitation[k] for k in ('seed', 'condition', 'period', 'periods',
+                                              'encoder_resolution', 'encoder_noise')}
+        metrics['peak_force'] = float(np.abs(sig.effort).max())
+    else:
+        metrics = sig.metrics(STEP_TIME if contact is None else contact['approach_time'])
     if contact is not None:
         from spm_control.config import node_parameters
         metrics.update(sig.contact_metrics(
@@ -345,6 +377,7 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
             float(node_parameters('spm_controller')['max_contact_force'])))
         metrics.update(env_stiffness=contact['env_stiffness'],
                        force_setpoint=contact['force_setpoint'])
+    metrics.update({'plant_robot': str(plant_robot), 'controller_robot': str(controller_robot)})
     metrics.update({'case': case, 'controller': controller, 'mode': mode, 'duration': duration,
                     'wall_time': wall, 'wall_per_sim_s': wall / duration,
                     'bag_counts': sig.counts})
@@ -368,6 +401,21 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
                              metrics['max_contact_force'],
                              f"case {case} {controller}, k_e {contact['env_stiffness']:g} N/m")
     return metrics
+
+
+def excitation_plan(case: str, seed: int) -> dict:
+    """Case E: the excitation of ``seed`` (cases.yaml ``excitation_case``) as a segment."""
+    from spm_control.excitation import design
+    from spm_control.trajectory import Segment
+    spec = dict(excitation_cases()[case])
+    exc = design(seed=seed, period=spec['period'], harmonics=int(spec['harmonics']),
+                 periods=int(spec['periods']), candidates=int(spec['candidates']))
+    seg = Segment(t0=spec['start_time'], duration=exc.duration, start=(0.0, 0.0, 0.0),
+                  goal=(0.0, 0.0, 0.0), profile='fourier', coefficients=tuple(exc.to_array()),
+                  seq=1)
+    spec.update(seed=int(seed), condition=exc.condition, segment=seg.to_array().tolist(),
+                duration=spec['start_time'] + exc.duration + spec['tail'])
+    return spec
 
 
 def set_parameter(client, name: str, value, spin_until) -> None:
@@ -397,7 +445,8 @@ def main(argv=None) -> int:
     """Entry point of ``case_study``."""
     ap = argparse.ArgumentParser(prog='case_study', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--case', choices=sorted(CASES) + sorted(contact_cases()), default='A')
+    ap.add_argument('--case', choices=sorted(CASES) + sorted(contact_cases())
+                    + sorted(excitation_cases()), default='A')
     ap.add_argument('--controller', choices=['C1', 'C2', 'C3', 'C4', 'all'], default='all')
     ap.add_argument('--duration', type=float, default=None,
                     help='sim time [s] (default 3; case C: its own, cases.yaml)')
@@ -406,6 +455,13 @@ def main(argv=None) -> int:
     ap.add_argument('--force-setpoint', type=float, default=None,
                     help='case C: the desired contact force [N] (default cases.yaml\'s)')
     ap.add_argument('--out', default='results')
+    ap.add_argument('--seed', type=int, default=0,
+                    help='case E: the excitation design and the encoder noise (default 0)')
+    ap.add_argument('--plant-robot', default='',
+                    help="the plant's true robot: a robot.yaml or an overlay (default robot.yaml)")
+    ap.add_argument('--controller-robot', default='',
+                    help="the controllers' model: a robot.yaml or an overlay, e.g. identify's "
+                         'identified.yaml (default robot.yaml)')
     ap.add_argument('--mode', choices=['lockstep', 'realtime'], default='lockstep')
     ap.add_argument('--profile', choices=['step', 'quintic', 'trapezoid'], default='step')
     ap.add_argument('--rt-priority', type=int, default=0,
@@ -427,6 +483,18 @@ def main(argv=None) -> int:
             ap.error(f'--force-setpoint must be finite and >= 0 N, got {ns.force_setpoint}')
         contact = contact_plan(ns.case, ns.env_stiffness, ns.force_setpoint)
         ns.duration = contact['duration'] if ns.duration is None else ns.duration
+    for f in (ns.plant_robot, ns.controller_robot):
+        if f:
+            try:
+                robot_from_file(f)
+            except ValueError as exc:
+                ap.error(str(exc))
+    excitation = None
+    if ns.case in excitation_cases():
+        if not 0 <= ns.seed < 2**31:
+            ap.error(f'--seed must be in 0..2^31-1, got {ns.seed}')
+        excitation = excitation_plan(ns.case, ns.seed)
+        ns.duration = excitation['duration'] if ns.duration is None else ns.duration
     ns.duration = 3.0 if ns.duration is None else ns.duration
     if not (math.isfinite(ns.duration) and ns.duration > STEP_TIME):
         ap.error(f'--duration must exceed the step time {STEP_TIME} s')
@@ -448,7 +516,9 @@ def main(argv=None) -> int:
             results[name] = run_one(ns.case, name, ns.duration, root / f'case{ns.case}_{name}',
                                     ns.mode, ns.profile, node, ns.rt_priority,
                                     ns.low_latency, composed=not ns.processes,
-                                    contact=contact)
+                                    contact=contact, excitation=excitation,
+                                    plant_robot=ns.plant_robot,
+                                    controller_robot=ns.controller_robot)
     except (KeyboardInterrupt, ExternalShutdownException):
         print('\ninterrupted: every node stopped', file=sys.stderr)
         return 130
@@ -458,6 +528,8 @@ def main(argv=None) -> int:
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
+    if excitation is not None:
+        return 0
     if len(results) > 1:
         sigs = {n: bagplot.read_bag(root / f'case{ns.case}_{n}' / 'bag') for n in results}
         bagplot.plot_comparison(sigs, root / f'case{ns.case}_comparison')
