@@ -14,10 +14,11 @@ EXE     ?= kinematics
 ARGS    ?=
 PKG_SRC := $(shell find spm_control spm_sim config launch -type f \( -name '*.py' -o -name '*.yaml' \) 2>/dev/null) setup.py setup.cfg package.xml
 
-.PHONY: help setup run test check demo bench soak chaos study tune lint clean
+.PHONY: help setup run test check demo bench soak chaos study tune identify lint clean
 help:
 	@echo "make setup | make test | make check | make lint | make demo | make bench | make soak | make chaos | make run EXE=<name> ARGS='...' | make clean"
 	@echo "make study    the full sensitivity study of C1/C2/C3 (Dask); results/study/ (STUDY_ARGS='--quick' for a short one)"
+	@echo "make identify the robot's dynamics from its bags, proven on a secret robot; results/identify/"
 	@echo "make tune     robust gains of C1/C2/C3 (Optuna on Dask), tuned.yaml and validation; results/tune/ (TUNE_ARGS)"
 
 $(STAMP_V): requirements.txt
@@ -68,6 +69,10 @@ study: setup
 
 tune: setup
 	$(ENV) install/spm_control/lib/spm_control/tune --out results/tune $(TUNE_ARGS)
+
+# identification proven on a secret robot (docs/identification.md); results/identify/
+identify: setup
+	$(ENV) install/spm_control/lib/spm_control/identify_proof --out results/identify $(IDENTIFY_ARGS)
 
 lint: setup
 	$(ENV) $(PY) -m pytest -q test/test_lint.py

@@ -33,6 +33,7 @@ setup(
             'record = spm_control.nodes:record',
             'case_study = spm_control.tools.case_study:main',
             'identify = spm_control.tools.identify:main',
+            'identify_proof = spm_control.tools.identify_proof:main',
             'plot = spm_control.tools.bagplot:main',
             'visualizer = spm_control.nodes:visualizer',
             'graph = spm_sim.nodes:graph',

@@ -216,6 +216,7 @@ class Estimate:
     residual_rms: float         # [N], unweighted
     condition: float            # of the weighted, column-scaled regressor
     samples: int
+    fixed: tuple = ()           # base parameters held at a given value (std 0), by index
 
     @property
     def relative_std(self) -> np.ndarray:
@@ -238,16 +239,35 @@ class RankDeficient(IdentificationError):
 
 
 def estimate(w: np.ndarray, f: np.ndarray, base: BaseParameters,
-             rank_tol: float = 1e-6) -> Estimate:
+             rank_tol: float = 1e-6, fixed: dict | None = None) -> Estimate:
     """IDIM-WLS: W (3n, P) and thrusts f (3n,) [N] -> base parameters with std.
 
     Rows are weighted by 1/sigma_i of their actuator (sigma_i from an OLS residual); the
     covariance is (W_b^T Sigma^-1 W_b)^-1 scaled by the weighted residual variance.
+    ``fixed`` {base index: value}: those are not estimated (their thrust is taken off f).
     RankDeficient names the base parameters the data cannot see; NaN is refused.
     """
     w, f = np.asarray(w, dtype=float), np.asarray(f, dtype=float).reshape(-1)
     if not (np.all(np.isfinite(w)) and np.all(np.isfinite(f))):
         raise IdentificationError('the data hold NaN or inf: nothing estimated')
+    fixed = dict(fixed or {})
+    if fixed:
+        wall = base.columns(w)
+        free = [j for j in range(len(base)) if j not in fixed]
+        f = f - wall[:, list(fixed)] @ np.array(list(fixed.values()))
+        sub = BaseParameters(tuple(base.independent[j] for j in free), base.matrix[free],
+                             tuple(base.names[j] for j in free), base.unidentifiable)
+        est = estimate(w, f, sub, rank_tol)
+        value, std = np.empty(len(base)), np.zeros(len(base))
+        cov = np.zeros((len(base), len(base)))
+        value[free], std[free] = est.value, est.std
+        cov[np.ix_(free, free)] = est.covariance
+        for j, v in fixed.items():
+            value[j] = v
+        f_all = f + wall[:, list(fixed)] @ np.array(list(fixed.values()))
+        res = f_all - wall @ value
+        return Estimate(base, value, std, cov, est.sigma, float(np.sqrt(np.mean(res ** 2))),
+                        est.condition, est.samples, tuple(sorted(fixed)))
     wb = base.columns(w)
     nb = wb.shape[1]
     if wb.shape[0] < 2 * nb:
@@ -287,6 +307,17 @@ def condition_number(w: np.ndarray, base: BaseParameters) -> float:
 
 
 # ------------------------------------------------------------------ physical consistency
+def inconsistent(est: Estimate) -> list[int]:
+    """Indices of the base parameters of :func:`consistency`'s scalar checks that fail."""
+    out = []
+    for a, j in enumerate(est.base.independent):
+        n = NAMES[j]
+        if (n in ('fv1', 'fv2', 'fv3', 'fc1', 'fc2', 'fc3') and est.value[a] < 0.0) or \
+                (n in ('ms', 'IL') and est.value[a] <= 0.0):
+            out.append(a)
+    return out
+
+
 def consistency(est: Estimate) -> list[str]:
     """Physical checks of the base parameters; the list of what fails (empty: consistent).
 
@@ -366,8 +397,10 @@ def _key(robot: RobotModel, name: str) -> float:
 
 def overlay_text(keys: dict, nominal: RobotModel, header: str) -> str:
     """identified.yaml: robot.yaml's ``dynamics`` and ``friction`` keys, commented."""
-    def num(x):
-        return repr(float(f'{x:.8g}'))
+    def num(x):                         # a YAML float: 1e-09 would read as a string
+        text = repr(float(f'{x:.8g}'))
+        mant, _, exp = text.partition('e')
+        return (mant if '.' in mant else mant + '.0') + ('e' + exp if exp else '')
     m = nominal.masses
     lines = [f'# {line}' if line else '#' for line in header.splitlines()]
     lines += ['dynamics:']

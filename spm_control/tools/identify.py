@@ -6,8 +6,7 @@ Reads what a real robot gives: ``joint_states`` position (the encoders' strokes,
 noisy) and effort (the applied thrust).  Orientation by DPK from the strokes, velocities and
 accelerations by a zero-phase Butterworth low-pass (scipy.signal.filtfilt) and central
 differences; the thrust goes through the same filter (parallel filtering), then every
-``decimate``-th sample where every actuator moves faster than ``min_speed`` (Coulomb's sign
-is then defined).  spm_control.identification does the rest.
+``decimate``-th sample; the regressor is filtered in parallel (:func:`equations`).  spm_control.identification does the rest.
 
 Writes DIR/identified.yaml (an overlay of robot.yaml: a ``robot_file`` / ``--controller-robot``
 as it is), DIR/report.md, DIR/estimate.json, DIR/thrust_fit.png, DIR/estimates.png.
@@ -56,9 +55,27 @@ def orientations(a: np.ndarray) -> np.ndarray:
     return out
 
 
-def equations(bags, robot=None, cutoff: float = 5.0, decimate: int = 10,
-              min_speed: float = 0.005, edge: float = 0.3):
-    """Regressor W and thrusts f of every bag, stacked (see the module docstring)."""
+def thrust_at_states(f: np.ndarray) -> np.ndarray:
+    """The thrust [N] around each state: effort k is what was held over [t_(k-1), t_k] (the
+    plant's applied thrust of the step that ended at t_k), effort k+1 what acts from t_k on:
+    their mean is centred on t_k (the last sample keeps its own)."""
+    out = np.array(f, dtype=float)
+    out[:-1] = 0.5 * (out[:-1] + out[1:])
+    return out
+
+
+def equations(bags, robot=None, cutoff: float = 30.0, decimate: int = 16,
+              min_speed: float = 0.0, edge: float = 0.3):
+    """Regressor W and thrusts f of every bag, stacked (see the module docstring).
+
+    Parallel filtering (Gautier): W is computed at every sample from the filtered states and
+    then low-passed column by column with the thrust's own filter, so that what the filter
+    does to the measured thrust (the Coulomb term's sign changes, smoothed) it does to the
+    model too; then every ``decimate``-th sample (16 at 1 kHz: 62.5 Hz, about twice the
+    30 Hz cut-off, so that the residuals of successive rows are nearly uncorrelated and the
+    least-squares std is not too optimistic), ``edge`` [s] off each end of a bag (the
+    filter's transients), where every actuator moves faster than ``min_speed`` [m/s].
+    """
     robot = default_robot() if robot is None else robot
     ws, fs = [], []
     for bag in bags:
@@ -66,15 +83,15 @@ def equations(bags, robot=None, cutoff: float = 5.0, decimate: int = 10,
         if not (np.all(np.isfinite(a)) and np.all(np.isfinite(f))):
             raise idn.IdentificationError(f'{bag}: NaN or inf in joint_states: nothing estimated')
         phi, v, acc = idn.derivatives(t, orientations(a), cutoff)
-        ff = idn.lowpass(t, f, cutoff)
-        a_dot = np.einsum('kij,kj->ki', np.array([kin.analytic_jacobian(p, robot.geometry)
-                                                  for p in phi[::decimate]]), v[::decimate])
-        keep = (np.abs(a_dot).min(axis=1) > min_speed) \
-            & (t[::decimate] > t[0] + edge) & (t[::decimate] < t[-1] - edge)
-        sel = np.arange(0, len(t), decimate)[keep]
+        w = idn.regressor(phi, v, acc, robot).reshape(len(t), 3, -1)
+        w = idn.lowpass(t, w, cutoff)
+        ff = idn.lowpass(t, thrust_at_states(f), cutoff)
+        sel = np.arange(0, len(t), decimate)
+        sel = sel[(t[sel] > t[0] + edge) & (t[sel] < t[-1] - edge)
+                  & (np.abs(w[sel][:, np.arange(3), np.arange(3)]).min(axis=1) > min_speed)]
         if len(sel) == 0:
             continue
-        ws.append(idn.regressor(phi[sel], v[sel], acc[sel], robot))
+        ws.append(w[sel].reshape(3 * len(sel), -1))
         fs.append(ff[sel].reshape(-1))
     if not ws:
         raise idn.RankDeficient(['every parameter (no sample moves)'])
@@ -94,12 +111,16 @@ def report_text(est: idn.Estimate, problems: list[str], bags, fit_misfit, at_bou
              f'{est.condition:.4g}',
              f'- residual RMS: {est.residual_rms:.4g} N; per actuator sigma: '
              f'{", ".join(_fmt(s) for s in est.sigma)} N',
-             f'- physical consistency: {"ok" if not problems else "; ".join(problems)}',
+             f'- physical consistency: {"ok" if not problems else "; ".join(problems)}'
+             + ''.join(f'; {est.base.names[j]} came out non-physical within 3 std of 0: '
+                       'kept at its nominal value' for j in est.fixed),
              f'- overlay fit: largest misfit {np.abs(fit_misfit).max():.3g} std'
              + (f'; held at a bound: {", ".join(at_bound)}' if at_bound else ''), '',
              '| base parameter | estimate | std | relative std |', '|---|---|---|---|']
-    for n, v, s, r in zip(est.base.names, est.value, est.std, est.relative_std):
-        lines.append(f'| {n} | {_fmt(v)} | {_fmt(s)} | {r:.2%} |')
+    for j, (n, v, s, r) in enumerate(zip(est.base.names, est.value, est.std,
+                                         est.relative_std)):
+        lines.append(f'| {n} | {_fmt(v)} | ' + ('kept at nominal | - |' if j in est.fixed
+                                                else f'{_fmt(s)} | {r:.2%} |'))
     return '\n'.join(lines) + '\n'
 
 
@@ -137,6 +158,13 @@ def identify(bags, out: Path) -> dict:
     base = idn.base_parameters(robot)
     w, f = equations(bags, robot)
     est = idn.estimate(w, f, base)
+    # a physically impossible value the data cannot tell from zero (|value| < 3 std): kept
+    # at the nominal model's value, said in the report; a significant one: refused
+    nominal = base.matrix @ idn.standard_parameters(robot)
+    weak = {j: float(nominal[j]) for j in idn.inconsistent(est)
+            if abs(est.value[j]) < 3.0 * est.std[j]}
+    if weak:
+        est = idn.estimate(w, f, base, fixed=weak)
     problems = idn.consistency(est)
     out.mkdir(parents=True, exist_ok=True)
     keys, misfit, at_bound = idn.fit_overlay(est, robot)
@@ -144,6 +172,7 @@ def identify(bags, out: Path) -> dict:
     data = {'names': list(base.names), 'value': est.value.tolist(), 'std': est.std.tolist(),
             'condition': est.condition, 'residual_rms': est.residual_rms,
             'sigma': est.sigma.tolist(), 'keys': keys, 'problems': problems,
+            'fixed_at_nominal': [base.names[j] for j in est.fixed],
             'bags': [Path(b).name for b in bags]}
     (out / 'estimate.json').write_text(json.dumps(data, indent=1))
     if problems:

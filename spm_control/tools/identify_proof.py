@@ -1,0 +1,172 @@
+"""identify_proof: `make identify` - identification proven on a robot the identifier never saw.
+
+1. a secret robot drawn with the sensitivity study's perturbation machinery (masses, CoGs and
+   inertias +-20 %, then inertias x 2^U(-1, 1); viscous and Coulomb friction x 2^U(-1, 1)),
+   written to OUT/secret/robot.yaml (an overlay of robot.yaml) - never given to identify;
+2. case_study --case E (seed S) through the ROS graph, lockstep, the plant on the secret
+   robot, encoders quantised and noisy; identify on its bag;
+3. the checks of docs/identification.md: base parameters within 3 std (those with relative
+   std < 5 %), masses and friction within 3 %, the thrust of a held-out excitation (seed S+1)
+   predicted within 2 % RMS (against the nominal model), C2/C3 on cases A and B with the
+   nominal and the identified model (ROS-free loop) against level 0, and a second identify
+   giving the same identified.yaml byte for byte.  OUT/proof.json, OUT/proof.md; exit 1 when a
+   check fails (the numbers are reported either way).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from spm_control import identification as idn
+from spm_control.config import default_robot, robot_from_file
+from spm_control.dynamics import RigidBodyModel
+from spm_control.tools import identify as ident
+
+
+def secret_robot(seed: int):
+    """The secret robot of ``seed`` (see the module docstring)."""
+    from spm_sim.study import combined_perturbation
+    p = combined_perturbation([('mass', 0.2, seed), ('friction', 1.0, seed + 1)], 'C3')
+    rng = np.random.default_rng([seed, 29])
+    m = p.robot.masses
+    scale = 2.0 ** rng.uniform(-1.0, 1.0, 5)
+    masses = dataclasses.replace(
+        m, link1_inertia=m.link1_inertia * scale[0], link2_inertia=m.link2_inertia * scale[1],
+        platform_inertia=tuple(float(v) for v in np.asarray(m.platform_inertia) * scale[2:]))
+    fr = dataclasses.replace(p.robot.friction, viscous=float(p.plant['damping']),
+                             coulomb=float(p.plant['friction']))
+    return dataclasses.replace(p.robot, masses=masses, friction=fr)
+
+
+def robot_yaml(robot) -> str:
+    """The dynamics and friction sections of ``robot`` as a robot.yaml overlay."""
+    m, fr = robot.masses, robot.friction
+    keys = [f.name for f in dataclasses.fields(m) if f.name != 'gravity']
+    lines = ['# the secret robot of make identify (spm_control.tools.identify_proof)',
+             'dynamics:']
+    for k in keys:
+        v = getattr(m, k)
+        lines.append(f'  {k}: {list(map(float, v)) if isinstance(v, tuple) else float(v)!r}')
+    lines += ['friction:', f'  viscous: {fr.viscous!r}', f'  coulomb: {fr.coulomb!r}']
+    return '\n'.join(lines) + '\n'
+
+
+def excitation_bag(out: Path, seed: int, plant_robot: Path) -> Path:
+    """Run case E through the ROS graph; the bag's path."""
+    exe = Path(sys.argv[0]).resolve().parent / 'case_study'
+    cmd = [str(exe), '--case', 'E', '--controller', 'C3', '--mode', 'lockstep', '--out',
+           str(out), '--seed', str(seed), '--plant-robot', str(plant_robot)]
+    subprocess.run(cmd, check=True)
+    return out / 'caseE_C3' / 'bag'
+
+
+def loop_metrics(secret, model_robot, case: str, controller: str) -> dict:
+    """final error [deg] and settling time [s] of the ROS-free loop on ``secret``."""
+    from spm_sim.closed_loop import run_case
+    from spm_sim.plant import SpmPlant
+    plant = SpmPlant(secret, force_limit=secret.motors.force_limit)
+    m = run_case(case, controller, duration=3.0, plant=plant,
+                 model=RigidBodyModel(model_robot)).metrics()
+    return {'final_error_deg': math.degrees(m['final_error']),
+            'settling_time': m['settling_time']}
+
+
+def main(argv=None) -> int:
+    """Entry point of ``identify_proof`` (make identify)."""
+    ap = argparse.ArgumentParser(prog='identify_proof', description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--out', default='results/identify')
+    ap.add_argument('--seed', type=int, default=7, help='secret robot and excitation seed')
+    ns = ap.parse_args(argv)
+    out = Path(ns.out)
+    (out / 'secret').mkdir(parents=True, exist_ok=True)
+    secret = secret_robot(ns.seed)
+    secret_file = out / 'secret' / 'robot.yaml'
+    secret_file.write_text(robot_yaml(secret))
+    secret = robot_from_file(str(secret_file))
+    bag = excitation_bag(out / 'excitation', ns.seed, secret_file)
+    held = excitation_bag(out / 'held_out', ns.seed + 1, secret_file)
+    data = ident.identify([bag], out / 'identified')
+    ident.identify([bag], out / 'identified_again')
+    same = ((out / 'identified' / 'identified.yaml').read_bytes()
+            == (out / 'identified_again' / 'identified.yaml').read_bytes())
+    nominal = default_robot()
+    base = idn.base_parameters(nominal)
+    truth = base.matrix @ idn.standard_parameters(secret)
+    value, std = np.array(data['value']), np.array(data['std'])
+    rel = std / np.abs(value)
+    fixed = np.isin(np.arange(len(value)), [base.names.index(n)
+                                            for n in data['fixed_at_nominal']])
+    precise = (rel < 0.05) & ~fixed             # a value kept at nominal is no estimate
+    within3std = np.abs(value - truth) <= 3.0 * std
+    names = base.names
+    combos = [j for j, n in enumerate(names) if n.startswith(('fv', 'fc', 'ms'))]
+    rel_err = np.abs(value - truth) / np.abs(truth)
+    # held-out thrust: identified base parameters vs the nominal model
+    w, f = ident.equations([held], nominal)
+    wb = base.columns(w)
+    err_id = float(np.sqrt(np.mean((wb @ value - f) ** 2)))
+    err_nom = float(np.sqrt(np.mean((wb @ (base.matrix @ idn.standard_parameters(nominal))
+                                     - f) ** 2)))
+    rms_f = float(np.sqrt(np.mean(f ** 2)))
+    identified = robot_from_file(str(out / 'identified' / 'identified.yaml'))
+    loops = {}
+    ok_loops = True
+    for case in ('A', 'B'):
+        for c in ('C2', 'C3'):
+            lvl0 = loop_metrics(nominal, nominal, case, c)
+            nom = loop_metrics(secret, nominal, case, c)
+            idd = loop_metrics(secret, identified, case, c)
+            good = all(abs(idd[k] - lvl0[k]) <= 0.1 * abs(lvl0[k]) + 1e-3 for k in lvl0)
+            ok_loops &= good
+            loops[f'{case} {c}'] = {'level0': lvl0, 'nominal_model': nom,
+                                    'identified_model': idd, 'within_10pct': good}
+    checks = {
+        'precise_within_3std': bool(np.all(within3std[precise])),
+        'masses_friction_within_3pct': bool(np.all(rel_err[combos] <= 0.03)),
+        'held_out_rms_within_2pct': err_id <= 0.02 * rms_f,
+        'loops_within_10pct_of_level0': bool(ok_loops),
+        'byte_for_byte': bool(same),
+    }
+    result = {'seed': ns.seed, 'checks': checks, 'condition': data['condition'],
+              'held_out': {'rms_thrust': rms_f, 'rms_error_identified': err_id,
+                           'rms_error_nominal': err_nom},
+              'parameters': [{'name': n, 'estimate': float(v), 'std': float(s),
+                              'truth': float(t), 'relative_std': float(r),
+                              'within_3std': bool(k), 'kept_at_nominal': bool(x)}
+                             for n, v, s, t, r, k, x in zip(names, value, std, truth, rel,
+                                                            within3std, fixed)],
+              'loops': loops}
+    (out / 'proof.json').write_text(json.dumps(result, indent=1))
+    lines = [f'# make identify (seed {ns.seed})', '', f'condition number {data["condition"]:.4g}',
+             '', '| base parameter | estimate | std | truth | rel. std | within 3 std |',
+             '|---|---|---|---|---|---|']
+    for p in result['parameters']:
+        lines.append(f"| {p['name']} | {p['estimate']:.5g} | {p['std']:.3g} | "
+                     f"{p['truth']:.5g} | {p['relative_std']:.2%} | "
+                     + ('kept at nominal |' if p['kept_at_nominal'] else
+                        f"{p['within_3std']} |"))
+    lines += ['', f'held-out thrust RMS {rms_f:.4g} N: error identified {err_id:.4g} N '
+              f'({err_id / rms_f:.2%}), nominal model {err_nom:.4g} N ({err_nom / rms_f:.2%})',
+              '', '| run | level 0 final [deg] / settle [s] | nominal model | identified model '
+              '| within 10 % |', '|---|---|---|---|---|']
+    for k, v in loops.items():
+        cell = lambda m: f"{m['final_error_deg']:.4f} / {m['settling_time']:.3f}"  # noqa: E731
+        lines.append(f"| {k} | {cell(v['level0'])} | {cell(v['nominal_model'])} | "
+                     f"{cell(v['identified_model'])} | {v['within_10pct']} |")
+    lines += ['', '| check | passed |', '|---|---|'] + [f'| {k} | {v} |' for k, v in
+                                                         checks.items()]
+    (out / 'proof.md').write_text('\n'.join(lines) + '\n')
+    print('\n'.join(lines))
+    return 0 if all(checks.values()) else 1
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
