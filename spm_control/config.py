@@ -342,7 +342,7 @@ def _merge(base: dict, over: dict) -> dict:
 
 @functools.lru_cache(maxsize=32)
 def robot_from_file(path: str = '') -> RobotModel:
-    """The robot of a robot.yaml, or of an overlay of it ('' : config/robot.yaml itself).
+    """Return the robot of a robot.yaml or of an overlay of it ('': config/robot.yaml).
 
     An overlay holds some of robot.yaml's sections and keys (e.g. the ``identified.yaml`` of
     ``identify``); every key it names replaces robot.yaml's, the rest stay.  ConfigError, with

@@ -107,7 +107,7 @@ def design(seed: int = 0, period: float = 4.0, harmonics: int = 4, periods: int 
            candidates: int = 8, robot: RobotModel | None = None,
            thrust_fraction: float = 0.45, stop_margin: float = 0.05, max_amplitude: float = 0.35,
            cond_limit: float | None = None) -> Excitation:
-    """The best conditioned of ``candidates`` seeded excitations, each as large as allowed.
+    """Return the best conditioned of ``candidates`` seeded excitations, each as large as allowed.
 
     Limits: every hard-stop margin below -stop_margin [m, rad] (0.05 rad = 2.9 deg from the
     passive joints' stops), cond(J_A) below ``cond_limit`` (default 0.75 of robot.yaml's

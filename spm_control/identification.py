@@ -73,7 +73,7 @@ class IdentificationError(ValueError):
 
 
 def standard_parameters(robot: RobotModel) -> np.ndarray:
-    """The standard parameter vector theta (:data:`STANDARD`) of a robot model."""
+    """Return the standard parameter vector theta (:data:`STANDARD`) of a robot model."""
     mv = mass_vector(robot)
     io = mv[_IO:_IO + 9].reshape(3, 3)
     fr = robot.friction
@@ -85,7 +85,7 @@ def standard_parameters(robot: RobotModel) -> np.ndarray:
 
 
 def _unit_mass_vectors(gravity: np.ndarray) -> list:
-    """The mass vectors whose inverse dynamics give the rigid-body columns (see module doc)."""
+    """Return the mass vectors whose inverse dynamics give W's rigid-body columns."""
     def mv(**set_):
         v = np.zeros(_SIZE)
         v[_GRAV:_GRAV + 3] = gravity
@@ -159,7 +159,7 @@ class BaseParameters:
         return len(self.independent)
 
     def columns(self, w: np.ndarray) -> np.ndarray:
-        """The base regressor: the independent columns of W (W theta = W_b (K theta))."""
+        """Return the base regressor: the independent columns of W (W theta = W_b (K theta))."""
         return w[:, list(self.independent)]
 
 
@@ -172,7 +172,8 @@ def _qr_base(w: np.ndarray, tol: float):
     keep = [j for j in range(w.shape[1]) if scale[j] > 0.0 and diag[j] > tol]
     drop = [j for j in range(w.shape[1]) if j not in keep]
     # regroup: W[:, drop] = W[:, keep] @ beta (exactly, up to round-off)
-    beta = np.linalg.lstsq(w[:, keep], w[:, drop], rcond=None)[0] if drop else np.zeros((len(keep), 0))
+    beta = (np.linalg.lstsq(w[:, keep], w[:, drop], rcond=None)[0] if drop
+            else np.zeros((len(keep), 0)))
     k = np.zeros((len(keep), w.shape[1]))
     for a, j in enumerate(keep):
         k[a, j] = 1.0
@@ -184,7 +185,7 @@ def _qr_base(w: np.ndarray, tol: float):
 
 def base_parameters(robot: RobotModel | None = None, samples: int = 400, seed: int = 0,
                     tol: float = 1e-8) -> BaseParameters:
-    """The base parameters of the robot's geometry, from W on random states (Gautier 1990).
+    """Find the base parameters of the robot's geometry, from W on random states (Gautier 1990).
 
     States: orientations uniform within +-15 deg per Cardan angle, rates and accelerations
     uniform in +-1 rad/s, +-10 rad/s^2 (the structure, not the data, decides the rank).
@@ -220,7 +221,7 @@ class Estimate:
 
     @property
     def relative_std(self) -> np.ndarray:
-        """std / |value| (inf where the value is 0)."""
+        """Return std / |value| (inf where the value is 0)."""
         with np.errstate(divide='ignore'):
             return self.std / np.abs(self.value)
 
@@ -308,7 +309,7 @@ def condition_number(w: np.ndarray, base: BaseParameters) -> float:
 
 # ------------------------------------------------------------------ physical consistency
 def inconsistent(est: Estimate) -> list[int]:
-    """Indices of the base parameters of :func:`consistency`'s scalar checks that fail."""
+    """Return the base parameters (indices) that fail :func:`consistency`'s scalar checks."""
     out = []
     for a, j in enumerate(est.base.independent):
         n = NAMES[j]
@@ -444,7 +445,7 @@ def derivatives(t: np.ndarray, phi: np.ndarray, cutoff: float, order: int = 4):
 
 
 def lowpass(t: np.ndarray, x: np.ndarray, cutoff: float, order: int = 4) -> np.ndarray:
-    """The zero-phase low-pass of :func:`derivatives` applied to x (parallel filtering)."""
+    """Apply the zero-phase low-pass of :func:`derivatives` applied to x (parallel filtering)."""
     from scipy.signal import butter, filtfilt
     dt = float(np.median(np.diff(t)))
     b, a = butter(order, cutoff * 2.0 * dt)

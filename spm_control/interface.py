@@ -104,7 +104,9 @@ TOPICS: tuple[Topic, ...] = (
           ('spm_controller', 'spm_visualizer'), REFERENCE, 'one per accepted set point '
           '(coalesced at `publish_rate_hz`, 50 Hz)', 'one trajectory segment, latched: '
           '`seq, t0, duration, space (0 task, 1 joint), profile (0 step, 1 quintic, 2 '
-          'trapezoid), start(3), goal(3)`; the controller samples it at each update'),
+          'trapezoid, 3 fourier), start(3), goal(3)` (fourier: then the excitation\'s `T, H, '
+          'a(3 H), b(3 H)`, sent by `case_study --case E`); the controller samples it at '
+          'each update'),
     Topic('commander_status', 'std_msgs/msg/String', 'spm_commander', ('all',), STATUS,
           'after every set point', 'JSON: `seq` (of the last accepted set point), `refused` '
           '(a count), `goal_phi`, `last` (`accepted` with `seq`/`space`/`goal`/`profile`/'
@@ -207,6 +209,11 @@ EXECUTABLES: tuple[Executable, ...] = (
                '--quick --out DIR [--seed S] [--scheduler tcp://HOST:PORT]` writes '
                '`tuned.yaml` (a `--params-file`), `trials.csv`, figures ([tuning](tuning.md)); '
                'C1-C3 by default, `--controller C4` on the contact case C'),
+    Executable('identify', '', 'the dynamic parameters from bags: `identify BAG [BAG ...] '
+               '--out DIR` writes `identified.yaml` (a `robot_file`), `report.md`, figures '
+               '([identification](identification.md))'),
+    Executable('identify_proof', '', '`make identify`: identification proven on a secret '
+               'robot (`--out DIR --seed S`), `proof.md`, `proof.json`'),
 )
 
 

@@ -95,7 +95,7 @@ class Segment:
             object.__setattr__(self, 'coefficients', tuple(float(x) for x in self.coefficients))
 
     def excitation(self):
-        """The fourier segment's :class:`spm_control.excitation.Excitation`."""
+        """Return the fourier segment's :class:`spm_control.excitation.Excitation`."""
         from .excitation import Excitation
         exc = Excitation.from_array(self.coefficients)
         return Excitation(exc.period, exc.a, exc.b, max(1, round(self.duration / exc.period)))

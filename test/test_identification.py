@@ -1,5 +1,6 @@
 """Identification (issue 29): regressor, base parameters, IDIM-WLS, excitation, robot files."""
 import dataclasses
+import functools
 
 import numpy as np
 import pytest
@@ -54,16 +55,17 @@ def test_base_parameters_regroup_what_moves_together():
 
 
 def _synthetic(robot, noise, seed=1):
-    exc = ex.Excitation(4.0, *_coefficients(seed), periods=2)
+    exc = _design()
     t = np.arange(0.0, exc.duration, 0.01)
     w = idn.regressor(*exc.sample(t), default_robot())
     f = w @ idn.standard_parameters(robot)
     return w, f + np.random.default_rng(seed).normal(0.0, noise, f.shape)
 
 
-def _coefficients(seed):
-    e = ex.design(seed=seed, candidates=2)
-    return e.a, e.b
+@functools.lru_cache(maxsize=None)
+def _design():
+    """One excitation for the tests that need one (designing costs seconds)."""
+    return ex.design(seed=4, candidates=2)
 
 
 def test_wls_estimates_lie_within_three_std_of_the_truth():
@@ -113,7 +115,7 @@ def test_nan_in_the_data_is_refused():
 
 
 def test_excitation_starts_and_ends_at_rest_inside_the_limits():
-    e = ex.design(seed=4, candidates=3)
+    e = _design()
     for t in (0.0, e.duration):
         for x in e.sample([t - 1e-9, t + 1e-9]):
             np.testing.assert_allclose(x, 0.0, atol=1e-6)
@@ -123,7 +125,7 @@ def test_excitation_starts_and_ends_at_rest_inside_the_limits():
 
 
 def test_fourier_segment_round_trips_and_follows_the_excitation():
-    e = ex.design(seed=2, candidates=2)
+    e = _design()
     seg = Segment(t0=0.5, duration=e.duration, start=(0.0, 0.0, 0.0), goal=(0.0, 0.0, 0.0),
                   profile='fourier', coefficients=tuple(e.to_array()), seq=3)
     back = Segment.from_array(seg.to_array())
@@ -160,3 +162,14 @@ def test_identify_exits_2_on_a_directory_without_a_bag(tmp_path, capsys):
     (tmp_path / 'empty').mkdir()
     assert identify.main([str(tmp_path / 'empty'), '--out', str(tmp_path / 'out')]) == 2
     assert 'identify:' in capsys.readouterr().err
+
+
+def test_case_study_refuses_a_robot_file_it_cannot_read(tmp_path, capsys):
+    pytest.importorskip('rclpy')
+    from spm_control.tools import case_study
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('dynamics:\n  no_such_key: 1.0\n')
+    with pytest.raises(SystemExit) as err:
+        case_study.main(['--case', 'A', '--controller', 'C3', '--plant-robot', str(bad)])
+    assert err.value.code == 2
+    assert 'no_such_key' in capsys.readouterr().err

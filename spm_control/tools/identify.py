@@ -5,8 +5,9 @@
 Reads what a real robot gives: ``joint_states`` position (the encoders' strokes, quantised and
 noisy) and effort (the applied thrust).  Orientation by DPK from the strokes, velocities and
 accelerations by a zero-phase Butterworth low-pass (scipy.signal.filtfilt) and central
-differences; the thrust goes through the same filter (parallel filtering), then every
-``decimate``-th sample; the regressor is filtered in parallel (:func:`equations`).  spm_control.identification does the rest.
+differences; the thrust and the regressor go through the same filter (parallel
+filtering, :func:`equations`), then every ``decimate``-th sample.
+spm_control.identification does the rest.
 
 Writes DIR/identified.yaml (an overlay of robot.yaml: a ``robot_file`` / ``--controller-robot``
 as it is), DIR/report.md, DIR/estimate.json, DIR/thrust_fit.png, DIR/estimates.png.
@@ -56,9 +57,12 @@ def orientations(a: np.ndarray) -> np.ndarray:
 
 
 def thrust_at_states(f: np.ndarray) -> np.ndarray:
-    """The thrust [N] around each state: effort k is what was held over [t_(k-1), t_k] (the
-    plant's applied thrust of the step that ended at t_k), effort k+1 what acts from t_k on:
-    their mean is centred on t_k (the last sample keeps its own)."""
+    """Return the thrust [N] around each state, centred on its stamp.
+
+    Effort k is what was held over [t_(k-1), t_k] (the plant's applied thrust of the step
+    that ended at t_k), effort k+1 what acts from t_k on: their mean is centred on t_k (the
+    last sample keeps its own).
+    """
     out = np.array(f, dtype=float)
     out[:-1] = 0.5 * (out[:-1] + out[1:])
     return out

@@ -31,7 +31,7 @@ from spm_control.tools import identify as ident
 
 
 def secret_robot(seed: int):
-    """The secret robot of ``seed`` (see the module docstring)."""
+    """Return the secret robot of ``seed`` (see the module docstring)."""
     from spm_sim.study import combined_perturbation
     p = combined_perturbation([('mass', 0.2, seed), ('friction', 1.0, seed + 1)], 'C3')
     rng = np.random.default_rng([seed, 29])
@@ -46,7 +46,7 @@ def secret_robot(seed: int):
 
 
 def robot_yaml(robot) -> str:
-    """The dynamics and friction sections of ``robot`` as a robot.yaml overlay."""
+    """Return the dynamics and friction sections of ``robot`` as a robot.yaml overlay."""
     m, fr = robot.masses, robot.friction
     keys = [f.name for f in dataclasses.fields(m) if f.name != 'gravity']
     lines = ['# the secret robot of make identify (spm_control.tools.identify_proof)',
@@ -68,7 +68,7 @@ def excitation_bag(out: Path, seed: int, plant_robot: Path) -> Path:
 
 
 def loop_metrics(secret, model_robot, case: str, controller: str) -> dict:
-    """final error [deg] and settling time [s] of the ROS-free loop on ``secret``."""
+    """Return final error [deg] and settling time [s] of the ROS-free loop on ``secret``."""
     from spm_sim.closed_loop import run_case
     from spm_sim.plant import SpmPlant
     plant = SpmPlant(secret, force_limit=secret.motors.force_limit)
@@ -124,10 +124,13 @@ def main(argv=None) -> int:
             lvl0 = loop_metrics(nominal, nominal, case, c)
             nom = loop_metrics(secret, nominal, case, c)
             idd = loop_metrics(secret, identified, case, c)
-            good = all(abs(idd[k] - lvl0[k]) <= 0.1 * abs(lvl0[k]) + 1e-3 for k in lvl0)
+            true = loop_metrics(secret, secret, case, c)     # the best any model can do
+            good = all(abs(idd[k] - lvl0[k]) <= 0.1 * abs(lvl0[k]) for k in lvl0)
+            as_true = all(abs(idd[k] - true[k]) <= 0.1 * abs(true[k]) for k in true)
             ok_loops &= good
             loops[f'{case} {c}'] = {'level0': lvl0, 'nominal_model': nom,
-                                    'identified_model': idd, 'within_10pct': good}
+                                    'identified_model': idd, 'true_model': true,
+                                    'within_10pct': good, 'within_10pct_of_true_model': as_true}
     checks = {
         'precise_within_3std': bool(np.all(within3std[precise])),
         'masses_friction_within_3pct': bool(np.all(rel_err[combos] <= 0.03)),
@@ -155,14 +158,19 @@ def main(argv=None) -> int:
                         f"{p['within_3std']} |"))
     lines += ['', f'held-out thrust RMS {rms_f:.4g} N: error identified {err_id:.4g} N '
               f'({err_id / rms_f:.2%}), nominal model {err_nom:.4g} N ({err_nom / rms_f:.2%})',
-              '', '| run | level 0 final [deg] / settle [s] | nominal model | identified model '
-              '| within 10 % |', '|---|---|---|---|---|']
+              '', 'final error [deg] / settling time [s]; level 0: nominal model on the nominal '
+              'robot; the others on the secret robot', '',
+              '| run | level 0 | nominal model | identified model | true model | identified '
+              'within 10 % of level 0 | of the true model |', '|---|---|---|---|---|---|---|']
+
+    def cell(m):
+        return f"{m['final_error_deg']:.4f} / {m['settling_time']:.3f}"
     for k, v in loops.items():
-        cell = lambda m: f"{m['final_error_deg']:.4f} / {m['settling_time']:.3f}"  # noqa: E731
         lines.append(f"| {k} | {cell(v['level0'])} | {cell(v['nominal_model'])} | "
-                     f"{cell(v['identified_model'])} | {v['within_10pct']} |")
-    lines += ['', '| check | passed |', '|---|---|'] + [f'| {k} | {v} |' for k, v in
-                                                         checks.items()]
+                     f"{cell(v['identified_model'])} | {cell(v['true_model'])} | "
+                     f"{v['within_10pct']} | {v['within_10pct_of_true_model']} |")
+    lines += ['', '| check | passed |', '|---|---|']
+    lines += [f'| {k} | {v} |' for k, v in checks.items()]
     (out / 'proof.md').write_text('\n'.join(lines) + '\n')
     print('\n'.join(lines))
     return 0 if all(checks.values()) else 1

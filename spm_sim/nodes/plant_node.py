@@ -97,7 +97,8 @@ class PlantNode(Node):
             if p['low_latency'] and self.mode == 'realtime' else None
         self.dt = 1.0 / p['rate_hz']
         self.plant = SpmPlant(
-            robot_from_file(p['robot_file']), damping=p['damping'], friction=p['friction'], force_limit=p['force_limit'],
+            robot_from_file(p['robot_file']),
+            damping=p['damping'], friction=p['friction'], force_limit=p['force_limit'],
             mass_scale=p['mass_scale'], stroke_offsets=p['stroke_offsets'],
             encoder_resolution=p['encoder_resolution'], encoder_noise=p['encoder_noise'],
             seed=p['seed'], max_substep=min(1e-3, self.dt), environment=environment_of(p),
