@@ -72,6 +72,10 @@ class IdentificationError(ValueError):
     """The data cannot give an estimate (rank deficient, NaN, too short)."""
 
 
+class NotFinite(IdentificationError):
+    """The data hold NaN or inf."""
+
+
 def standard_parameters(robot: RobotModel) -> np.ndarray:
     """Return the standard parameter vector theta (:data:`STANDARD`) of a robot model."""
     mv = mass_vector(robot)
@@ -250,7 +254,7 @@ def estimate(w: np.ndarray, f: np.ndarray, base: BaseParameters,
     """
     w, f = np.asarray(w, dtype=float), np.asarray(f, dtype=float).reshape(-1)
     if not (np.all(np.isfinite(w)) and np.all(np.isfinite(f))):
-        raise IdentificationError('the data hold NaN or inf: nothing estimated')
+        raise NotFinite('the data hold NaN or inf: nothing estimated')
     fixed = dict(fixed or {})
     if fixed:
         wall = base.columns(w)

@@ -110,7 +110,7 @@ def test_nan_in_the_data_is_refused():
     base = idn.base_parameters()
     w, f = _synthetic(default_robot(), 0.1)
     f[5] = np.nan
-    with pytest.raises(idn.IdentificationError, match='NaN'):
+    with pytest.raises(idn.NotFinite, match='NaN'):
         idn.estimate(w, f, base)
 
 

@@ -85,7 +85,7 @@ def equations(bags, robot=None, cutoff: float = 30.0, decimate: int = 16,
     for bag in bags:
         t, a, f = read_signals(bag)
         if not (np.all(np.isfinite(a)) and np.all(np.isfinite(f))):
-            raise idn.IdentificationError(f'{bag}: NaN or inf in joint_states: nothing estimated')
+            raise idn.NotFinite(f'{bag}: NaN or inf in joint_states: nothing estimated')
         phi, v, acc = idn.derivatives(t, orientations(a), cutoff)
         w = idn.regressor(phi, v, acc, robot).reshape(len(t), 3, -1)
         w = idn.lowpass(t, w, cutoff)
@@ -208,9 +208,12 @@ def main(argv=None) -> int:
         (out / 'report.md').write_text(f'# Identification report\n\n{exc}\n')
         print(f'identify: {exc}', file=sys.stderr)
         return EXIT_RANK
+    except idn.NotFinite as exc:
+        print(f'identify: {exc}', file=sys.stderr)
+        return EXIT_NAN
     except idn.IdentificationError as exc:
         print(f'identify: {exc}', file=sys.stderr)
-        return EXIT_NAN if 'NaN' in str(exc) else EXIT_INCONSISTENT
+        return EXIT_INCONSISTENT
     print(f'identify: {len(data["value"])} base parameters, condition '
           f'{data["condition"]:.4g}, residual RMS {data["residual_rms"]:.4g} N -> '
           f'{out / "identified.yaml"}')
