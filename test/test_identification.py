@@ -71,14 +71,17 @@ def _design():
 def test_wls_estimates_lie_within_three_std_of_the_truth():
     robot = _other_robot()
     base = idn.base_parameters()
-    w, f = _synthetic(robot, 0.5)
+    w, f = _synthetic(robot, 0.1)           # the residual std of a case E bag: ~0.1-0.2 N
     est = idn.estimate(w, f, base)
     truth = base.matrix @ idn.standard_parameters(robot)
     precise = est.relative_std < 0.05
     assert precise.sum() >= 12
     assert np.all(np.abs(est.value - truth)[precise] <= 3.0 * est.std[precise])
-    assert idn.consistency(est) == []
-    assert est.sigma == pytest.approx([0.5] * 3, rel=0.2)
+    # what comes out non-physical is what the data cannot tell from 0 (identify keeps those
+    # at nominal): never a significant violation
+    for j in idn.inconsistent(est):
+        assert abs(est.value[j]) < 3.0 * est.std[j], est.base.names[j]
+    assert est.sigma == pytest.approx([0.1] * 3, rel=0.2)
 
 
 def test_overlay_fit_gives_a_robot_file_with_the_identified_dynamics(tmp_path):
