@@ -406,7 +406,7 @@ def markdown_table(header: list[str], rows: list[list[str]]) -> str:
 
 
 def metric_cells(m: dict, keys) -> list[str]:
-    """The cells of metrics ``m`` at ``keys``: floats to 4 significant digits."""
+    """Return the cells of metrics ``m`` at ``keys``: floats to 4 significant digits."""
     return [f'{m[k]:.4g}' if isinstance(m[k], float) else str(m[k]) for k in keys]
 
 
