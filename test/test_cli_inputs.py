@@ -145,9 +145,9 @@ def test_the_bag_holds_the_set_forces_the_controller_applied(start_node, ros_nod
                                  lambda m: status.update(json.loads(m.data)), latched)
     ros_node.create_subscription(String, 'recorder_status',
                                  lambda m: recorded.update(json.loads(m.data)), latched)
-    # the recorder records controller_state once the controller publishes it (the loop runs)
-    assert ros_node.spin_until(lambda: '/controller_state' in recorded.get('counts', {}),
-                               60.0), (recorded, plant.log())
+    # the recorder has written controller_state (the loop runs), with the set force of before
+    assert ros_node.spin_until(lambda: recorded.get('counts', {}).get('/controller_state', 0)
+                               > 0, 60.0), (recorded, plant.log())
     sent = (5.0, -1.0, 12.0, 0.0)
     for k, value in enumerate(sent):
         invalid = status.get('invalid_messages', 0)
