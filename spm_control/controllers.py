@@ -519,6 +519,8 @@ class ImpedanceForce(Controller):
         self.contact_losses = 0
         self._sensor_fault = ''          # the sensor fault of the last update ('' none)
         self._retarget = False           # the set force changed: ramp again from F_n
+        self._starting = True            # no force-loop update since the (re)start yet
+        self.f_ramp0 = 0.0               # the force the ramp starts from [N]
         self.approach_push = 0.0         # the approach servo's integral [N]
 
     def set_config(self, config: ImpedanceConfig) -> None:
@@ -610,19 +612,23 @@ class ImpedanceForce(Controller):
             return push, push_torque
         depth = self.s_touch - s_tip
         in_contact = f_n > cfg.contact_threshold
-        if in_contact and not self.touched:   # a touch: the ramp starts at the force sensed
+        # a touch: the ramp starts at 0 (from free space) or at the force sensed (a start in
+        # contact: no pull-off of a pressed tool)
+        if in_contact and not self.touched:
             self.touched, self.t_touch, self.s_touch = True, t, s_tip
             self.approach_push = 0.0
             self.f_touch = f_n
+            self.f_ramp0 = f_n if self._starting else 0.0
             depth = 0.0
         elif in_contact and self._retarget:   # a new set force while pressing: ramp from F_n
             self.t_touch, self.s_touch, self.f_touch = t, s_tip, f_n
+            self.f_ramp0 = f_n
             self.integral = 0.0
             depth = 0.0
         elif not in_contact and self.touched:               # contact lost
             self.touched = False
             self.contact_losses += 1
-        self._retarget = False
+        self._retarget = self._starting = False
         wf, zeta = cfg.force_bandwidth, cfg.damping_ratio
         if self.touched:
             if depth > cfg.stiffness_min_depth:
@@ -631,7 +637,7 @@ class ImpedanceForce(Controller):
             b = 2.0 * zeta * math.sqrt(m_n * self.k_hat * (1.0 + kp))
             s = (t - self.t_touch) / cfg.force_ramp_time if cfg.force_ramp_time > 0 \
                 else 1.0
-            f_r = self.f_touch + (f_d - self.f_touch) * imp.quintic_ramp(s)
+            f_r = self.f_ramp0 + (f_d - self.f_ramp0) * imp.quintic_ramp(s)
             err = f_r - f_n
             if s >= 1.0 and abs(err) < 0.05 * f_d:          # conditional integration
                 self.integral += dt * err / cfg.force_ti

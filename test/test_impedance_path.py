@@ -35,6 +35,7 @@ class DocumentedC4:
         self.k_hat, self.f_touch = self.cfg.env_stiffness_prior, 0.0
         self.integrated = False
         self.approach = 0.0                 # the approach servo's integral [N]
+        self.f_ramp0, self.starting = 0.0, True
         self.f_d = 0.0
 
     def thrust(self, state, ref, f_d_set, dt):
@@ -93,11 +94,14 @@ class DocumentedC4:
         if in_contact and not self.touched:
             self.touched, self.t_touch, self.s_touch, self.f_touch = True, t, s_tip, f_n
             self.approach = 0.0
+            self.f_ramp0 = f_n if self.starting else 0.0
         elif in_contact and retarget:
             self.t_touch, self.s_touch, self.f_touch = t, s_tip, f_n
+            self.f_ramp0 = f_n
             self.integral = 0.0
         elif not in_contact:
             self.touched = False
+        self.starting = False
         if not self.touched:                                      # free space: approach
             servo = 2 * zeta * m_n * wf * (cfg.approach_speed - v_push)
             self.approach = min(max(self.approach + dt * servo / cfg.force_ti, 0.0), f_d)
@@ -108,7 +112,7 @@ class DocumentedC4:
         k_p = max(m_n * wf ** 2 / self.k_hat - 1.0, 0.0)
         b = 2 * zeta * math.sqrt(m_n * self.k_hat * (1.0 + k_p))
         s = (t - self.t_touch) / cfg.force_ramp_time if cfg.force_ramp_time > 0.0 else 1.0
-        f_r = self.f_touch + (f_d - self.f_touch) * s ** 3 * (10 - 15 * s + 6 * s ** 2) \
+        f_r = self.f_ramp0 + (f_d - self.f_ramp0) * s ** 3 * (10 - 15 * s + 6 * s ** 2) \
             if s < 1.0 else f_d
         if s >= 1.0 and abs(f_r - f_n) < 0.05 * f_d:
             self.integral += dt * (f_r - f_n) / cfg.force_ti
