@@ -289,12 +289,20 @@ def main(argv=None) -> int:
     import argparse
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument('--duration', type=float, default=3.0)
+    ap.add_argument('--plant-robot', default='', help="the plant's true robot: a robot.yaml "
+                    'or an overlay (default robot.yaml)')
+    ap.add_argument('--controller-robot', default='', help="the controllers' model, e.g. "
+                    "identify's identified.yaml (default robot.yaml)")
     ns = ap.parse_args(argv)
+    from spm_control.config import robot_from_file
+    plant_robot = robot_from_file(ns.plant_robot)
+    model = RigidBodyModel(robot_from_file(ns.controller_robot))
     print(f'{"case":4} {"ctrl":4} {"settle[s]":>9} {"overshoot":>9} {"peakF[N]":>8} '
           f'{"final[deg]":>10} {"impulse[Ns]":>11}')
     for case in CASES:
         for name in PID_CONTROLLERS:          # C4 against a plane: spm_sim.contact_case
-            m = run_case(case, name, duration=ns.duration).metrics()
+            plant = SpmPlant(plant_robot, force_limit=plant_robot.motors.force_limit)
+            m = run_case(case, name, duration=ns.duration, plant=plant, model=model).metrics()
             print(f'{case:4} {name:4} {m["settling_time"]:9.3f} {m["overshoot"]:9.3f} '
                   f'{m["peak_force"]:8.1f} {math.degrees(m["final_error"]):10.3f} '
                   f'{m["early_impulse"]:11.2f}')

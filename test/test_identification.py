@@ -176,3 +176,13 @@ def test_case_study_refuses_a_robot_file_it_cannot_read(tmp_path, capsys):
         case_study.main(['--case', 'A', '--controller', 'C3', '--plant-robot', str(bad)])
     assert err.value.code == 2
     assert 'no_such_key' in capsys.readouterr().err
+
+
+@pytest.mark.slow          # six closed loops (and their kernel's compilation on a cold cache)
+def test_the_ros_free_loop_takes_a_plant_robot_and_a_controller_robot(tmp_path, capsys):
+    from spm_sim import closed_loop
+    heavy = tmp_path / 'heavy.yaml'
+    heavy.write_text('dynamics:\n  platform_mass: 14.0\n')
+    assert closed_loop.main(['--duration', '0.6', '--plant-robot', str(heavy),
+                             '--controller-robot', str(heavy)]) == 0
+    assert 'C3' in capsys.readouterr().out
