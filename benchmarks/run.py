@@ -100,7 +100,7 @@ def bench_dpk_batch(out: dict) -> None:
         phis = rng.uniform(-0.3, 0.3, (n, 3))
         rot = np.array([kin.base_rotation(p) for p in phis[:min(n, 2000)]])
         rot = np.resize(rot, (n, 3, 3))
-        a = kin.strokes_from_rotation(rot)
+        a = kin.actuator_strokes(rot)
 
         def run(a=a):
             cand, real = kin.dpk_branch_rotations(a)

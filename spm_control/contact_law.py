@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._jit import kernel
-from .kinematics import _block, _Q, mat_mul, mat_vec, platform_rotation, rates_matrix
+from .kinematics import _block, _Q, mat_mul, mat_vec, base_rotation_of, rate_matrix_of
 
 # layout of the environment vector
 EV_KIND, EV_K, EV_LAM, EV_EXP, EV_MODEL, EV_MU, EV_VS = range(7)
@@ -32,10 +32,10 @@ MODEL_HUNT_CROSSLEY, MODEL_KELVIN_VOIGT = 0.0, 1.0
 
 
 @kernel(inline=True)
-def tip_and_jacobian(phi, gv, tip0):
+def tip_and_jacobian_of(phi, gv, tip0):
     """Tip r_t = R(phi) r_t0 [m] and J_t = d r_t / d phi [m/rad] (columns (J_w)_k x r_t)."""
-    rot = platform_rotation(phi, gv)
-    jw = mat_mul(_block(gv, _Q), rates_matrix(phi))
+    rot = base_rotation_of(phi, gv)
+    jw = mat_mul(_block(gv, _Q), rate_matrix_of(phi))
     r = mat_vec(rot, tip0)
     jt = np.empty((3, 3), r.dtype)
     for k in range(3):
@@ -64,7 +64,7 @@ def contact_state(phi, v, gv, ev):
 
     F is zero when the environment is none or the tip is clear of the plane.
     """
-    r, jt = tip_and_jacobian(phi, gv, ev[EV_TIP:EV_TIP + 3])
+    r, jt = tip_and_jacobian_of(phi, gv, ev[EV_TIP:EV_TIP + 3])
     force = np.zeros(3)
     if ev[EV_KIND] != KIND_PLANE:
         return force, 0.0, r, jt
@@ -107,7 +107,7 @@ def sensor_wrench_of(phi, gv, force, axes0, arm0):
     S = R(phi) S_0 (``axes0``: the sensor axes at home, columns), a = R(phi) a_0 (``arm0``:
     flange -> tip at home): F_s = S^T F, T_s = S^T (a x F).
     """
-    rot = platform_rotation(phi, gv)
+    rot = base_rotation_of(phi, gv)
     axes = mat_mul(rot, axes0)
     arm = mat_vec(rot, arm0)
     t0 = arm[1] * force[2] - arm[2] * force[1]

@@ -33,8 +33,9 @@ import numpy as np
 from ._jit import kernel
 from .contact_law import EV_KIND, EV_SIZE, KIND_NONE, contact_generalised_force
 from .config import RobotModel, default_robot
-from .kinematics import (SingularityError, _block, _E, _Q, cross3, geometry_vector,
-                         joint_centres, mat_mul, mat_vec, platform_rotation, rates_matrix)
+from .kinematics import (SingularityError, _block, _E, _Q, base_rotation_of, cross3,
+                         geometry_vector, mat_mul, mat_vec, rate_matrix_of,
+                         universal_joint_centres_of)
 
 _H = 1e-30                      # complex-step size [rad]
 # layout of the mass vector (mass_vector)
@@ -148,9 +149,9 @@ def body_jacobians(phi, gv, mv):
     [slider, link 1, link 2][leg]; the platform CoG r_p.
     """
     q, e = _block(gv, _Q), _block(gv, _E)
-    rot = platform_rotation(phi, gv)
-    jw = mat_mul(q, rates_matrix(phi))
-    p = joint_centres(rot, gv)
+    rot = base_rotation_of(phi, gv)
+    jw = mat_mul(q, rate_matrix_of(phi))
+    p = universal_joint_centres_of(rot, gv)
     dt = rot.dtype
     ja, j_th = np.zeros((3, 3), dt), np.zeros((3, 3), dt)
     j, pos = np.zeros((3, 3, 3, 3), dt), np.zeros((3, 3, 3), dt)
@@ -223,7 +224,7 @@ def mass_matrix_of(phi, gv, mv):
 
 
 @kernel
-def potential_of(phi, gv, mv):
+def potential_energy_of(phi, gv, mv):
     """Gravitational potential V(phi) = -sum m g . r_cg [J] (zero level through O)."""
     _, _, _, _, _, _, pos, r_p = body_jacobians(phi, gv, mv)
     g, w = mv[_GRAV:_GRAV + 3], _leg_weights(mv)
@@ -399,7 +400,7 @@ class RigidBodyModel:
 
     def potential_energy(self, phi) -> float:
         """Gravitational potential V(phi) = -sum m g . r_cg [J] (zero level through O)."""
-        return float(potential_of(_phi(phi), self.gv, self.mv))
+        return float(potential_energy_of(_phi(phi), self.gv, self.mv))
 
     def kinetic_energy(self, phi, phi_dot) -> float:
         """Kinetic energy 1/2 phi_dot^T M phi_dot [J]."""

@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._jit import kernel
-from .kinematics import _Q, _block, cross, mat_mul, mat_vec, platform_rotation, rates_matrix
+from .kinematics import _Q, _block, cross, mat_mul, mat_vec, base_rotation_of, rate_matrix_of
 
 _EPS = 1e-12
 
@@ -51,7 +51,7 @@ def vee(m):
 
 
 @kernel
-def invariants_of(rot):
+def natural_invariants_of(rot):
     """Angle theta in [0, pi] [rad] and unit axis k of a rotation matrix: R = exp(theta [k]x).
 
     theta = arccos((tr R - 1) / 2); k = vee(R) / sin(theta) away from 0 and pi; at theta = pi
@@ -81,15 +81,15 @@ def invariants_of(rot):
 
 
 def natural_invariants(rot) -> tuple[float, np.ndarray]:
-    """Angle theta in [0, pi] [rad] and unit axis k of a rotation matrix (see invariants_of)."""
-    theta, k = invariants_of(np.ascontiguousarray(rot, dtype=float))
+    """Angle theta in [0, pi] [rad] and unit axis k of a rotation matrix."""
+    theta, k = natural_invariants_of(np.ascontiguousarray(rot, dtype=float))
     return float(theta), k
 
 
 @kernel
 def rotation_error_of(rot_ref, rot):
     """Rotation error e = theta k [rad] of R_e = R_ref^T R (tool = reference frame components)."""
-    theta, k = invariants_of(mat_mul(rot_ref.T, rot))
+    theta, k = natural_invariants_of(mat_mul(rot_ref.T, rot))
     return theta * k
 
 
@@ -114,15 +114,15 @@ def elastic_torque(stiffness, error) -> np.ndarray:
 
 
 @kernel(inline=True)
-def omega_jacobian(phi, q):
+def angular_velocity_jacobian_of(phi, q):
     """J_w = Q T(phi): omega [rad/s, base frame] = J_w phi_dot, eqs. (5) and (8)."""
-    return mat_mul(q, rates_matrix(phi))
+    return mat_mul(q, rate_matrix_of(phi))
 
 
 def angular_velocity_jacobian(phi, user_frame) -> np.ndarray:
     """J_w = Q T(phi): omega [rad/s, base frame] = J_w phi_dot, eqs. (5) and (8)."""
-    return omega_jacobian(np.asarray(phi, dtype=float),
-                          np.ascontiguousarray(user_frame, dtype=float))
+    return angular_velocity_jacobian_of(np.asarray(phi, dtype=float),
+                                        np.ascontiguousarray(user_frame, dtype=float))
 
 
 @kernel
@@ -140,7 +140,7 @@ def task_inertia(mass_matrix, jw) -> np.ndarray:
 
 
 @kernel
-def damping_of(stiffness, inertia, zeta):
+def damping_matrix_of(stiffness, inertia, zeta):
     """D = 2 zeta Lambda^1/2 (Lambda^-1/2 K Lambda^-1/2)^1/2 Lambda^1/2 [N m s/rad].
 
     K = diag(stiffness) [N m/rad], Lambda [kg m^2] positive definite, in the same frame.
@@ -169,18 +169,18 @@ def damping_matrix(stiffness, inertia, zeta) -> np.ndarray:
     w = np.linalg.eigvalsh(inertia)
     if w[0] <= 0.0:
         raise ValueError(f'task-space inertia must be positive definite, eigenvalues {w}')
-    return damping_of(np.asarray(stiffness, dtype=float), inertia, float(zeta))
+    return damping_matrix_of(np.asarray(stiffness, dtype=float), inertia, float(zeta))
 
 
 @kernel(inline=True)
-def lever_of(tip, normal):
+def normal_lever_of(tip, normal):
     """Lever w = p x n [m]: the tip's speed along n is omega . w; a push f along -n: tau = -f w."""
     return cross(tip, normal)
 
 
 def normal_lever(tip, normal) -> np.ndarray:
     """Lever w = p x n [m]: the tip's speed along n is omega . w; a push f along -n: tau = -f w."""
-    return lever_of(np.asarray(tip, dtype=float), np.asarray(normal, dtype=float))
+    return normal_lever_of(np.asarray(tip, dtype=float), np.asarray(normal, dtype=float))
 
 
 @kernel
@@ -222,15 +222,15 @@ def impedance_terms(phi, phi_dot, phi_d, phi_d_dot, mass, gv, stiffness, zeta):
     omega [rad/s] base frame); ``mass`` is M(phi).
     """
     q = _block(gv, _Q)
-    rot = platform_rotation(phi, gv)
-    rot_d = platform_rotation(phi_d, gv)
-    jw = omega_jacobian(phi, q)
+    rot = base_rotation_of(phi, gv)
+    rot_d = base_rotation_of(phi_d, gv)
+    jw = angular_velocity_jacobian_of(phi, q)
     lam = task_inertia_of(mass, jw)
     lam_t = mat_mul(mat_mul(rot.T, lam), rot)
-    d_t = damping_of(stiffness, 0.5 * (lam_t + lam_t.T), zeta)
+    d_t = damping_matrix_of(stiffness, 0.5 * (lam_t + lam_t.T), zeta)
     e = rotation_error_of(rot_d, rot)
     omega = mat_vec(jw, phi_dot)
-    omega_rel = omega - mat_vec(omega_jacobian(phi_d, q), phi_d_dot)
+    omega_rel = omega - mat_vec(angular_velocity_jacobian_of(phi_d, q), phi_d_dot)
     omega_t = mat_vec(np.ascontiguousarray(rot.T), omega_rel)
     tau_t = elastic_torque_of(stiffness, e) - mat_vec(d_t, omega_t)
     return mat_vec(rot, tau_t), e, rot, jw, lam, omega
@@ -247,7 +247,7 @@ def normal_terms(rot, tip_home, sensor_home, normal, force_s, lam, omega, tau):
     f_b = mat_vec(rot, mat_vec(sensor_home, force_s))
     f_n = normal[0] * f_b[0] + normal[1] * f_b[1] + normal[2] * f_b[2]
     s_tip = normal[0] * tip[0] + normal[1] * tip[1] + normal[2] * tip[2]
-    w = lever_of(tip, normal)
+    w = normal_lever_of(tip, normal)
     w2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
     if w2 < 1e-12:
         return f_n, s_tip, w, w2, np.inf, 0.0, 0.0

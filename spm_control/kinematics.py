@@ -19,27 +19,34 @@ Every equation is a scalar kernel (``_jit.kernel``: compiled by numba when it is
 public functions check their input and call the kernels.  A geometry is handed to the kernels
 as one float vector (:func:`geometry_vector`, cached per Geometry).  The file is in sections
 by subject - primitives, the geometry vector, rotations, position and differential
-kinematics, workspace, DPK - each with its kernels first, then the public functions on them:
+kinematics, workspace, DPK - each with its kernels first, then the public functions on them.
+Naming (docs/architecture.md): a public function is named for what it returns; the kernel
+that does its job is that name with ``_of`` (``_map_<name>``: the kernel over a stack):
 
-============================  ==================================  ===================
-public (checks, geometry)     kernel                              eq.
-============================  ==================================  ===================
-cardan_rotation               cardan_matrix                       (2), (9)
-cardan_angles                 cardan_of                           (9) inverted
-base_rotation                 platform_rotation                   (8)
-rate_matrix                   rates_matrix                        (5)
-universal_joint_centres       joint_centres                       p_i = R p_i0
-ipk, strokes_from_rotation    strokes_of (_map_strokes: a stack)  (3)
-prismatic_strokes             prismatic_of                        b_i
-joint_angles                  passive_angles                      theta_i, psi_i
-base_geometric_jacobian       base_jacobian                       (7)
-geometric_jacobian            base_jacobian                       (6)-(7)
-analytic_jacobian             strokes_and_jacobian                (4)
-dpk_branch_rotations          dpk_candidates (_map_candidates)    closed form
-polish_rotations              polish (_map_polish)                Newton on SO(3)
-dpk_all, dpk_solutions        dpk_branches                        all 8 branches
-dpk                           dpk_select (dpk_track, branches)    tracked branch
-============================  ==================================  ===================
+===========================  ======================================  ===================
+public (checks, geometry)    kernel (geometry vector)                eq.
+===========================  ======================================  ===================
+cardan_rotation              cardan_rotation_of                      (2), (9)
+cardan_angles                cardan_angles_of                        (9) inverted
+base_rotation                base_rotation_of                        (8)
+rotation_angle               rotation_angle_of                       angle of R
+rate_matrix                  rate_matrix_of                          (5)
+universal_joint_centres      universal_joint_centres_of              p_i = R p_i0
+actuator_strokes             actuator_strokes_of                     (3)
+ipk                          actuator_strokes_of(base_rotation_of)   (8) then (3)
+prismatic_strokes            prismatic_strokes_of                    b_i
+joint_angles                 joint_angles_of                         theta_i, psi_i
+base_geometric_jacobian      base_geometric_jacobian_of              (7)
+geometric_jacobian           base_geometric_jacobian_of              (6)-(7)
+analytic_jacobian            strokes_and_jacobian                    (4)
+dpk_branch_rotations         dpk_branch_rotations_of                 closed form
+polish_rotations             polish_rotations_of                     Newton on SO(3)
+dpk_all, dpk_solutions       dpk_branches                            all 8 branches
+dpk                          dpk_select (dpk_track, dpk_branches)    tracked branch
+===========================  ======================================  ===================
+
+A kernel with a name of its own (``strokes_and_jacobian``, ``dpk_branches``, ``dpk_select``,
+``dpk_track``) does more than one public function: it is the shared step of several.
 
 ``stop_margins`` and ``branch_feasible`` (workspace kernels) serve the plant and the DPK.
 
@@ -178,7 +185,7 @@ def geometry_vector(geom: Geometry) -> np.ndarray:
     for offset, block in ((_Q, geom.user_frame), (_E, axes), (_P0, p0), (_F0, f0), (_G0, g0)):
         gv[offset:offset + 9] = block.reshape(-1)
     gv[_SIGN] = 1.0
-    gv[_SIGN] = math.copysign(1.0, det3(base_jacobian(np.eye(3), gv)))
+    gv[_SIGN] = math.copysign(1.0, det3(base_geometric_jacobian_of(np.eye(3), gv)))
     gv.setflags(write=False)
     return gv
 
@@ -201,7 +208,7 @@ _HOME.setflags(write=False)
 # ---------------------------------------------------------------------------------------
 
 @kernel(inline=True)
-def cardan_matrix(phi):
+def cardan_rotation_of(phi):
     """Rx(phi_x) Ry(phi_y) Rz(phi_z), eqs. (2) and (9); phi [rad], real or complex (3,)."""
     sa, ca = np.sin(phi[0]), np.cos(phi[0])
     sb, cb = np.sin(phi[1]), np.cos(phi[1])
@@ -214,7 +221,7 @@ def cardan_matrix(phi):
 
 
 @kernel(inline=True)
-def rates_matrix(phi):
+def rate_matrix_of(phi):
     """T(phi) of eq. (5): omega* = T phi_dot in the fixed user frame O*; phi real or complex."""
     sa, ca = np.sin(phi[0]), np.cos(phi[0])
     sb, cb = np.sin(phi[1]), np.cos(phi[1])
@@ -226,14 +233,14 @@ def rates_matrix(phi):
 
 
 @kernel(inline=True)
-def platform_rotation(phi, gv):
+def base_rotation_of(phi, gv):
     """O_P R = Q R*(phi) Q^T, eq. (8): platform rotation in the base frame."""
     q = _block(gv, _Q)
-    return mat_mul(mat_mul(q, cardan_matrix(phi)), q.T)
+    return mat_mul(mat_mul(q, cardan_rotation_of(phi)), q.T)
 
 
 @kernel
-def cardan_of(rot):
+def cardan_angles_of(rot):
     """Cardan angles [rad] of R = Rx Ry Rz, inverse of eq. (9), |phi_y| <= pi/2."""
     return np.array((np.arctan2(-rot[1, 2], rot[2, 2]),
                      np.arcsin(min(max(rot[0, 2], -1.0), 1.0)),
@@ -241,7 +248,7 @@ def cardan_of(rot):
 
 
 @kernel
-def angle_of(rot):
+def rotation_angle_of(rot):
     """Angle [rad] of a rotation matrix (geodesic distance from the identity)."""
     return np.arccos(min(max((rot[0, 0] + rot[1, 1] + rot[2, 2] - 1.0) / 2.0, -1.0), 1.0))
 
@@ -263,7 +270,7 @@ def rotation_vector_exp(w):
 def cardan_rotation(phi) -> np.ndarray:
     """Rotation matrix Rx(phi_x) Ry(phi_y) Rz(phi_z), eqs. (2) and (9) (phi [rad])."""
     phi = np.asarray(phi)
-    return cardan_matrix(phi if np.iscomplexobj(phi) else phi.astype(float))
+    return cardan_rotation_of(phi if np.iscomplexobj(phi) else phi.astype(float))
 
 
 def cardan_angles(rot) -> np.ndarray:
@@ -273,12 +280,12 @@ def cardan_angles(rot) -> np.ndarray:
     """
     r = np.asarray(rot, dtype=float)
     flat = r.reshape(-1, 3, 3)
-    return np.array([cardan_of(m) for m in flat]).reshape(r.shape[:-2] + (3,))
+    return np.array([cardan_angles_of(m) for m in flat]).reshape(r.shape[:-2] + (3,))
 
 
 def base_rotation(phi, geom: Geometry | None = None) -> np.ndarray:
     """Platform rotation O_P R in the base frame from the user-frame angles, eq. (8)."""
-    return platform_rotation(np.asarray(phi, dtype=float), _gv(geom))
+    return base_rotation_of(np.asarray(phi, dtype=float), _gv(geom))
 
 
 def user_rotation(rot, geom: Geometry | None = None) -> np.ndarray:
@@ -297,7 +304,7 @@ def rotation_angle(rot) -> np.ndarray:
 def rate_matrix(phi) -> np.ndarray:
     """T(phi) of eq. (5): omega* = T phi_dot, angular velocity in the fixed user frame O*."""
     phi = np.asarray(phi)
-    return rates_matrix(phi if np.iscomplexobj(phi) else phi.astype(float))
+    return rate_matrix_of(phi if np.iscomplexobj(phi) else phi.astype(float))
 
 
 # ---------------------------------------------------------------------------------------
@@ -305,15 +312,15 @@ def rate_matrix(phi) -> np.ndarray:
 # ---------------------------------------------------------------------------------------
 
 @kernel(inline=True)
-def joint_centres(rot, gv):
+def universal_joint_centres_of(rot, gv):
     """U-joint centres p_i = R p_i0 [m] in the base frame, as columns (eq. 3)."""
     return mat_mul(rot, _block(gv, _P0))
 
 
 @kernel
-def strokes_of(rot, gv):
+def actuator_strokes_of(rot, gv):
     """Actuator strokes a_i = c + e_i . R p_i0 [m], eq. (3); rot real or complex."""
-    p = joint_centres(rot, gv)
+    p = universal_joint_centres_of(rot, gv)
     e = _block(gv, _E)
     a = np.empty(3, rot.dtype)
     for i in range(3):
@@ -322,17 +329,17 @@ def strokes_of(rot, gv):
 
 
 @kernel
-def _map_strokes(rots, gv):
+def _map_actuator_strokes(rots, gv):
     out = np.empty((rots.shape[0], 3))
     for n in range(rots.shape[0]):
-        out[n] = strokes_of(rots[n], gv)
+        out[n] = actuator_strokes_of(rots[n], gv)
     return out
 
 
 @kernel
-def base_jacobian(rot, gv):
+def base_geometric_jacobian_of(rot, gv):
     """Jacobian d a / d omega, omega in the base frame [m/rad]: rows (p_i x e_i)^T, eq. (7)."""
-    p = joint_centres(rot, gv)
+    p = universal_joint_centres_of(rot, gv)
     e = _block(gv, _E)
     j = np.empty((3, 3), rot.dtype)
     for i in range(3):
@@ -345,13 +352,14 @@ def base_jacobian(rot, gv):
 @kernel
 def strokes_and_jacobian(phi, gv):
     """Strokes a [m] (eq. 3) and J_A = J_G T = (d a / d omega) Q T [m/rad] (eqs. 4-7) at phi."""
-    rot = platform_rotation(phi, gv)
-    jac = mat_mul(mat_mul(base_jacobian(rot, gv), _block(gv, _Q)), rates_matrix(phi))
-    return strokes_of(rot, gv), jac
+    rot = base_rotation_of(phi, gv)
+    jac = mat_mul(mat_mul(base_geometric_jacobian_of(rot, gv), _block(gv, _Q)),
+                  rate_matrix_of(phi))
+    return actuator_strokes_of(rot, gv), jac
 
 
 @kernel
-def prismatic_of(a, gv):
+def prismatic_strokes_of(a, gv):
     """Prismatic strokes b_i = sqrt(|p_i0|^2 - (a_i - c)^2) [m] (distance of p_i from axis i)."""
     b = np.empty(3)
     for i in range(3):
@@ -361,7 +369,7 @@ def prismatic_of(a, gv):
 
 
 @kernel
-def passive_angles(rot, gv):
+def joint_angles_of(rot, gv):
     """Passive joint angles (theta, psi) [rad] of the three legs, 0 at home.
 
     theta_i: rotation of link 1 about the cylindrical axis e_i (leg plane against home);
@@ -389,14 +397,14 @@ def passive_angles(rot, gv):
 
 def universal_joint_centres(rot, geom: Geometry | None = None) -> np.ndarray:
     """Rows p_i = O_P R p_i0 [m]: the U-joint centres in the base frame."""
-    return joint_centres(np.asarray(rot, dtype=float), _gv(geom)).T
+    return universal_joint_centres_of(np.asarray(rot, dtype=float), _gv(geom)).T
 
 
-def strokes_from_rotation(rot, geom: Geometry | None = None) -> np.ndarray:
+def actuator_strokes(rot, geom: Geometry | None = None) -> np.ndarray:
     """Actuator strokes a_i = c + e_i . R p_i0 [m], eq. (3); accepts (..., 3, 3)."""
     r = np.asarray(rot, dtype=float)
-    return _map_strokes(np.ascontiguousarray(r.reshape(-1, 3, 3)),
-                        _gv(geom)).reshape(r.shape[:-2] + (3,))
+    return _map_actuator_strokes(np.ascontiguousarray(r.reshape(-1, 3, 3)),
+                                 _gv(geom)).reshape(r.shape[:-2] + (3,))
 
 
 def ipk(phi, geom: Geometry | None = None) -> np.ndarray:
@@ -405,29 +413,29 @@ def ipk(phi, geom: Geometry | None = None) -> np.ndarray:
     The one solution of eq. (3) for the rotation of eq. (8).
     """
     gv = _gv(geom)
-    return strokes_of(platform_rotation(np.asarray(phi, dtype=float), gv), gv)
+    return actuator_strokes_of(base_rotation_of(np.asarray(phi, dtype=float), gv), gv)
 
 
 def prismatic_strokes(a, geom: Geometry | None = None) -> np.ndarray:
     """Prismatic strokes b_i = sqrt(|p_i0|^2 - (a_i - c)^2) [m] (distance of p_i from axis i)."""
-    return prismatic_of(np.asarray(a, dtype=float), _gv(geom))
+    return prismatic_strokes_of(np.asarray(a, dtype=float), _gv(geom))
 
 
 def joint_angles(rot, geom: Geometry | None = None):
     """Passive joint angles [rad] of the three legs: (theta, psi), each (3,), 0 at home."""
-    return passive_angles(np.asarray(rot, dtype=float), _gv(geom))
+    return joint_angles_of(np.asarray(rot, dtype=float), _gv(geom))
 
 
 def base_geometric_jacobian(rot, geom: Geometry | None = None) -> np.ndarray:
     """Jacobian d a / d omega, omega in the base frame [m/rad]: rows (p_i x e_i)^T, eq. (7)."""
-    return base_jacobian(np.asarray(rot, dtype=float), _gv(geom))
+    return base_geometric_jacobian_of(np.asarray(rot, dtype=float), _gv(geom))
 
 
 def geometric_jacobian(phi, geom: Geometry | None = None) -> np.ndarray:
     """Geometric Jacobian J_G = d a / d omega*, omega* in the user frame [m/rad], eqs. (6)-(7)."""
     gv = _gv(geom)
-    rot = platform_rotation(np.asarray(phi, dtype=float), gv)
-    return mat_mul(base_jacobian(rot, gv), _geom(geom).user_frame)
+    rot = base_rotation_of(np.asarray(phi, dtype=float), gv)
+    return mat_mul(base_geometric_jacobian_of(rot, gv), _geom(geom).user_frame)
 
 
 def analytic_jacobian(phi, geom: Geometry | None = None) -> np.ndarray:
@@ -458,9 +466,9 @@ def stop_margins(phi, gv):
 
     Order: a_i - a_hi_i, a_lo_i - a_i, |theta_i| - theta_max, |psi_i| - psi_max (i = 1..3).
     """
-    rot = platform_rotation(phi, gv)
-    a = strokes_of(rot, gv)
-    theta, psi = passive_angles(rot, gv)
+    rot = base_rotation_of(phi, gv)
+    a = actuator_strokes_of(rot, gv)
+    theta, psi = joint_angles_of(rot, gv)
     out = np.empty(12)
     for i in range(3):
         out[i] = a[i] - gv[_HI + i]
@@ -473,11 +481,11 @@ def stop_margins(phi, gv):
 @kernel
 def branch_feasible(rot, gv):
     """Inside the passive-joint stops and in the assembly mode of home (sign of det J)."""
-    theta, psi = passive_angles(rot, gv)
+    theta, psi = joint_angles_of(rot, gv)
     for i in range(3):
         if abs(theta[i]) > gv[_TH] or abs(psi[i]) > gv[_PS]:
             return False
-    return det3(base_jacobian(rot, gv)) * gv[_SIGN] > 0.0
+    return det3(base_geometric_jacobian_of(rot, gv)) * gv[_SIGN] > 0.0
 
 
 def stroke_violations(a, geom: Geometry | None = None) -> list[str]:
@@ -534,7 +542,7 @@ def workspace_violations(phi, geom: Geometry | None = None) -> list[str]:
     if out:
         return out
     rot = base_rotation(phi, g)
-    return stroke_violations(strokes_from_rotation(rot, g), g) + rotation_violations(rot, g)
+    return stroke_violations(actuator_strokes(rot, g), g) + rotation_violations(rot, g)
 
 
 def in_workspace(phi, geom: Geometry | None = None) -> bool:
@@ -547,7 +555,7 @@ def in_workspace(phi, geom: Geometry | None = None) -> bool:
 # ---------------------------------------------------------------------------------------
 
 @kernel
-def dpk_candidates(a, gv):
+def dpk_branch_rotations_of(a, gv):
     """Return the 8 closed-form branches (nominal structure) for strokes a [m]: (rot, real)."""
     k1, k2, k3 = (gv[_C] - a[0]) / gv[_D], (gv[_C] - a[1]) / gv[_D], (gv[_C] - a[2]) / gv[_D]
     kk = k1 * k2 - k3
@@ -584,12 +592,12 @@ def dpk_candidates(a, gv):
 
 
 @kernel
-def polish(rot, a, gv, iterations):
+def polish_rotations_of(rot, a, gv, iterations):
     """Newton's method on SO(3) for eq. (3): the rotation near ``rot`` giving strokes a [m]."""
     r = rot.copy()
     for _ in range(iterations):
-        jac = base_jacobian(r, gv)
-        res = strokes_of(r, gv) - a
+        jac = base_geometric_jacobian_of(r, gv)
+        res = actuator_strokes_of(r, gv) - a
         lhs = mat_mul(jac.T, jac) + 1e-18 * np.eye(3)
         r = mat_mul(rotation_vector_exp(-np.linalg.solve(lhs, mat_vec(jac.T, res))), r)
         u = r[:, 0] / np.sqrt(r[0, 0] ** 2 + r[1, 0] ** 2 + r[2, 0] ** 2)   # Gram-Schmidt
@@ -607,7 +615,7 @@ def dpk_branches(a, gv):
     which rows are distinct real solutions, which are feasible (:func:`branch_feasible`),
     and each rotation's angle from home.
     """
-    cand, ok = dpk_candidates(a, gv)
+    cand, ok = dpk_branch_rotations_of(a, gv)
     iterations = POLISH_ITERATIONS[0] if gv[_NOMINAL] > 0.0 else POLISH_ITERATIONS[1]
     q = _block(gv, _Q)
     phis = np.zeros((8, 3))
@@ -617,8 +625,8 @@ def dpk_branches(a, gv):
     for n in range(8):
         if not ok[n]:
             continue
-        r = polish(cand[n], a, gv, iterations)
-        if np.abs(strokes_of(r, gv) - a).max() >= 1e-9:
+        r = polish_rotations_of(cand[n], a, gv, iterations)
+        if np.abs(actuator_strokes_of(r, gv) - a).max() >= 1e-9:
             continue
         dup = False
         for j in range(n):
@@ -628,8 +636,8 @@ def dpk_branches(a, gv):
             continue
         cand[n] = r
         real[n] = True
-        phis[n] = cardan_of(mat_mul(mat_mul(q.T, r), q))
-        ang[n] = angle_of(r)
+        phis[n] = cardan_angles_of(mat_mul(mat_mul(q.T, r), q))
+        ang[n] = rotation_angle_of(r)
         feas[n] = branch_feasible(r, gv)
     return phis, real, feas, ang
 
@@ -642,7 +650,7 @@ def dpk_track(a, phi0, gv, max_iter, tol):
         res, ja = strokes_and_jacobian(phi, gv)
         res = res - a
         if np.abs(res).max() < tol:
-            feasible = abs(phi[1]) < np.pi / 2 and branch_feasible(platform_rotation(phi, gv), gv)
+            feasible = abs(phi[1]) < np.pi / 2 and branch_feasible(base_rotation_of(phi, gv), gv)
             return phi, True, feasible
         det = det3(ja)
         if not np.isfinite(det) or abs(det) < 1e-12:
@@ -676,11 +684,11 @@ def dpk_select(a, hint, has_hint, gv, max_step):
         if ok and feasible and np.abs(phi - hint).max() <= max_step:
             return phi, DPK_FOUND
     phis, real, feas, _ = dpk_branches(a, gv)
-    r_hint = platform_rotation(hint, gv) if has_hint else np.eye(3)
+    r_hint = base_rotation_of(hint, gv) if has_hint else np.eye(3)
     best, best_angle = -1, np.inf
     for n in range(8):
         if real[n] and feas[n]:
-            angle = angle_of(mat_mul(platform_rotation(phis[n], gv), r_hint.T))
+            angle = rotation_angle_of(mat_mul(base_rotation_of(phis[n], gv), r_hint.T))
             if angle < best_angle:
                 best, best_angle = n, angle
     if best < 0:
@@ -689,19 +697,19 @@ def dpk_select(a, hint, has_hint, gv, max_step):
 
 
 @kernel
-def _map_candidates(a, gv):
+def _map_branch_rotations(a, gv):
     rots = np.empty((a.shape[0], 8, 3, 3))
     real = np.empty((a.shape[0], 8), np.bool_)
     for n in range(a.shape[0]):
-        rots[n], real[n] = dpk_candidates(a[n], gv)
+        rots[n], real[n] = dpk_branch_rotations_of(a[n], gv)
     return rots, real
 
 
 @kernel
-def _map_polish(rots, a, gv, iterations):
+def _map_polish_rotations(rots, a, gv, iterations):
     out = np.empty_like(rots)
     for n in range(rots.shape[0]):
-        out[n] = polish(rots[n], a[n], gv, iterations)
+        out[n] = polish_rotations_of(rots[n], a[n], gv, iterations)
     return out
 
 
@@ -711,7 +719,7 @@ def dpk_branch_rotations(a, geom: Geometry | None = None):
     Returns ``(rot, real)``: ``rot`` (..., 8, 3, 3) and a mask (..., 8) of real candidates.
     """
     a = np.asarray(a, dtype=float)
-    rots, real = _map_candidates(np.ascontiguousarray(a.reshape(-1, 3)), _gv(geom))
+    rots, real = _map_branch_rotations(np.ascontiguousarray(a.reshape(-1, 3)), _gv(geom))
     return rots.reshape(a.shape[:-1] + (8, 3, 3)), real.reshape(a.shape[:-1] + (8,))
 
 
@@ -722,8 +730,8 @@ def polish_rotations(rot, a, geom: Geometry | None = None, iterations: int = 3) 
     """
     rot = np.asarray(rot, dtype=float)
     a = np.broadcast_to(np.asarray(a, dtype=float), rot.shape[:-1])
-    out = _map_polish(np.ascontiguousarray(rot.reshape(-1, 3, 3)),
-                      np.ascontiguousarray(a.reshape(-1, 3)), _gv(geom), int(iterations))
+    out = _map_polish_rotations(np.ascontiguousarray(rot.reshape(-1, 3, 3)),
+                                np.ascontiguousarray(a.reshape(-1, 3)), _gv(geom), int(iterations))
     return out.reshape(rot.shape)
 
 

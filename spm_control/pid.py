@@ -51,7 +51,8 @@ def _finite3(v) -> bool:
     return math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])
 
 
-ANTIWINDUP_MODES = ('back_calculation', 'conditional', 'off')
+#: the anti-windup kinds (parameter ``antiwindup``); the kernels take the index
+ANTIWINDUP_KINDS = ('back_calculation', 'conditional', 'off')
 DERIVATIVE_MODES = ('error', 'measurement')
 
 
@@ -112,8 +113,8 @@ class PidConfig:
     def __post_init__(self):
         if not isinstance(self.gains, PidGains):
             raise ValueError(f'gains must be PidGains, got {self.gains!r}')
-        if self.antiwindup not in ANTIWINDUP_MODES:
-            raise ValueError(f'antiwindup must be one of {ANTIWINDUP_MODES}, '
+        if self.antiwindup not in ANTIWINDUP_KINDS:
+            raise ValueError(f'antiwindup must be one of {ANTIWINDUP_KINDS}, '
                              f'got {self.antiwindup!r}')
         if self.derivative not in DERIVATIVE_MODES:
             raise ValueError(f'derivative must be one of {DERIVATIVE_MODES}, '
@@ -143,18 +144,28 @@ def pid_terms(e, x, x_prev, dt, kp, ti, td, tf, integral, derivative):
     return p, i, d, p + i + d
 
 
+@kernel(inline=True)
+def saturated_of(v, u):
+    """Which axes the actuator model changed: u = saturate(v) differs from v (relative 1e-9).
+
+    What "saturated" means for a PID (the anti-windup's test, ``Pid.saturated``).
+    """
+    return np.abs(u - v) > 1e-9 * (1.0 + np.abs(v))
+
+
 @kernel
-def antiwindup(mode, e, v, u, i_new, i_old, dt, ti, tt):
+def antiwindup(kind, e, v, u, i_new, i_old, dt, ti, tt):
     """Anti-windup of Fig. 6 given v and u = saturate(v): (integral, saturated per axis).
 
-    mode 0 back-calculation I += dt / T_t (u - v); 1 conditional (no integration while
-    saturated and e pushes further in); 2 off.  No integral where T_I = inf.
+    ``kind`` indexes ANTIWINDUP_KINDS: 0 back-calculation I += dt / T_t (u - v); 1 conditional
+    (no integration while saturated and e pushes further in); 2 off.  No integral where
+    T_I = inf.
     """
     excess = u - v
-    saturated = np.abs(excess) > 1e-9 * (1.0 + np.abs(v))
-    if mode == 0:
+    saturated = saturated_of(v, u)
+    if kind == 0:
         i = i_new + np.where(np.isfinite(ti), dt / tt, 0.0) * excess
-    elif mode == 1:
+    elif kind == 1:
         i = np.where(saturated & (np.sign(e) == -np.sign(excess)), i_old, i_new)
     else:
         i = i_new
@@ -172,12 +183,12 @@ def affine_saturation(v, a_mat, b_vec, back, limit):
 
 
 @kernel
-def pid_step_affine(e, x, x_prev, dt, kp, ti, td, tf, tt, mode, integral, derivative,
+def pid_step_affine(e, x, x_prev, dt, kp, ti, td, tf, tt, kind, integral, derivative,
                     a_mat, b_vec, back, limit):
     """pid_terms, affine_saturation and antiwindup in one call: (P, I, D, v, u, saturated)."""
     p, i_new, d, v = pid_terms(e, x, x_prev, dt, kp, ti, td, tf, integral, derivative)
     u = affine_saturation(v, a_mat, b_vec, back, limit)
-    i, saturated = antiwindup(mode, e, v, u, i_new, integral, dt, ti, tt)
+    i, saturated = antiwindup(kind, e, v, u, i_new, integral, dt, ti, tt)
     return p, i, d, v, u, saturated
 
 
@@ -212,12 +223,12 @@ class Pid:
         tt = config.tracking_times()
         self.config = config                 # only once everything is computed
         self.kp, self.ti, self.td, self.tf, self.tt = kp, ti, td, td / g.n, tt
-        self._mode = ANTIWINDUP_MODES.index(config.antiwindup)
+        self._kind = ANTIWINDUP_KINDS.index(config.antiwindup)
 
     @property
     def antiwindup_index(self) -> int:
-        """Index of the anti-windup mode in ANTIWINDUP_MODES (what the kernels take)."""
-        return self._mode
+        """Index of the anti-windup kind in ANTIWINDUP_KINDS (what the kernels take)."""
+        return self._kind
 
     @property
     def derivative_input(self):
@@ -297,7 +308,7 @@ class Pid:
         p, i_new, d, v = pid_terms(e, x, self._x_prev, dt, self.kp, self.ti, self.td, self.tf,
                                    self.integral, self.derivative)
         u = v.copy() if saturate is None else np.asarray(saturate(v), dtype=float)
-        i, saturated = antiwindup(self._mode, e, v, u, i_new, self.integral, dt, self.ti,
+        i, saturated = antiwindup(self._kind, e, v, u, i_new, self.integral, dt, self.ti,
                                   self.tt)
         return self.store(p, i, d, v, u, saturated, x)
 
@@ -314,6 +325,6 @@ class Pid:
 
         self._saturate = saturate
         out = pid_step_affine(e, x, self._x_prev, dt, self.kp, self.ti, self.td, self.tf,
-                              self.tt, self._mode, self.integral, self.derivative, a_mat,
+                              self.tt, self._kind, self.integral, self.derivative, a_mat,
                               b_vec, back, limit)
         return self.store(*out, x)

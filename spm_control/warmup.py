@@ -31,7 +31,7 @@ def warm_up() -> bool:
     kin.geometric_jacobian(phi)
     kin.rate_matrix(phi)
     kin.cardan_angles(kin.cardan_rotation(phi))
-    kin.strokes_from_rotation(kin.base_rotation(phi)[None])
+    kin.actuator_strokes(kin.base_rotation(phi)[None])
     model.evaluate(phi, np.zeros(3))
     model.mass_matrix(phi)
     model.potential_energy(phi)

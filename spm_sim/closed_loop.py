@@ -11,6 +11,7 @@ out-of-range DPK) is taken by the Python objects, and the kernel resumes after i
 """
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 
@@ -18,13 +19,13 @@ import numpy as np
 
 from spm_control._jit import kernel
 from spm_control.config import CASES, STEP_TIME, case_set_point, controller_parameters
-from spm_control.controllers import (PID_CONTROLLERS, ControlOutput, RobotState,
-                                     controller_from_params, damped_inverse_t)
+from spm_control.controllers import (PID_CONTROLLERS, ControlOutput, RobotState, at_limit_of,
+                                     controller_from_params, damped_inverse_t, saturation_of)
 from spm_control.dynamics import RigidBodyModel, gravity_and_jacobian
 from spm_control.kinematics import (DPK_FOUND, DPK_MAX_STEP, dpk_select, mat_vec,
-                                    platform_rotation, strokes_of)
+                                    base_rotation_of, actuator_strokes_of)
 from spm_control.metrics import step_metrics
-from spm_control.pid import pid_step_affine
+from spm_control.pid import pid_step_affine, saturated_of
 from spm_control.trajectory import Reference, ReferenceSampler, Segment
 from spm_sim.plant import SpmPlant, substeps
 
@@ -69,20 +70,37 @@ def set_point(case: str) -> np.ndarray:
     return case_set_point(case)
 
 
+#: what loop_steps needs of the plant: substep h [s] and count, its kernel arrays (geometry,
+#: masses, friction), thrust limit [N], encoder offsets [m] and resolution [m]
+LoopPlant = collections.namedtuple(
+    'LoopPlant', 'h nsub gv mv fric limit offsets resolution')
+#: ... of the controller: task (C3, else C1/C2), its model's kernel arrays, the damping
+#: threshold sigma0 [m/rad], the thrust limit [N], the derivative on the measurement
+LoopController = collections.namedtuple(
+    'LoopController', 'task gv mv sigma0 limit on_measurement')
+#: ... of its PID (per axis, Pid's units) and the anti-windup kind (pid.ANTIWINDUP_KINDS)
+LoopPid = collections.namedtuple('LoopPid', 'kp ti td tf tt antiwindup')
+#: per step k: the encoder noise [m] of the measurement, the reference phi [rad] and a [m],
+#: the gravity feed-forward of C2 [N]
+LoopTables = collections.namedtuple('LoopTables', 'noise ref_phi ref_a ff')
+
+
 @kernel
-def loop_steps(k0, task, st, dt, h, nsub, gv_p, mv_p, fric, plant_limit, offsets,
-               resolution, noise, ref_phi, ref_a, ff, gv_c, mv_c, s0, limit, kp, ti, td, tf,
-               tt, mode, on_measurement, rows):
+def loop_steps(k0, st, dt, plant, ctrl, pid, tables, rows):
     """Take steps k0, k0 + 1, ... of a run (controller, then plant); stop before one it cannot.
 
     ``st`` (23,) is the state, updated in place: phi, phi_dot, t, the DPK hint and whether
     there is one, the PID integral, derivative, last derivative input and whether there is
-    one.  ``task``: C3 (else C1/C2 with the feed-forward ``ff``).  Returns the first step
-    not taken (``len(rows)`` when all were).
+    one.  ``plant`` (LoopPlant), ``ctrl`` (LoopController), ``pid`` (LoopPid) and
+    ``tables`` (LoopTables) are what the steps read.  Returns the first step not taken
+    (``len(rows)`` when all were).
     """
+    task, gv_c, mv_c, s0, limit = ctrl.task, ctrl.gv, ctrl.mv, ctrl.sigma0, ctrl.limit
+    gv_p, offsets, resolution = plant.gv, plant.offsets, plant.resolution
+    noise, ref_phi, ref_a, ff = tables.noise, tables.ref_phi, tables.ref_a, tables.ff
     eye = np.eye(3)
     no_phi = np.full(3, np.nan)
-    a_true = strokes_of(platform_rotation(st[0:3], gv_p), gv_p)     # eq. (3) at the state
+    a_true = actuator_strokes_of(base_rotation_of(st[0:3], gv_p), gv_p)     # eq. (3) at the state
     for k in range(k0, rows.shape[0]):
         phi, v, hint, integral, derivative = st[0:3], st[3:6], st[7:10], st[11:14], st[14:17]
         a_meas = a_true + offsets + noise[k]
@@ -100,23 +118,24 @@ def loop_steps(k0, task, st, dt, h, nsub, gv_p, mv_p, fric, plant_limit, offsets
         else:                                          # C1, C2: PID(a_D - a) + f_g
             phi_m, cond = no_phi, np.nan
             e = ref_a[k] - a_meas
-            x = -a_meas if on_measurement else e
+            x = -a_meas if ctrl.on_measurement else e
             a_mat, b_vec, back = eye, ff[k], eye
         x_prev = st[17:20] if st[20] > 0.0 else x
         _, i_new, d_new, v_pid, u_pid, _ = pid_step_affine(
-            e, x, x_prev, dt, kp, ti, td, tf, tt, mode, integral, derivative, a_mat, b_vec,
-            back, limit)
+            e, x, x_prev, dt, pid.kp, pid.ti, pid.td, pid.tf, pid.tt, pid.antiwindup, integral,
+            derivative, a_mat, b_vec, back, limit)
         unsat = mat_vec(a_mat, v_pid + b_vec)
-        thrust = np.minimum(np.maximum(unsat, -limit), limit)
-        applied = np.minimum(np.maximum(thrust, -plant_limit), plant_limit)
-        phi_n, v_n, _, hit = substeps(phi, v, applied, h, nsub, gv_p, mv_p, fric)
+        thrust = saturation_of(unsat, limit)
+        applied = saturation_of(thrust, plant.limit)
+        phi_n, v_n, _, hit = substeps(phi, v, applied, plant.h, plant.nsub, gv_p, plant.mv,
+                                      plant.fric)
         if hit or not (np.all(np.isfinite(phi_n)) and np.all(np.isfinite(v_n))):
             return k
         st[0:3], st[3:6], st[6] = phi_n, v_n, st[6] + dt
         st[11:14], st[14:17], st[17:20], st[20] = i_new, d_new, x, 1.0
         if task:
             st[7:10], st[10] = phi_m, 1.0
-        a_true = strokes_of(platform_rotation(phi_n, gv_p), gv_p)     # this row's, the next step's
+        a_true = actuator_strokes_of(base_rotation_of(phi_n, gv_p), gv_p)  # this row's, the next's
         r = rows[k]
         r[_T], r[_A:_A + 3], r[_PHI:_PHI + 3] = st[6], a_true, phi_n
         r[_AD:_AD + 3], r[_APPLIED:_APPLIED + 3], r[_CMD:_CMD + 3] = ref_a[k], applied, thrust
@@ -185,12 +204,15 @@ class _Loop:
         nsub = 1 if dt <= plant.max_substep else int(math.ceil(dt / plant.max_substep - 1e-9))
         task = ctrl.name == 'C3'
         gv_p, mv_p, fric = plant.kernel_arrays
-        k = loop_steps(k0, task, st, dt, dt / nsub, nsub, gv_p, mv_p, fric,
-                       plant.force_limit, plant.stroke_offsets, plant.encoder_resolution,
-                       self.noise, self.ref_phi, self.ref_a, self.ff, ctrl.model.gv,
-                       ctrl.model.mv, getattr(ctrl, 'sigma0', 1.0), ctrl.force_limit,
-                       pid.kp, pid.ti, pid.td, pid.tf, pid.tt, pid.antiwindup_index,
-                       pid.config.derivative == 'measurement', self.rows)
+        k = loop_steps(
+            k0, st, dt,
+            LoopPlant(dt / nsub, nsub, gv_p, mv_p, fric, float(plant.force_limit),
+                      plant.stroke_offsets, float(plant.encoder_resolution)),
+            LoopController(task, ctrl.model.gv, ctrl.model.mv,
+                           float(getattr(ctrl, 'sigma0', 1.0)), float(ctrl.force_limit),
+                           pid.config.derivative == 'measurement'),
+            LoopPid(pid.kp, pid.ti, pid.td, pid.tf, pid.tt, pid.antiwindup_index),
+            LoopTables(self.noise, self.ref_phi, self.ref_a, self.ff), self.rows)
         if k > k0:                                     # hand the state back to the objects
             last = self.rows[k - 1]
             plant.phi, plant.phi_dot, plant.time = st[0:3].copy(), st[3:6].copy(), st[6]
@@ -201,8 +223,7 @@ class _Loop:
             pid.integral, pid.derivative = st[11:14].copy(), st[14:17].copy()
             pid.derivative_input = st[17:20] if st[20] else None
             pid.output_unsat, pid.output = last[_PIDV:_PIDV + 3], last[_PIDU:_PIDU + 3]
-            pid.saturated = np.abs(pid.output - pid.output_unsat) \
-                > 1e-9 * (1.0 + np.abs(pid.output_unsat))
+            pid.saturated = saturated_of(pid.output_unsat, pid.output)
             ref = self.ref(k - 1)
             phi_m = last[_PHIMEAS:_PHIMEAS + 3]
             unsat = last[_UNSAT:_UNSAT + 3]
@@ -211,7 +232,7 @@ class _Loop:
                 gravity=last[_GRAV:_GRAV + 3].copy(),
                 joint_error=ref.a - last[_AMEAS:_AMEAS + 3], task_error=ref.phi - phi_m,
                 phi=phi_m.copy(), integral=pid.integral.copy(),
-                saturated=np.abs(unsat) >= ctrl.force_limit, singularity=float(last[_COND]))
+                saturated=at_limit_of(unsat, ctrl.force_limit), singularity=float(last[_COND]))
         return k
 
     def _sync_noise(self, k: int) -> None:

@@ -244,7 +244,7 @@ def tip_and_jacobian(phi, geom=None, tool: Tool | None = None):
     geom = _geometry(geom)
     tool = default_tool() if tool is None else tool
     phi = kin.as_vector3(phi, 'phi')
-    return cl.tip_and_jacobian(phi, kin.geometry_vector(geom), tool.tip_home(geom.user_frame))
+    return cl.tip_and_jacobian_of(phi, kin.geometry_vector(geom), tool.tip_home(geom.user_frame))
 
 
 def tool_tip(phi, geom=None, tool: Tool | None = None) -> np.ndarray:
@@ -275,11 +275,11 @@ def contact_substep(phi, v, dt, ev, gv, mv, fraction) -> float:
     delta_r^(e-1) [N/m], c' the contact damping at delta_r plus the friction's mu F_n / v_s
     [N s/m], delta_r = delta + |v_n| dt + 0.1 mm the depth the step can reach.
     """
-    return float(_contact_substep(phi, v, float(dt), ev, gv, mv, float(fraction)))
+    return float(contact_substep_of(phi, v, float(dt), ev, gv, mv, float(fraction)))
 
 
 @kernel
-def _contact_substep(phi, v, dt, ev, gv, mv, fraction):
+def contact_substep_of(phi, v, dt, ev, gv, mv, fraction):
     """Kernel of :func:`contact_substep`."""
     if ev[cl.EV_KIND] != cl.KIND_PLANE:
         return dt

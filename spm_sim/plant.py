@@ -171,7 +171,7 @@ class SpmPlant:
 
     def tool_tip(self) -> np.ndarray:
         """Tool-tip position [m], base frame."""
-        return cl.tip_and_jacobian(self.phi, self._gv, self._ev[cl.EV_TIP:cl.EV_TIP + 3])[0]
+        return cl.tip_and_jacobian_of(self.phi, self._gv, self._ev[cl.EV_TIP:cl.EV_TIP + 3])[0]
 
     def tool_wrench(self):
         """(force (3,), torque (3,)) [N, N m] the F/T sensor reads, frame spm_tool.
@@ -455,7 +455,7 @@ def _warm_contact_kernels(plant: SpmPlant) -> None:
     substeps_in(phi, phi.copy(), phi.copy(), 1e-4, 1, plant._gv, plant._mv, plant._fric, ev)
     cl.contact_state(phi, phi, plant._gv, ev)
     cl.contact_potential(phi, plant._gv, ev)
-    cl.tip_and_jacobian(phi, plant._gv, ev[cl.EV_TIP:cl.EV_TIP + 3])
+    cl.tip_and_jacobian_of(phi, plant._gv, ev[cl.EV_TIP:cl.EV_TIP + 3])
     cl.sensor_wrench_of(phi, plant._gv, phi, plant._sensor_axes, plant._sensor_arm)
     contact_substep(phi, phi.copy(), 1e-3, ev, plant._gv, plant._mv, 0.02)
 

@@ -36,7 +36,7 @@ import numpy as np
 
 from spm_control import kinematics as kin
 from spm_control.config import RobotModel, case_studies, controller_parameters, default_robot
-from spm_control.controllers import PID_CONTROLLERS
+from spm_control.controllers import PID_CONTROLLERS, at_limit_of
 from spm_control.dynamics import RigidBodyModel
 from spm_sim.closed_loop import CASES, STEP_TIME, run_case
 from spm_sim.plant import SpmPlant
@@ -521,7 +521,7 @@ def measure(case: str, controller: str, p: Perturbation, physics: Physics, durat
     a_meas, _ = plant.measured()
     believed = kin.dpk(a_meas, geom=physics.robot.geometry, hint=phi_d)   # the nominal view
     after = run.t >= physics.step_time
-    sat = np.any(np.abs(run.thrust[after]) >= plant.force_limit * (1.0 - 1e-12), axis=1)
+    sat = np.any(at_limit_of(run.thrust[after], plant.force_limit * (1.0 - 1e-12)), axis=1)
     late = run.t >= run.t[-1] - STEADY_WINDOW
     window = run.phi[late]
     step = float(np.abs(phi_d).max())

@@ -1,0 +1,64 @@
+"""One name per equation (docs/architecture.md, "Names in the core"): fast checks of the rule."""
+import ast
+import itertools
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CORE = sorted((ROOT / 'spm_control').glob('*.py')) + sorted((ROOT / 'spm_sim').glob('*.py'))
+
+
+def functions(paths=CORE) -> dict:
+    """Module-level function name -> (file, is a kernel) of the core modules."""
+    out = {}
+    for path in paths:
+        for node in ast.parse(path.read_text()).body:
+            if isinstance(node, ast.FunctionDef):
+                kernel = any('kernel' in ast.unparse(d) for d in node.decorator_list)
+                out[node.name] = (path.name, kernel)
+    return out
+
+
+def one_letter_apart(a: str, b: str) -> bool:
+    """True when b is a (6 letters or more) with one letter inserted (rate_matrix, rates_matrix).
+
+    A digit is not a letter: ``cross3`` (on scalars) is not ``cross`` (on arrays).
+    """
+    if len(a) < 6 or len(b) != len(a) + 1:
+        return False
+    return any(b[:i] + b[i + 1:] == a and b[i].isalpha() for i in range(len(b)))
+
+
+def near_pairs(names) -> list:
+    """The pairs of names one letter apart."""
+    return [(a, b) for a, b in itertools.permutations(sorted(names), 2)
+            if one_letter_apart(a.strip('_'), b.strip('_'))]
+
+
+def test_no_two_functions_of_the_core_differ_by_one_letter():
+    assert not near_pairs(functions()), near_pairs(functions())
+
+
+def test_the_letter_check_can_fail():
+    assert near_pairs(['rate_matrix', 'rates_matrix', 'ipk']) == [('rate_matrix', 'rates_matrix')]
+
+
+def test_no_kernel_has_the_name_of_a_public_function():
+    funcs = functions()
+    kernels = {n for n, (_, k) in funcs.items() if k}
+    public = {n for n, (_, k) in funcs.items() if not k and not n.startswith('_')}
+    assert not kernels & public
+
+
+def test_the_kinematics_table_pairs_each_public_function_with_its_kernel():
+    """Every row of kinematics' table names existing functions; a 1:1 kernel is public + _of."""
+    import spm_control.kinematics as kin
+    rows = re.findall(r'^(\w[\w, ]*?)\s{2,}(\w+)[^\n]*$',
+                      kin.__doc__.split('=====\n', 2)[2], re.M)
+    assert len(rows) >= 15, rows
+    for public, kernel in rows:
+        for name in public.split(', '):
+            assert callable(getattr(kin, name)), name
+        assert callable(getattr(kin, kernel)), kernel
+        if kernel.endswith('_of') and ', ' not in public and public != 'ipk':
+            assert kernel in (public + '_of', 'base_geometric_jacobian_of'), (public, kernel)
