@@ -14,13 +14,15 @@ so it never uses sim time itself.
 """
 import os
 
-import yaml
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
 from launch.conditions import IfCondition, UnlessCondition
 from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node
+
+from spm_control.controllers import CONTROLLER_NAMES
+from spm_control.nodes.parameters import defaults
 
 
 def generate_launch_description():
@@ -32,9 +34,10 @@ def generate_launch_description():
     extra = LaunchConfiguration('params_file')
     lockstep = PythonExpression(["'", mode, "' == 'lockstep'"])
     # the 1 kHz loop's thread at a real-time priority: thread_priority of plant and
-    # controller (default: spm.yaml's); not permitted, they warn once and run as before
-    with open(params) as f:
-        loop_priority = yaml.safe_load(f)['spm_controller']['ros__parameters']['thread_priority']
+    # controller (default: the higher of theirs, as a composed process takes the highest of
+    # its nodes); not permitted, they warn once and run as before.  Defaults: the nodes' own
+    # route (parameters.defaults: spm.yaml and robot.yaml, checked)
+    loop_priority = max(defaults(n)['thread_priority'] for n in ('spm_plant', 'spm_controller'))
     priority = LaunchConfiguration('rt_priority')
     composed = LaunchConfiguration('composed')
     apart = UnlessCondition(composed)
@@ -49,8 +52,8 @@ def generate_launch_description():
     record_apart = IfCondition(PythonExpression(["'", record, "' == 'true' and not (", *inside,
                                                  ")"]))
     return LaunchDescription([
-        DeclareLaunchArgument('controller', default_value='C1',
-                              description='C1 | C2 | C3 | C4'),
+        DeclareLaunchArgument('controller', default_value=defaults('spm_controller')['controller'],
+                              description=' | '.join(CONTROLLER_NAMES)),
         DeclareLaunchArgument('mode', default_value='realtime', description='realtime | lockstep'),
         DeclareLaunchArgument('params_file', default_value=params,
                               description='a params file read after spm.yaml by the controller '

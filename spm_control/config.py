@@ -347,13 +347,17 @@ def node_parameters(node: str) -> dict:
         raise ConfigError(f'spm.yaml has no ros__parameters for {node!r}') from exc
 
 
-def controller_parameters() -> dict:
-    """Return every default of spm_controller: spm.yaml's settings, robot.yaml's thrust limit.
+def controller_parameters(overrides: dict | None = None) -> dict:
+    """Return spm_controller's parameters: spm.yaml's, robot.yaml's thrust limit, ``overrides``.
 
-    What the ROS-free edges (``spm_sim.closed_loop.run_case``, the warm-up, the benchmarks)
-    merge their values over, once; the core's functions take complete parameters.
+    The one route of the ROS-free edges (``spm_sim.closed_loop.run_case``, ``contact_case``,
+    the study, the warm-up, the benchmarks) to the controller's defaults: they hand their
+    values here and never merge by hand; the core's functions take complete parameters.  The
+    nodes' route, ``spm_control.nodes.parameters.defaults('spm_controller')``, reads the same
+    entries and gives the same values (test/test_parameters.py).
     """
-    return {**node_parameters('spm_controller'), 'force_limit': default_robot().motors.force_limit}
+    return {**node_parameters('spm_controller'), 'force_limit': default_robot().motors.force_limit,
+            **(overrides or {})}
 
 
 @functools.lru_cache(maxsize=None)

@@ -39,17 +39,26 @@ from . import kinematics as kin
 from ._jit import kernel
 from .config import Geometry, default_robot, load_yaml
 from .dynamics import RigidBodyModel, default_model, gravity_and_jacobian, mass_matrix_of
-from .kinematics import mat_vec
-from .pid import Pid, PidConfig, PidGains, _finite3, pid_step_affine
+from .kinematics import finite3, mat_vec
+from .pid import Pid, PidConfig, PidGains, PidState, pid_step_affine
 from .trajectory import Reference
 
+#: the controllers' names, the one place they are written (test/test_names.py): C1 joint PID,
+#: C2 joint PID + gravity, C3 task PID + gravity (Sect. 3), C4 impedance with a force loop
 CONTROLLER_NAMES = ('C1', 'C2', 'C3', 'C4')
-#: those of them that are PIDs (gains kp, ti, td per axis)
-PID_CONTROLLERS = ('C1', 'C2', 'C3')
+C1, C2, C3, C4 = CONTROLLER_NAMES
+#: those of them that are PIDs (gains kp, ti, td per axis; cases A, B)
+PID_CONTROLLERS = (C1, C2, C3)
+#: those that control a contact force (case C)
+CONTACT_CONTROLLERS = (C4,)
 _ZERO3 = np.zeros(3)
 #: the guard trips at this fraction of max_contact_force (the momentum of the approach
 #: carries the force a little further before the hold takes effect).
 GUARD_FRACTION = 0.8
+#: the guard's hold is the last pose where the force was below this fraction of the limit
+GUARD_RELEASE_FRACTION = 0.5
+#: C4 integrates the force error only while it is within this fraction of the set force
+FORCE_INTEGRATION_WINDOW = 0.05
 _EYE = np.eye(3)
 _NAN3 = np.full(3, np.nan)
 
@@ -117,6 +126,19 @@ def at_limit_of(f, limit):
     return np.abs(f) >= limit
 
 
+@dataclasses.dataclass(frozen=True)
+class ControllerState:
+    """A controller's state, what it carries from one sample to the next.
+
+    Its PID's (PidState, None for C4), the last output, the DPK's last solution phi [rad]
+    (C3, C4's warm start; None without one).
+    """
+
+    pid: PidState | None
+    last: ControlOutput | None
+    phi: np.ndarray | None
+
+
 class Controller:
     """Common machinery: one PID, the thrust limit, a fresh start from a measured state."""
 
@@ -159,7 +181,7 @@ class Controller:
         key = ref.phi.tobytes()
         if self._guard_ref is not None and key != self._guard_key:
             self._guard_ref = None                   # a new reference: the guard lets go
-        if f <= 0.5 * limit:
+        if f <= GUARD_RELEASE_FRACTION * limit:
             self._safe_a = np.array(state.a, dtype=float)
         if self._guard_ref is None and f > GUARD_FRACTION * limit:
             a_hold = self._safe_a if self._safe_a is not None else np.array(state.a, float)
@@ -198,6 +220,19 @@ class Controller:
         """Start from the measured state with no integral and no derivative kick."""
         raise NotImplementedError
 
+    def state(self) -> ControllerState:
+        """Return what the controller carries between samples: a ControllerState."""
+        return ControllerState(self.pid.state() if self.pid is not None else None, self.last,
+                               getattr(self, 'phi', None))
+
+    def set_state(self, s: ControllerState) -> None:
+        """Take a state (a caller that stepped the same laws in a kernel of its own)."""
+        if self.pid is not None and s.pid is not None:
+            self.pid.set_state(s.pid)
+        self.last = s.last
+        if hasattr(self, 'phi'):
+            self.phi = s.phi
+
     def _hold(self, reason: str) -> ControlOutput:
         last = self.last
         if last is None:
@@ -210,7 +245,7 @@ class Controller:
 class JointPid(Controller):
     """C1: joint-resolved PID, eqs. (11)-(12)."""
 
-    name = 'C1'
+    name = C1
 
     def gravity_term(self, state: RobotState, ref: Reference) -> np.ndarray:
         """Gravity feed-forward [N]: none for C1."""
@@ -242,7 +277,7 @@ class JointPid(Controller):
 class JointPidGravity(JointPid):
     """C2: joint-resolved PID plus gravity compensation at the desired pose, eq. (13)."""
 
-    name = 'C2'
+    name = C2
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
@@ -287,7 +322,7 @@ def task_pid_gravity_step(a, hint, has_hint, phi_d, a_d, dt, kp, ti, td, tf, tt,
 class TaskPidGravity(Controller):
     """C3: task-space PID plus gravity compensation, eq. (14), damped J_A^-T."""
 
-    name = 'C3'
+    name = C3
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
@@ -308,7 +343,7 @@ class TaskPidGravity(Controller):
         a = state.a
         step = isinstance(dt, float) and dt > 0.0 and math.isfinite(dt) and \
             isinstance(a, np.ndarray) and a.dtype == np.float64 and a.shape == (3,) and \
-            pid.config.derivative == 'error' and _finite3(ref.phi) and \
+            pid.config.derivative == 'error' and finite3(ref.phi) and \
             isinstance(ref.a, np.ndarray) and ref.a.dtype == np.float64 and ref.a.shape == (3,)
         if not step:                          # the general path: every input checked
             return self._update_checked(state, ref, dt, fc)
@@ -322,7 +357,7 @@ class TaskPidGravity(Controller):
         if status != kin.DPK_FOUND:
             return self._update_checked(state, ref, dt, fc)     # says why DPK failed
         self.phi = phi                        # (the kernel's arrays are new: no copies)
-        pid.store(p, i, d, v, u, pid_sat, e)
+        pid.set_state(PidState(p, i, d, v, u, pid_sat, e))
         out = ControlOutput(thrust=f, thrust_unsat=f_unsat, gravity=fg, joint_error=e_a,
                             task_error=e, phi=phi, integral=i, saturated=sat,
                             singularity=cond)
@@ -465,7 +500,7 @@ class ImpedanceForce(Controller):
     loop (docs/c4.md); f = J_A^-T (J_w^T tau + G(phi)).
     """
 
-    name = 'C4'
+    name = C4
 
     def __init__(self, pid_config, force_limit, model=None, geom=None,
                  max_contact_force: float = math.inf, config: ImpedanceConfig | None = None):
@@ -549,7 +584,7 @@ class ImpedanceForce(Controller):
         self._integrating = False
         self._guard_active = False
         self._integral_before = self.integral
-        if w2 < 1e-12:                      # the normal through the tip's lever: no control
+        if w2 < imp.LEVER_MIN_SQUARED:      # the normal through the tip's lever: no control
             return math.nan, 0.0
         rw = math.sqrt(w2)
         limit = self.max_contact_force
@@ -583,7 +618,7 @@ class ImpedanceForce(Controller):
                 else 1.0
             f_r = f_d * imp.quintic_ramp(s)
             err = f_r - f_n
-            if s >= 1.0 and abs(err) < 0.05 * f_d:          # conditional integration
+            if s >= 1.0 and abs(err) < FORCE_INTEGRATION_WINDOW * f_d:  # conditional
                 self.integral += dt * err / cfg.force_ti
                 self._integrating = True
             self.integral = min(max(self.integral, -limit), limit)
@@ -605,8 +640,8 @@ class ImpedanceForce(Controller):
         self.last = None
 
 
-CONTROLLER_CLASSES = {'C1': JointPid, 'C2': JointPidGravity, 'C3': TaskPidGravity,
-                      'C4': ImpedanceForce}
+CONTROLLER_CLASSES = {C1: JointPid, C2: JointPidGravity, C3: TaskPidGravity,
+                      C4: ImpedanceForce}
 
 
 def make_controller(name: str, pid_config: PidConfig | None, force_limit: float,
@@ -615,7 +650,7 @@ def make_controller(name: str, pid_config: PidConfig | None, force_limit: float,
     """Build C1, C2, C3 or C4; ValueError for another name."""
     if name not in CONTROLLER_CLASSES:
         raise ValueError(f'controller must be one of {CONTROLLER_NAMES}, got {name!r}')
-    if name == 'C4':
+    if name == C4:
         return ImpedanceForce(None, force_limit, model, None, max_contact_force, impedance)
     return CONTROLLER_CLASSES[name](pid_config, force_limit, model,
                                     max_contact_force=max_contact_force)
@@ -627,8 +662,8 @@ def impedance_config_from_params(params: dict) -> ImpedanceConfig:
     for f in dataclasses.fields(ImpedanceConfig):
         if f'C4.{f.name}' in params:
             kw[f.name] = params[f'C4.{f.name}']
-        elif isinstance(params.get('C4'), dict) and f.name in params['C4']:
-            kw[f.name] = params['C4'][f.name]
+        elif isinstance(params.get(C4), dict) and f.name in params[C4]:
+            kw[f.name] = params[C4][f.name]
     for key in ('stiffness', 'contact_normal'):
         if key in kw:
             kw[key] = tuple(kw[key])
@@ -644,7 +679,7 @@ def pid_config_from_params(params: dict, name: str) -> PidConfig:
     ``config.controller_parameters()``).  ValueError with the reason when a value makes no
     sense, KeyError when one is missing.  C4 has no PID: None.
     """
-    if name == 'C4':
+    if name == C4:
         return None
 
     def get(key):
@@ -668,6 +703,6 @@ def controller_from_params(params: dict, name: str | None = None,
     """
     name = params['controller'] if name is None else name
     mcf = float(params.get('max_contact_force', math.inf))
-    imp_cfg = impedance_config_from_params(params) if name == 'C4' else None
+    imp_cfg = impedance_config_from_params(params) if name == C4 else None
     return make_controller(name, pid_config_from_params(params, name),
                            float(params['force_limit']), model, mcf, imp_cfg)

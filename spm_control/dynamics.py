@@ -473,12 +473,53 @@ def default_model() -> RigidBodyModel:
 
 
 def gravity_forces(phi, model: RigidBodyModel | None = None) -> np.ndarray:
-    """Actuator thrusts [N] that hold the robot still at phi [rad], eq. (13)."""
+    """Actuator thrusts [N] that hold the robot still at phi [rad], eq. (13).
+
+    Parameters
+    ----------
+    phi : array_like, shape (3,)
+        User-frame Cardan angles [rad].
+    model : RigidBodyModel, optional
+        The robot's rigid-body model (default: config/robot.yaml's).
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+        f_g = -J_A^-T sum m_i J_i^T g [N].
+
+    Examples
+    --------
+    At home the three legs carry the same load:
+
+    >>> import numpy as np
+    >>> print(np.round(gravity_forces(np.zeros(3)), 3))
+    [-51.759 -51.759 -51.759]
+    """
     return (model or default_model()).gravity_forces(phi)
 
 
 def mass_matrix(phi, model: RigidBodyModel | None = None) -> np.ndarray:
-    """Mass matrix M(phi) [kg m^2] in the user-frame Cardan angles."""
+    """Mass matrix M(phi) [kg m^2] in the user-frame Cardan angles (eq. 10's kinetic energy).
+
+    Parameters
+    ----------
+    phi : array_like, shape (3,)
+        User-frame Cardan angles [rad].
+    model : RigidBodyModel, optional
+        The robot's rigid-body model (default: config/robot.yaml's).
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 3)
+        M(phi), symmetric positive definite: T = 1/2 phi_dot^T M phi_dot.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> m = mass_matrix(np.radians([5.0, -10.0, 3.0]))
+    >>> bool(np.allclose(m, m.T)), bool(np.all(np.linalg.eigvalsh(m) > 0))
+    (True, True)
+    """
     return (model or default_model()).mass_matrix(phi)
 
 

@@ -33,6 +33,8 @@ from ._jit import kernel
 from .kinematics import _Q, _block, cross, mat_mul, mat_vec, base_rotation_of, rate_matrix_of
 
 _EPS = 1e-12
+#: |w|^2 [m^2] below which the normal passes through the tip's lever: no force control
+LEVER_MIN_SQUARED = 1e-12
 
 
 @kernel(inline=True)
@@ -97,6 +99,23 @@ def rotation_error(rot_ref, rot) -> np.ndarray:
     """Rotation error e = theta k [rad] of R_e = R_ref^T R (tool = reference frame components).
 
     The natural invariants of ref. [12]; not a difference of Cardan angles.
+
+    Parameters
+    ----------
+    rot_ref, rot : array_like, shape (3, 3)
+        The reference and the actual rotation.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+        theta k [rad]: the angle times the unit axis of R_ref^T R.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from spm_control.kinematics import cardan_rotation
+    >>> print(np.round(rotation_error(np.eye(3), cardan_rotation([0.1, 0.0, 0.0])), 6) + 0.0)
+    [0.1 0.  0. ]
     """
     return rotation_error_of(np.ascontiguousarray(rot_ref, dtype=float),
                              np.ascontiguousarray(rot, dtype=float))
@@ -249,7 +268,7 @@ def normal_terms(rot, tip_home, sensor_home, normal, force_s, lam, omega, tau):
     s_tip = normal[0] * tip[0] + normal[1] * tip[1] + normal[2] * tip[2]
     w = normal_lever_of(tip, normal)
     w2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
-    if w2 < 1e-12:
+    if w2 < LEVER_MIN_SQUARED:
         return f_n, s_tip, w, w2, np.inf, 0.0, 0.0
     m_n = normal_mass_of(w, lam)
     v_push = -(omega[0] * w[0] + omega[1] * w[1] + omega[2] * w[2])

@@ -151,16 +151,28 @@ def _block(gv, offset):
 # input checks and the geometry vector
 # ---------------------------------------------------------------------------------------
 
-def as_vector3(value, name: str) -> np.ndarray:
-    """Return ``value`` as a finite float array of shape (3,) or raise ValueError."""
+def finite3(v) -> bool:
+    """Return True when the 3 values of v are finite (cheaper than numpy on 3 values)."""
+    return math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])
+
+
+def as_vector3(value, name: str, *, finite: bool = True, broadcast: bool = False,
+               error: type[ValueError] = ValueError) -> np.ndarray:
+    """Return ``value`` as a float array of shape (3,) or raise ``error`` (a ValueError).
+
+    The one check of a 3-vector: 3 numbers (one, repeated, with ``broadcast``), finite
+    unless ``finite=False`` (a PID's T_I may be inf).
+    """
     try:
         arr = np.asarray(value, dtype=float).reshape(-1)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f'{name} must be 3 numbers, got {value!r}') from exc
+        raise error(f'{name} must be 3 numbers, got {value!r}') from exc
+    if broadcast and arr.size == 1:
+        arr = np.repeat(arr, 3)
     if arr.shape != (3,):
-        raise ValueError(f'{name} must have 3 elements, got {arr.size}')
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f'{name} must be finite, got {arr.tolist()}')
+        raise error(f'{name} must have 3 elements (one per axis), got {arr.size}')
+    if finite and not finite3(arr):
+        raise error(f'{name} must be finite, got {arr.tolist()}')
     return arr
 
 
@@ -268,7 +280,27 @@ def rotation_vector_exp(w):
 
 
 def cardan_rotation(phi) -> np.ndarray:
-    """Rotation matrix Rx(phi_x) Ry(phi_y) Rz(phi_z), eqs. (2) and (9) (phi [rad])."""
+    """Rotation matrix Rx(phi_x) Ry(phi_y) Rz(phi_z), eqs. (2) and (9).
+
+    Parameters
+    ----------
+    phi : array_like, shape (3,)
+        Cardan angles [rad], real or complex (complex-step derivatives).
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 3)
+        The rotation matrix.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> r = cardan_rotation([0.0, 0.0, np.pi / 2])
+    >>> print(np.round(r, 6) + 0.0)
+    [[ 0. -1.  0.]
+     [ 1.  0.  0.]
+     [ 0.  0.  1.]]
+    """
     phi = np.asarray(phi)
     return cardan_rotation_of(phi if np.iscomplexobj(phi) else phi.astype(float))
 
@@ -276,7 +308,22 @@ def cardan_rotation(phi) -> np.ndarray:
 def cardan_angles(rot) -> np.ndarray:
     """Cardan angles phi [rad] of a rotation R = Rx Ry Rz, inverse of eq. (9), |phi_y| <= pi/2.
 
-    Accepts one matrix (3, 3) or a stack (..., 3, 3).
+    Parameters
+    ----------
+    rot : array_like, shape (3, 3) or (..., 3, 3)
+        One rotation matrix or a stack.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,) or (..., 3)
+        The angles [rad].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> phi = np.radians([10.0, 20.0, 30.0])
+    >>> print(np.round(np.degrees(cardan_angles(cardan_rotation(phi))), 6))
+    [10. 20. 30.]
     """
     r = np.asarray(rot, dtype=float)
     flat = r.reshape(-1, 3, 3)
@@ -284,7 +331,26 @@ def cardan_angles(rot) -> np.ndarray:
 
 
 def base_rotation(phi, geom: Geometry | None = None) -> np.ndarray:
-    """Platform rotation O_P R in the base frame from the user-frame angles, eq. (8)."""
+    """Platform rotation O_P R in the base frame from the user-frame angles, eq. (8).
+
+    Parameters
+    ----------
+    phi : array_like, shape (3,)
+        User-frame Cardan angles [rad].
+    geom : Geometry, optional
+        The robot's geometry (default: config/robot.yaml's).
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 3)
+        O_P R = Q R*(phi) Q^T.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> bool(np.allclose(base_rotation(np.zeros(3)), np.eye(3)))
+    True
+    """
     return base_rotation_of(np.asarray(phi, dtype=float), _gv(geom))
 
 
@@ -302,7 +368,26 @@ def rotation_angle(rot) -> np.ndarray:
 
 
 def rate_matrix(phi) -> np.ndarray:
-    """T(phi) of eq. (5): omega* = T phi_dot, angular velocity in the fixed user frame O*."""
+    """T(phi) of eq. (5): omega* = T phi_dot, angular velocity in the fixed user frame O*.
+
+    Parameters
+    ----------
+    phi : array_like, shape (3,)
+        Cardan angles [rad], real or complex.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 3)
+        T(phi) [1].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> print(rate_matrix(np.zeros(3)) + 0.0)
+    [[1. 0. 0.]
+     [0. 1. 0.]
+     [0. 0. 1.]]
+    """
     phi = np.asarray(phi)
     return rate_matrix_of(phi if np.iscomplexobj(phi) else phi.astype(float))
 
@@ -401,7 +486,26 @@ def universal_joint_centres(rot, geom: Geometry | None = None) -> np.ndarray:
 
 
 def actuator_strokes(rot, geom: Geometry | None = None) -> np.ndarray:
-    """Actuator strokes a_i = c + e_i . R p_i0 [m], eq. (3); accepts (..., 3, 3)."""
+    """Actuator strokes a_i = c + e_i . R p_i0 [m], eq. (3).
+
+    Parameters
+    ----------
+    rot : array_like, shape (3, 3) or (..., 3, 3)
+        Platform rotation(s) O_P R in the base frame.
+    geom : Geometry, optional
+        The robot's geometry (default: config/robot.yaml's).
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,) or (..., 3)
+        The strokes [m].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> print(np.round(actuator_strokes(np.eye(3)), 4))
+    [0.4767 0.4767 0.4767]
+    """
     r = np.asarray(rot, dtype=float)
     return _map_actuator_strokes(np.ascontiguousarray(r.reshape(-1, 3, 3)),
                                  _gv(geom)).reshape(r.shape[:-2] + (3,))
@@ -411,6 +515,26 @@ def ipk(phi, geom: Geometry | None = None) -> np.ndarray:
     """Inverse position kinematics: strokes a [m] at angles phi [rad], eqs. (2), (3), (8).
 
     The one solution of eq. (3) for the rotation of eq. (8).
+
+    Parameters
+    ----------
+    phi : array_like, shape (3,)
+        User-frame Cardan angles [rad].
+    geom : Geometry, optional
+        The robot's geometry (default: config/robot.yaml's).
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+        The strokes [m].
+
+    Examples
+    --------
+    Case study A's set point, eq. (16):
+
+    >>> import numpy as np
+    >>> print(np.round(ipk(np.radians([-15.0, -15.0, -15.0])) * 1e3, 1))
+    [516.5 430.6 445.6]
     """
     gv = _gv(geom)
     return actuator_strokes_of(base_rotation_of(np.asarray(phi, dtype=float), gv), gv)
@@ -439,7 +563,28 @@ def geometric_jacobian(phi, geom: Geometry | None = None) -> np.ndarray:
 
 
 def analytic_jacobian(phi, geom: Geometry | None = None) -> np.ndarray:
-    """Analytic Jacobian J_A = d a / d phi [m/rad], eq. (4) in the user frame: J_A = J_G T."""
+    """Analytic Jacobian J_A = d a / d phi [m/rad], eq. (4) in the user frame: J_A = J_G T.
+
+    Parameters
+    ----------
+    phi : array_like, shape (3,)
+        User-frame Cardan angles [rad].
+    geom : Geometry, optional
+        The robot's geometry (default: config/robot.yaml's).
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 3)
+        J_A [m/rad].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> phi, h = np.radians([5.0, -3.0, 2.0]), 1e-7
+    >>> numeric = (ipk(phi + [h, 0.0, 0.0]) - ipk(phi - [h, 0.0, 0.0])) / (2 * h)
+    >>> bool(np.allclose(analytic_jacobian(phi)[:, 0], numeric, atol=1e-8))
+    True
+    """
     return strokes_and_jacobian(np.asarray(phi, dtype=float), _gv(geom))[1]
 
 
@@ -771,8 +916,37 @@ def dpk(a, hint=None, geom: Geometry | None = None, max_step: float = DPK_MAX_ST
     a: strokes [m]; hint: user-frame angles [rad] of the previous solution.  With a hint,
     a warm-started Newton (2-3 iterations in tracking use) is tried first; the full closed
     form is used when it fails to converge, moves more than ``max_step`` [rad] (a possible
-    branch jump) or lands outside the workspace.  Raises WorkspaceError naming the limit
-    when the strokes are out of range or no feasible branch exists.
+    branch jump) or lands outside the workspace.
+
+    Parameters
+    ----------
+    a : array_like, shape (3,)
+        Actuator strokes [m].
+    hint : array_like, shape (3,), optional
+        User-frame angles [rad] of the previous solution.
+    geom : Geometry, optional
+        The robot's geometry (default: config/robot.yaml's).
+    max_step : float
+        The largest move [rad] from the hint a warm-started solution may make.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+        User-frame Cardan angles phi [rad].
+
+    Raises
+    ------
+    WorkspaceError
+        Naming the limit, when the strokes are out of range or no feasible branch exists.
+
+    Examples
+    --------
+    The inverse of :func:`ipk` on the feasible branch:
+
+    >>> import numpy as np
+    >>> phi = np.radians([-15.0, -15.0, -15.0])
+    >>> print(np.round(np.degrees(dpk(ipk(phi))), 6))
+    [-15. -15. -15.]
     """
     gv = _default_gv() if geom is None else geometry_vector(geom)
     arr = np.asarray(a, dtype=float) if not isinstance(a, str) else None

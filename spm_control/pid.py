@@ -44,11 +44,7 @@ import math
 import numpy as np
 
 from ._jit import kernel
-
-
-def _finite3(v) -> bool:
-    """Return True when the 3 values of v are finite (cheaper than numpy on 3 values)."""
-    return math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])
+from .kinematics import as_vector3, finite3
 
 
 #: the anti-windup kinds (parameter ``antiwindup``); the kernels take the index
@@ -57,15 +53,8 @@ DERIVATIVE_MODES = ('error', 'measurement')
 
 
 def _triple(name: str, value) -> tuple:
-    try:
-        arr = np.asarray(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f'{name} must be 3 numbers, got {value!r}') from exc
-    if arr.size == 1:
-        arr = np.repeat(arr, 3)
-    if arr.size != 3:
-        raise ValueError(f'{name} must have 3 values (one per axis), got {arr.size}')
-    return tuple(float(v) for v in arr)
+    """Three gains, one per axis (one number: the same on every axis); inf allowed."""
+    return tuple(float(v) for v in as_vector3(value, name, finite=False, broadcast=True))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -192,6 +181,25 @@ def pid_step_affine(e, x, x_prev, dt, kp, ti, td, tf, tt, kind, integral, deriva
     return p, i, d, v, u, saturated
 
 
+@dataclasses.dataclass(frozen=True)
+class PidState:
+    """Everything a Pid carries from one sample to the next (per axis, the PID's units).
+
+    P, I, D terms, v before and u after the actuator model, which axes it saturated
+    (:func:`saturated_of`), and the derivative's input at the last sample (None before the
+    first).  ``Pid.state`` gives one (copies), ``Pid.set_state`` takes one: the one way to
+    read or write a Pid's state from outside.
+    """
+
+    proportional: np.ndarray
+    integral: np.ndarray
+    derivative: np.ndarray
+    output_unsat: np.ndarray
+    output: np.ndarray
+    saturated: np.ndarray
+    derivative_input: np.ndarray | None
+
+
 def _time_step(dt):
     """Return dt [s] as a float when it is a positive finite real scalar, else None."""
     if np.ndim(dt) != 0 or isinstance(dt, (bool, np.bool_)):
@@ -204,7 +212,22 @@ def _time_step(dt):
 
 
 class Pid:
-    """Three independent PID axes (eq. 12 / 14) with the filtered derivative of eq. (15)."""
+    """Three independent PID axes (eq. 12 / 14) with the filtered derivative of eq. (15).
+
+    Parameters
+    ----------
+    config : PidConfig
+        Gains per axis and the options (anti-windup kind, derivative input).
+
+    Examples
+    --------
+    A proportional-integral step on a constant error: u = K_P e + (K_P dt / T_I) e.
+
+    >>> import numpy as np
+    >>> pid = Pid(PidConfig(PidGains(kp=(2.0,) * 3, ti=(0.5,) * 3, td=(0.0,) * 3, n=10.0)))
+    >>> print(pid.update(np.ones(3), 0.01))
+    [2.04 2.04 2.04]
+    """
 
     def __init__(self, config: PidConfig):
         self.set_config(config)
@@ -235,9 +258,22 @@ class Pid:
         """(3,) signal the derivative acted on at the last sample; None before the first."""
         return self._x_prev
 
-    @derivative_input.setter
-    def derivative_input(self, x) -> None:
-        self._x_prev = None if x is None else np.array(x, dtype=float)
+    def state(self) -> PidState:
+        """Return a copy of what the Pid carries between samples: a PidState."""
+        x = self._x_prev
+        return PidState(self.proportional.copy(), self.integral.copy(), self.derivative.copy(),
+                        self.output_unsat.copy(), self.output.copy(), self.saturated.copy(),
+                        None if x is None else x.copy())
+
+    def set_state(self, s: PidState) -> None:
+        """Take a PidState: e.g. a sample that a caller's kernel computed.
+
+        The caller ran :func:`pid_step_affine` on inputs it checked as :meth:`update` does.
+        """
+        self.proportional, self.integral, self.derivative = \
+            s.proportional, s.integral, s.derivative
+        self.output_unsat, self.output, self.saturated = s.output_unsat, s.output, s.saturated
+        self._x_prev = s.derivative_input
 
     def reset(self, error=None, measurement=None, integral=None, saturate=None) -> None:
         """Clear the state and the output; seed the derivative so the next step has no kick.
@@ -273,21 +309,17 @@ class Pid:
         """Return the checked (e, x, dt), or None when the sample must be skipped."""
         e = np.asarray(error, dtype=float)
         dt = _time_step(dt)
-        if dt is None or e.shape != (3,) or not _finite3(e):
+        if dt is None or e.shape != (3,) or not finite3(e):
             return None
         x = self._deriv_input(e, measurement)
-        if x.shape != (3,) or not _finite3(x):
+        if x.shape != (3,) or not finite3(x):
             return None
         if self._x_prev is None:
             self._x_prev = x
         return e, x, dt
 
-    def store(self, p, i, d, v, u, saturated, x):
-        """Take one sample computed by the kernels (pid_step_affine): returns a copy of u.
-
-        For a caller that ran :func:`pid_step_affine` inside a kernel of its own, on inputs
-        it checked as :meth:`update` does (x: the derivative's input of this sample).
-        """
+    def _store(self, p, i, d, v, u, saturated, x):
+        """Take one sample computed by the kernels (pid_step_affine): returns a copy of u."""
         self.proportional, self.integral, self.derivative = p, i, d
         self.output_unsat, self.output, self.saturated = v, u, saturated
         self._x_prev = x
@@ -310,7 +342,7 @@ class Pid:
         u = v.copy() if saturate is None else np.asarray(saturate(v), dtype=float)
         i, saturated = antiwindup(self._kind, e, v, u, i_new, self.integral, dt, self.ti,
                                   self.tt)
-        return self.store(p, i, d, v, u, saturated, x)
+        return self._store(p, i, d, v, u, saturated, x)
 
     def update_affine(self, error, dt: float, a_mat, b_vec, back, limit: float,
                       measurement=None) -> np.ndarray:
@@ -327,4 +359,4 @@ class Pid:
         out = pid_step_affine(e, x, self._x_prev, dt, self.kp, self.ti, self.td, self.tf,
                               self.tt, self._kind, self.integral, self.derivative, a_mat,
                               b_vec, back, limit)
-        return self.store(*out, x)
+        return self._store(*out, x)

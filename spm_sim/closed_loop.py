@@ -19,15 +19,16 @@ import numpy as np
 
 from spm_control._jit import kernel
 from spm_control.config import CASES, STEP_TIME, case_set_point, controller_parameters
-from spm_control.controllers import (PID_CONTROLLERS, ControlOutput, RobotState, at_limit_of,
-                                     controller_from_params, damped_inverse_t, saturation_of)
+from spm_control.controllers import (C1, C3, PID_CONTROLLERS, ControlOutput, ControllerState,
+                                     RobotState, at_limit_of, controller_from_params,
+                                     damped_inverse_t, saturation_of)
 from spm_control.dynamics import RigidBodyModel, gravity_and_jacobian
 from spm_control.kinematics import (DPK_FOUND, DPK_MAX_STEP, dpk_select, mat_vec,
                                     base_rotation_of, actuator_strokes_of)
 from spm_control.metrics import step_metrics
 from spm_control.pid import pid_step_affine, saturated_of
 from spm_control.trajectory import Reference, ReferenceSampler, Segment
-from spm_sim.plant import SpmPlant, substeps
+from spm_sim.plant import PlantState, SpmPlant, substeps
 
 __all__ = ['CASES', 'STEP_TIME', 'Run', 'run_case', 'set_point']   # cases: config/cases.yaml
 
@@ -202,7 +203,7 @@ class _Loop:
                             ).astype(float)
         dt = self.dt
         nsub = 1 if dt <= plant.max_substep else int(math.ceil(dt / plant.max_substep - 1e-9))
-        task = ctrl.name == 'C3'
+        task = ctrl.name == C3
         gv_p, mv_p, fric = plant.kernel_arrays
         k = loop_steps(
             k0, st, dt,
@@ -213,36 +214,38 @@ class _Loop:
                            pid.config.derivative == 'measurement'),
             LoopPid(pid.kp, pid.ti, pid.td, pid.tf, pid.tt, pid.antiwindup_index),
             LoopTables(self.noise, self.ref_phi, self.ref_a, self.ff), self.rows)
-        if k > k0:                                     # hand the state back to the objects
+        if k > k0:                     # hand the state back to the objects, by their set_state
             last = self.rows[k - 1]
-            plant.phi, plant.phi_dot, plant.time = st[0:3].copy(), st[3:6].copy(), st[6]
-            plant.applied_force = last[_APPLIED:_APPLIED + 3].copy()
-            self._sync_noise(k)
-            if task:
-                ctrl.phi = st[7:10].copy() if st[10] else None
-            pid.integral, pid.derivative = st[11:14].copy(), st[14:17].copy()
-            pid.derivative_input = st[17:20] if st[20] else None
-            pid.output_unsat, pid.output = last[_PIDV:_PIDV + 3], last[_PIDU:_PIDU + 3]
-            pid.saturated = saturated_of(pid.output_unsat, pid.output)
+            plant.set_state(PlantState(st[0:3], st[3:6], float(st[6]),
+                                       last[_APPLIED:_APPLIED + 3], *self._noise_at(k)))
+            v_pid, u_pid = last[_PIDV:_PIDV + 3].copy(), last[_PIDU:_PIDU + 3].copy()
+            pid_state = dataclasses.replace(
+                pid.state(), integral=st[11:14].copy(), derivative=st[14:17].copy(),
+                derivative_input=st[17:20].copy() if st[20] else None, output_unsat=v_pid,
+                output=u_pid, saturated=saturated_of(v_pid, u_pid))
             ref = self.ref(k - 1)
             phi_m = last[_PHIMEAS:_PHIMEAS + 3]
             unsat = last[_UNSAT:_UNSAT + 3]
-            ctrl.last = ControlOutput(
+            out = ControlOutput(
                 thrust=last[_CMD:_CMD + 3].copy(), thrust_unsat=unsat.copy(),
                 gravity=last[_GRAV:_GRAV + 3].copy(),
                 joint_error=ref.a - last[_AMEAS:_AMEAS + 3], task_error=ref.phi - phi_m,
-                phi=phi_m.copy(), integral=pid.integral.copy(),
+                phi=phi_m.copy(), integral=pid_state.integral.copy(),
                 saturated=at_limit_of(unsat, ctrl.force_limit), singularity=float(last[_COND]))
+            hint = (st[7:10].copy() if st[10] else None) if task else hint
+            ctrl.set_state(ControllerState(pid_state, out, hint))
         return k
 
-    def _sync_noise(self, k: int) -> None:
-        """Leave the plant's noise and generator where k steps of SpmPlant.step leave them."""
+    def _noise_at(self, k: int) -> tuple:
+        """Return (encoder error, generator state) as k steps of SpmPlant.step leave them."""
         plant = self.plant
-        if plant.encoder_noise > 0.0:
-            plant.noise_generator.bit_generator.state = self.rng_state
-            if k > self.rng_base:
-                plant.noise_generator.normal(0.0, plant.encoder_noise, (k - self.rng_base, 3))
-            plant.encoder_error = self.noise[k]
+        if plant.encoder_noise <= 0.0:
+            return plant.encoder_error, plant.noise_generator.bit_generator.state
+        rng = np.random.Generator(type(plant.noise_generator.bit_generator)())
+        rng.bit_generator.state = self.rng_state
+        if k > self.rng_base:
+            rng.normal(0.0, plant.encoder_noise, (k - self.rng_base, 3))
+        return self.noise[k], rng.bit_generator.state
 
     def _python_step(self, k: int) -> None:
         plant, ref = self.plant, self.ref(k)
@@ -261,7 +264,7 @@ class _Loop:
         r[_UNSAT:_UNSAT + 3] = out.thrust_unsat
 
 
-def run_case(case: str = 'A', controller: str = 'C1', duration: float = 3.0, dt: float = 1e-3,
+def run_case(case: str = 'A', controller: str = C1, duration: float = 3.0, dt: float = 1e-3,
              step_time: float = STEP_TIME, params: dict | None = None, profile: str = 'step',
              profile_duration: float = 0.0, plant: SpmPlant | None = None, *,
              model: RigidBodyModel | None = None, compiled: bool = True,
@@ -275,7 +278,7 @@ def run_case(case: str = 'A', controller: str = 'C1', duration: float = 3.0, dt:
     phi_d: the set point [rad] (default the case's, config/cases.yaml; ``case`` then only names
     the run).
     """
-    p = {**controller_parameters(), **(params or {})}     # the closed loop's edge: once
+    p = controller_parameters(params)
     if controller not in PID_CONTROLLERS:
         raise ValueError(f'run_case runs {PID_CONTROLLERS} on cases A/B, got {controller!r} '
                          '(C4 presses a plane: spm_sim.contact_case)')

@@ -53,10 +53,7 @@ def default_tool() -> Tool:
 
 
 def _vec3(name, value) -> tuple:
-    v = np.asarray(value, dtype=float).reshape(-1)
-    if v.shape != (3,):
-        raise InvalidEnvironment(f'{name} must have 3 components, got {list(v)}')
-    return tuple(float(x) for x in v)
+    return tuple(float(x) for x in kin.as_vector3(value, name, error=InvalidEnvironment))
 
 
 def _finite_at_least(name, value, bound, strict=False):
@@ -259,7 +256,32 @@ def tip_jacobian(phi, geom=None, tool: Tool | None = None) -> np.ndarray:
 
 def contact_force(phi, phi_dot, env: Environment, geom=None,
                   tool: Tool | None = None) -> np.ndarray:
-    """Force [N] the environment exerts on the tip at (phi, phi_dot), base frame."""
+    """Force [N] the environment exerts on the tip at (phi, phi_dot), base frame.
+
+    The contact law of spm_control/contact_law.py (docs/interaction.md): zero off the plane.
+
+    Parameters
+    ----------
+    phi, phi_dot : array_like, shape (3,)
+        User-frame Cardan angles [rad] and their rates [rad/s].
+    env : Environment
+        The plane and its law.
+    geom : Geometry, optional
+        The robot's geometry (default: config/robot.yaml's).
+    tool : Tool, optional
+        The tool (default: robot.yaml's).
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+        The force [N] in the base frame.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> print(contact_force(np.zeros(3), np.zeros(3), Environment()) + 0.0)
+    [0. 0. 0.]
+    """
     geom = _geometry(geom)
     ev = env.vector(tool, geom.user_frame)
     return cl.contact_state(kin.as_vector3(phi, 'phi'), kin.as_vector3(phi_dot, 'phi_dot'),

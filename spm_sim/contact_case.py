@@ -16,7 +16,7 @@ import numpy as np
 
 from spm_control import kinematics as kin
 from spm_control.config import contact_cases, controller_parameters, default_robot
-from spm_control.controllers import RobotState, controller_from_params, tool_geometry
+from spm_control.controllers import C3, C4, RobotState, controller_from_params, tool_geometry
 from spm_control.metrics import contact_metrics
 from spm_control.trajectory import ReferenceSampler, Segment
 from spm_sim.contact import Environment
@@ -95,14 +95,14 @@ def case_poses(spec: dict, env: Environment, geom=None) -> tuple[np.ndarray, np.
             pose_at_gap(-spec['position_depth'], point, normal, tip, geom))
 
 
-def run_contact_case(controller: str = 'C4', env_stiffness: float | None = None,
+def run_contact_case(controller: str = C4, env_stiffness: float | None = None,
                      force_setpoint: float | None = None, params: dict | None = None,
                      dt: float = 1e-3, case: str = 'C', plant: SpmPlant | None = None
                      ) -> ContactRun:
     """Run case C without ROS and return its signals (see the module docstring)."""
     spec = dict(contact_cases()[case])
     f_d = spec['force_setpoint'] if force_setpoint is None else float(force_setpoint)
-    p = {**controller_parameters(), **(params or {})}
+    p = controller_parameters(params)
     ctrl = controller_from_params(p, controller)
     env = case_environment(env_stiffness)
     plant = plant or SpmPlant(force_limit=p['force_limit'], environment=env)
@@ -166,7 +166,7 @@ def main(argv=None) -> int:
     import argparse
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument('--stiffness', type=float, nargs='*', default=[1e3, 1e4, 1e5])
-    ap.add_argument('--controllers', nargs='*', default=['C3', 'C4'])
+    ap.add_argument('--controllers', nargs='*', default=[C3, C4])
     ns = ap.parse_args(argv)
     print(f'{"ctrl":4} {"k[N/m]":>8} {"overshoot":>9} {"settle[s]":>9} {"error":>7} '
           f'{"losses":>6} {"peak[N]":>8}')

@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from spm_control.controllers import C3, C4
 from spm_sim.contact_case import run_contact_case
 
 #: the columns of map.csv, in order
@@ -39,15 +40,16 @@ def grid(quick: bool) -> list[Cell]:
     env = [float(x) for x in np.logspace(2.0, 6.0, n_env)]
     ks = (200.0, 400.0, 800.0) if quick else (100.0, 200.0, 400.0, 800.0)
     zetas = (0.5, 1.0) if quick else (0.5, 0.7, 1.0, 1.5)
-    cells = [Cell('C4', e, k, z) for e in env for k in ks for z in zetas]
-    return cells + [Cell('C3', e) for e in env]
+    cells = [Cell(C4, e, k, z) for e in env for k in ks for z in zetas]
+    return cells + [Cell(C3, e) for e in env]
 
 
 def run_cell(cell: Cell) -> dict:
     """Run one cell of the map; a failure of the run is an unstable row with its reason."""
     params = {}
-    if cell.controller == 'C4':
-        params = {'C4.stiffness': [cell.stiffness] * 3, 'C4.damping_ratio': cell.damping_ratio}
+    if cell.controller == C4:
+        params = {f'{C4}.stiffness': [cell.stiffness] * 3,
+                  f'{C4}.damping_ratio': cell.damping_ratio}
     row = {'controller': cell.controller, 'env_stiffness': cell.env_stiffness,
            'stiffness': cell.stiffness, 'damping_ratio': cell.damping_ratio}
     try:

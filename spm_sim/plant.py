@@ -74,6 +74,22 @@ def encoder_reading(phi, phi_dot, gv, offsets, noise, resolution):
 _ZERO3 = np.zeros(3)      # (writable like every array the kernels get: one compiled signature)
 
 
+@dataclasses.dataclass(frozen=True)
+class PlantState:
+    """The plant's motion and encoders, as SpmPlant.state gives them.
+
+    phi [rad], phi_dot [rad/s], time [s], the applied thrust [N], the noise on the current
+    measurement [m] and the noise generator's state.
+    """
+
+    phi: np.ndarray
+    phi_dot: np.ndarray
+    time: float
+    applied_force: np.ndarray
+    encoder_error: np.ndarray
+    noise_state: dict
+
+
 class SpmPlant:
     """Simulated robot; state is the platform orientation, exposed as strokes a, a_dot [m, m/s].
 
@@ -233,6 +249,19 @@ class SpmPlant:
         """True when the last step ended at rest on an end stop."""
         return self._resting
 
+    def state(self) -> PlantState:
+        """Return a copy of the motion and the encoders: a PlantState."""
+        return PlantState(self.phi.copy(), self.phi_dot.copy(), float(self.time),
+                          self.applied_force.copy(), self._noise.copy(),
+                          self._rng.bit_generator.state)
+
+    def set_state(self, s: PlantState) -> None:
+        """Take a state (a caller that stepped the same kernels, e.g. the closed loop's)."""
+        self.phi, self.phi_dot, self.time = s.phi.copy(), s.phi_dot.copy(), float(s.time)
+        self.applied_force = s.applied_force.copy()
+        self._noise = np.array(s.encoder_error, dtype=float)
+        self._rng.bit_generator.state = s.noise_state
+
     @property
     def noise_generator(self) -> np.random.Generator:
         """The random generator of the encoder noise (the plant's own: drawing advances it)."""
@@ -242,10 +271,6 @@ class SpmPlant:
     def encoder_error(self) -> np.ndarray:
         """(3,) noise on the current measurement [m] (what :meth:`measured` adds)."""
         return self._noise
-
-    @encoder_error.setter
-    def encoder_error(self, value) -> None:
-        self._noise = np.array(value, dtype=float)
 
     def reset(self, a=None, a_dot=None) -> None:
         """Place the robot at strokes ``a`` [m] (home when None) moving at ``a_dot`` [m/s].

@@ -38,13 +38,13 @@ from spm_control import kinematics as kin
 from spm_control.config import RobotModel, case_studies, controller_parameters, default_robot
 from spm_control.controllers import PID_CONTROLLERS, at_limit_of
 from spm_control.dynamics import RigidBodyModel
+from spm_control.metrics import SETTLING_BAND
 from spm_sim.closed_loop import CASES, STEP_TIME, run_case
 from spm_sim.plant import SpmPlant
 
 #: a run is stable when, over its last STEADY_WINDOW [s], every axis moves by less than
-#: STEADY_FRACTION of the largest step (the settling band of spm_control.metrics is 2 %)
+#: the settling band (spm_control.metrics.SETTLING_BAND) of the largest step
 STEADY_WINDOW = 0.5
-STEADY_FRACTION = 0.02
 
 
 class StudyError(ValueError):
@@ -465,7 +465,7 @@ def run_one(spec: RunSpec, physics: Physics | None = None) -> dict:
     step; thrust_ripple [N]: largest standard deviation of an applied thrust over the last
     STEADY_WINDOW (what noise and quantisation cost the drives); off_stops: no hard stop
     touched; stable: finished, off the stops and at rest (every axis within
-    STEADY_FRACTION of the step over the last STEADY_WINDOW).  physics: the nominal robot,
+    SETTLING_BAND of the step over the last STEADY_WINDOW).  physics: the nominal robot,
     cases and gains (default :func:`physics_from_config`, i.e. this machine's config/).
     """
     row = {'case': spec.case, 'controller': spec.controller, 'factor': spec.factor,
@@ -525,7 +525,7 @@ def measure(case: str, controller: str, p: Perturbation, physics: Physics, durat
     late = run.t >= run.t[-1] - STEADY_WINDOW
     window = run.phi[late]
     step = float(np.abs(phi_d).max())
-    resting = bool(np.all(np.ptp(window, axis=0) <= STEADY_FRACTION * step))
+    resting = bool(np.all(np.ptp(window, axis=0) <= SETTLING_BAND * step))
     reasons = []
     stop = first_stop_time(plant, run.t, run.phi)
     if stop is not None:

@@ -24,24 +24,22 @@ import math
 
 import numpy as np
 
+from spm_control.controllers import C1, C2, C3, C4, CONTACT_CONTROLLERS  # noqa: F401 (tune's)
 from spm_sim import study
 
 #: the search space of each controller: gain -> (low, high), sampled log-uniformly; the
 #: same value on all three axes.  Adding a controller's gains is one entry (docs/tuning.md
 #: justifies the ranges).  C1/C2: K_P [N/m]; C3: K'_P [N m/rad]; T_I, T_D [s].
 SEARCH_SPACES = {
-    'C1': {'kp': (5e3, 2e5), 'ti': (0.05, 500.0), 'td': (0.005, 1.5)},
-    'C2': {'kp': (5e3, 2e5), 'ti': (0.05, 500.0), 'td': (0.005, 1.0)},
-    'C3': {'kp': (1e2, 2e4), 'ti': (0.05, 500.0), 'td': (0.005, 1.0)},
+    C1: {'kp': (5e3, 2e5), 'ti': (0.05, 500.0), 'td': (0.005, 1.5)},
+    C2: {'kp': (5e3, 2e5), 'ti': (0.05, 500.0), 'td': (0.005, 1.0)},
+    C3: {'kp': (1e2, 2e4), 'ti': (0.05, 500.0), 'td': (0.005, 1.0)},
     # C4 (spm.yaml C4:): stiffness K [N m/rad] per tool axis (one value on all three),
     # damping_ratio [1], force_bandwidth [rad/s], force_ti [s]
-    'C4': {'stiffness': (100.0, 2000.0), 'damping_ratio': (0.5, 2.0),
-           'force_bandwidth': (15.0, 200.0), 'force_ti': (0.03, 3.0)},
+    C4: {'stiffness': (100.0, 2000.0), 'damping_ratio': (0.5, 2.0),
+         'force_bandwidth': (15.0, 200.0), 'force_ti': (0.03, 3.0)},
 }
-#: the controllers ``tune`` tunes when none is named (make tune)
-DEFAULT_CONTROLLERS = ('C1', 'C2', 'C3')
-#: controllers evaluated on the contact case C instead of the free-space cases A, B
-CONTACT_CONTROLLERS = ('C4',)
+#: CONTACT_CONTROLLERS (spm_control.controllers) are evaluated on case C, not on A and B
 #: parameters that the controller node reads as a list of three (one per axis)
 PER_AXIS = ('kp', 'ti', 'td', 'stiffness')
 

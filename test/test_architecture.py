@@ -30,10 +30,13 @@ def module_name(path: Path) -> str:
     return '.'.join(parts[:-1] if parts[-1] == '__init__' else parts)
 
 
-def imports_of(path: Path):
-    """(line, imported module) of every import statement of a file, in functions too."""
+def imports_of(path: Path, module: str | None = None):
+    """(line, imported module) of every import statement of a file, in functions too.
+
+    ``module``: the file's dotted name (default: from its path under the project).
+    """
     tree = ast.parse(path.read_text())
-    package = module_name(path).split('.')
+    package = (module or module_name(path)).split('.')
     if path.name != '__init__.py':
         package = package[:-1]
     for node in ast.walk(tree):
@@ -78,16 +81,22 @@ def test_the_table_has_no_cycle():
         visit(pkg)
 
 
+def violations(path: Path, layers, module: str | None = None) -> list[str]:
+    """The imports of one file that its row of the table does not allow."""
+    module = module or module_name(path)
+    here = layer_of(module, layers)
+    assert here is not None, path
+    bad = []
+    for line, target in imports_of(path, module):
+        there = layer_of(target, layers)
+        if there is not None and there not in layers[here]:
+            bad.append(f'{path.name}:{line}: {here} imports {target}')
+    return bad
+
+
 def test_every_import_follows_the_table():
     layers = allowed_imports()
-    bad = []
-    for path in sources():
-        here = layer_of(module_name(path), layers)
-        assert here is not None, path
-        for line, target in imports_of(path):
-            there = layer_of(target, layers)
-            if there is not None and there not in layers[here]:
-                bad.append(f'{path.relative_to(ROOT)}:{line}: {here} imports {target}')
+    bad = [v for path in sources() for v in violations(path, layers)]
     assert not bad, '\n'.join(bad)
 
 
@@ -108,8 +117,18 @@ def test_no_import_by_string_between_our_packages():
 
 
 def test_the_checker_sees_a_forbidden_import(tmp_path):
-    """The check can fail: a core module importing the ROS layer is caught."""
+    """The check can fail: a core module importing the ROS layer is caught, in a function
+    and relatively too; an allowed import is not."""
     layers = allowed_imports()
+    core = tmp_path / 'kinematics.py'
+    core.write_text('import numpy\nfrom . import config\n\n\ndef f():\n'
+                    '    from .nodes import process\n    import spm_sim.plant\n')
+    found = violations(core, layers, 'spm_control.kinematics')
+    assert [v.split(': ', 1)[1] for v in found] == [
+        'spm_control imports spm_control.nodes', 'spm_control imports spm_sim.plant']
+    node = tmp_path / 'controller_node.py'
+    node.write_text('from spm_control import kinematics\nfrom . import qos\n')
+    assert violations(node, layers, 'spm_control.nodes.controller_node') == []
     here = layer_of('spm_control.kinematics', layers)
     target = layer_of('spm_control.nodes.process', layers)
     assert (here, target) == ('spm_control', 'spm_control.nodes')

@@ -1,7 +1,6 @@
 """spm_commander over DDS: every refusal, the reference it publishes, a burst of set points."""
 import json
 import math
-import time
 
 import numpy as np
 import pytest
@@ -67,18 +66,24 @@ def test_valid_set_point_gives_a_smooth_segment(commander, ros_node):
      'too close to a singularity: cond(J_A) = 8.73 > 8.0'),
 ])
 def test_bad_set_points_refused_with_reason(commander, ros_node, vec, reason):
-    good = np.radians([5.0, 0.0, 0.0])
+    def goal_of(msg):
+        return Segment.from_array(msg.data).goal
+
+    good, probe = np.radians([5.0, 0.0, 0.0]), np.radians([4.0, 0.0, 0.0])
     _send(ros_node, commander, 'sp', Vector3(x=good[0], y=good[1], z=good[2]))
-    ros_node.spin_until(lambda: len(commander['ref']) > 0, 5.0)
-    time.sleep(0.1)
-    ros_node.spin_until(lambda: False, 0.1)
+    assert ros_node.spin_until(lambda: commander['ref'] and np.allclose(
+        goal_of(commander['ref'][-1]), good), 5.0)
     n_ref = len(commander['ref'])
     status = _send(ros_node, commander, 'sp', Vector3(x=vec[0], y=vec[1], z=vec[2]))
     assert not status['last']['accepted'] and reason in status['last']['reason'], status
     assert status['last']['topic'] == 'setpoint', status
-    ros_node.spin_until(lambda: False, 0.2)
-    assert len(commander['ref']) == n_ref                   # the last good reference stays
-    np.testing.assert_allclose(Segment.from_array(commander['ref'][-1].data).goal, good)
+    # a good set point after it: once its reference is in, every reference since the good
+    # one is the probe's - the refused one published none
+    _send(ros_node, commander, 'sp', Vector3(x=probe[0], y=probe[1], z=probe[2]))
+    assert ros_node.spin_until(lambda: len(commander['ref']) > n_ref and np.allclose(
+        goal_of(commander['ref'][-1]), probe), 5.0)
+    for msg in commander['ref'][n_ref:]:
+        np.testing.assert_allclose(goal_of(msg), probe)
 
 
 @pytest.mark.parametrize('data, reason', [

@@ -144,7 +144,10 @@ def test_watchdog_holds_gravity_and_resumes_without_jump(start_node, ros_node):
     last = np.array(graph.cmds[-1].data)
     n = len(graph.cmds)
     n_log = graph.proc.log().count('no joint_states for')
-    ros_node.spin_until(lambda: False, 1.2)          # feedback stops
+    # feedback stops: the watchdog logs once and sends its hold a few times
+    assert ros_node.spin_until(
+        lambda: len(graph.cmds) - n >= 3
+        and graph.proc.log().count('no joint_states for') > n_log, 20.0), graph.proc.log()
     held = graph.cmds[n:]
     assert len(held) >= 3, 'no hold commands while feedback is lost'
     fg = dyn.gravity_forces(kin.dpk(graph.a))
@@ -164,10 +167,10 @@ def test_bad_joint_states_ignored_and_counted(graph, ros_node):
                            velocity=[0.0] * 3),
                 JointState(name=['a1', 'a2', 'a3'], position=[0.5, 0.5], velocity=[0.0] * 3)):
         graph.js.publish(bad)
-    ros_node.spin_until(lambda: False, 0.3)
+    reasons = ('joint names must be', 'non-finite joint state', 'position must have 3 values')
+    assert ros_node.spin_until(lambda: all(r in graph.proc.log() for r in reasons), 20.0), \
+        graph.proc.log()
+    out = graph.step(1)                       # a good state after them: answered, finite
+    assert len(graph.cmds) > n
     assert all(np.all(np.isfinite(c.data)) for c in graph.cmds[n:])
-    log = graph.proc.log()
-    assert 'joint names must be' in log and 'non-finite joint state' in log, log
-    assert 'position must have 3 values' in log, log
-    out = graph.step(1)
     assert np.all(np.isfinite(out))

@@ -105,8 +105,17 @@ def test_controller_joint_states(nodes, names, pos, vel, sec, nsec):
 def test_controller_joint_states_bytes(nodes, data, cut):
     """Garbage, and good states cut short: refused with a reason, never a crash."""
     made, sent = nodes
-    made['controller'].on_joint_states(data)
-    made['controller'].on_joint_states(_good_state(next(FRESH))[:cut])
+    ctrl = made['controller']
+
+    def refusals():
+        return ctrl.invalid, sum(ctrl._problems.counts.values())   # counted, by reason
+    before = refusals()
+    ctrl.on_joint_states(data)
+    assert refusals() == (before[0] + 1, before[1] + 1)
+    good = _good_state(next(FRESH))
+    ctrl.on_joint_states(good[:cut])
+    if cut < len(good):
+        assert refusals() == (before[0] + 2, before[1] + 2)
     fresh = next(FRESH)
     _state_and_reading(made['controller'], fresh)
     _check_force(sent['controller'], fresh)

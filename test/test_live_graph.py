@@ -53,9 +53,10 @@ def test_start_order_does_not_matter(start_node, graph_io, first, second):
     graph_io.wait(lambda: graph_io.status['plant_status'].get('brake') is False, 30.0,
                   lambda: procs['plant'].log())
     braked = [m for m in graph_io.states if not np.any(m.effort)]
-    assert braked or first == 'controller'        # a controller already up answers at once
-    assert all(np.allclose(m.position, HOME, atol=1e-12) for m in braked), \
-        'the robot moved before the controller came up'
+    if first == 'plant':                          # (a controller already up answers at once)
+        assert braked, 'no braked state before the controller came up'
+    moved = [m.position for m in braked if not np.allclose(m.position, HOME, atol=1e-12)]
+    assert not moved, f'the robot moved before the controller came up: {moved[:3]}'
     graph_io.node.spin_until(lambda: False, 1.0)
     assert graph_io.error_deg(np.zeros(3)) < 0.05, graph_io.a()     # C2 holds home
     graph_io.commands_ok()

@@ -62,3 +62,33 @@ def test_the_kinematics_table_pairs_each_public_function_with_its_kernel():
         assert callable(getattr(kin, kernel)), kernel
         if kernel.endswith('_of') and ', ' not in public and public != 'ipk':
             assert kernel in (public + '_of', 'base_geometric_jacobian_of'), (public, kernel)
+
+
+#: where a controller's name may be written as a string: the tuple of spm_control/controllers.py
+NAME_SOURCES = ['spm_control', 'spm_sim', 'launch']
+
+
+def literal_controller_names(path: Path) -> list:
+    """(line, name) of every string constant that is exactly a controller's name."""
+    from spm_control.controllers import CONTROLLER_NAMES
+    tree = ast.parse(path.read_text())
+    skip = set()
+    for node in ast.walk(tree):                  # the tuple itself: CONTROLLER_NAMES = (...)
+        if isinstance(node, ast.Assign) and any(getattr(t, 'id', '') == 'CONTROLLER_NAMES'
+                                                for t in node.targets):
+            skip |= {id(n) for n in ast.walk(node.value)}
+    return [(n.lineno, n.value) for n in ast.walk(tree)
+            if isinstance(n, ast.Constant) and n.value in CONTROLLER_NAMES and id(n) not in skip]
+
+
+def test_controller_names_are_written_once():
+    bad = [f'{p.relative_to(ROOT)}:{line}: {name!r}'
+           for src in NAME_SOURCES for p in sorted((ROOT / src).rglob('*.py'))
+           for line, name in literal_controller_names(p)]
+    assert not bad, 'use spm_control.controllers.C1 ... (CONTROLLER_NAMES):\n' + '\n'.join(bad)
+
+
+def test_the_name_check_can_fail(tmp_path):
+    f = tmp_path / 'x.py'
+    f.write_text("CONTROLLER_NAMES = ('C1', 'C2', 'C3', 'C4')\nif c == 'C4':\n    pass\n")
+    assert literal_controller_names(f) == [(2, 'C4')]

@@ -147,7 +147,7 @@ def test_derivative_on_measurement_has_no_setpoint_kick():
     ({'ti': 0.0}, r'ti\[0\] must be > 0'),
     ({'ti': math.nan}, 'ti'),
     ({'td': -0.1}, r'td\[0\]'),
-    ({'kp': [1.0, 2.0]}, '3 values'),
+    ({'kp': [1.0, 2.0]}, '3 elements'),
     ({'n': 0.0}, 'derivative filter N'),
 ])
 def test_invalid_gains_refused(kwargs, match):

@@ -38,7 +38,7 @@ def test_search_spaces_hold_table_1_and_every_controller():
     from spm_control.controllers import PID_CONTROLLERS
     physics = study.physics_from_config()
     assert set(tune.SEARCH_SPACES) == set(PID_CONTROLLERS) | {'C4'}
-    assert set(tune.DEFAULT_CONTROLLERS) == set(PID_CONTROLLERS) == {'C1', 'C2', 'C3'}
+    assert set(PID_CONTROLLERS) == {'C1', 'C2', 'C3'}
     assert tool.parse_args(['--out', '/tmp/x']).controllers == ['C1', 'C2', 'C3']
     for c, space in tune.SEARCH_SPACES.items():
         t1 = tune.table1_gains(c, physics)

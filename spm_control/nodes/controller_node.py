@@ -29,8 +29,9 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 
 from spm_control import kinematics as kin
 from spm_control.config import default_robot
-from spm_control.controllers import (CONTROLLER_NAMES, RobotState, controller_from_params,
-                                     impedance_config_from_params, pid_config_from_params)
+from spm_control.controllers import (C4, CONTROLLER_NAMES, PID_CONTROLLERS, RobotState,
+                                     controller_from_params, impedance_config_from_params,
+                                     pid_config_from_params)
 from spm_control.dynamics import default_model
 from spm_control.nodes.command_label import command_label
 from spm_control.nodes.latency import LowLatency
@@ -57,8 +58,10 @@ STATE_LABEL = ','.join(STATE_FIELDS)
 STROKE_MARGIN = 0.05
 #: runs remembered as superseded (their late messages are dropped)
 OLD_RUNS = 16
+#: the watchdog looks this many times per watchdog_timeout (and re-sends a hold as often)
+WATCHDOG_CHECKS = 5
 
-GAIN_KEYS = [f'{c}.{g}' for c in CONTROLLER_NAMES if c != 'C4' for g in ('kp', 'ti', 'td')]
+GAIN_KEYS = [f'{c}.{g}' for c in PID_CONTROLLERS for g in ('kp', 'ti', 'td')]
 #: sensor readings kept to match a state's stamp
 WRENCH_KEEP = 8
 
@@ -131,9 +134,9 @@ class ControllerNode(Node):
                                                     raw=True)
         self.create_subscription(Float64, 'contact_force_setpoint',
                                  self.on_contact_force_setpoint, REFERENCE_QOS)
-        # the watchdog looks 5 times per timeout; while holding it re-sends the hold thrust
+        # the watchdog looks WATCHDOG_CHECKS times per timeout; holding, it re-sends the hold
         # on the wall clock (steady), never on /clock: a stalled plant stops /clock too
-        self.create_timer(p['watchdog_timeout'] / 5.0, self.on_watchdog_tick,
+        self.create_timer(p['watchdog_timeout'] / WATCHDOG_CHECKS, self.on_watchdog_tick,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"controller {self.controller.name} ({self.id}), force_limit {p['force_limit']} N, "
@@ -166,7 +169,7 @@ class ControllerNode(Node):
         old = self.controller.name
         if cand['controller'] != old:
             new = controller_from_params(cand, cand['controller'], self.model)
-            if new.name == 'C4':
+            if new.name == C4:
                 new.set_force_setpoint(self.force_setpoint)
             self._start_fresh(new, blend=True)
             self._event = f'switched {old} -> {new.name}'
@@ -177,7 +180,7 @@ class ControllerNode(Node):
             self.controller.set_pid_config(pid_config_from_params(cand, old))
             self.controller.force_limit = cand['force_limit']
             self.controller.set_max_contact_force(cand['max_contact_force'])
-            if old == 'C4':
+            if old == C4:
                 self.controller.set_config(impedance_config_from_params(cand))
             self._event = 'gains/options changed (integral term kept)'
             self.get_logger().info(self._event + ': ' + ', '.join(names))

@@ -15,7 +15,7 @@ import dataclasses
 import math
 
 from spm_control.config import default_robot, load_yaml, node_parameters
-from spm_control.controllers import CONTROLLER_NAMES, PID_CONTROLLERS
+from spm_control.controllers import C1, C2, C3, CONTROLLER_NAMES, PID_CONTROLLERS
 
 
 #: the thread_priority parameter of the nodes of the 1 kHz loop
@@ -76,7 +76,7 @@ ENVIRONMENT = [
 
 
 def _gains() -> list[Param]:
-    units = {'C1': 'N/m', 'C2': 'N/m', 'C3': 'N m/rad'}
+    units = {C1: 'N/m', C2: 'N/m', C3: 'N m/rad'}
     out = []
     for c in PID_CONTROLLERS:
         out += [Param(f'{c}.kp', 'double[3]', f'{c} proportional gain per axis '

@@ -41,6 +41,8 @@ from std_msgs.msg import Float64, String
 from spm_control.config import config_dir
 from spm_control.tools import bagplot
 from spm_control.config import CASES, STEP_TIME, contact_cases
+from spm_control.controllers import (C3, C4, CONTACT_CONTROLLERS, CONTROLLER_NAMES,
+                                     PID_CONTROLLERS)
 
 
 #: the recorder's counts standing still this long [s of wall time] end a run
@@ -289,7 +291,7 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
             if events and sim_time() >= events[0][0] - 1e-9:
                 _, force, goal = events.pop(0)
                 seq = status['controller_status'].get('reference_seq', 0)
-                if controller == 'C4':
+                if controller == C4:
                     pub_force.publish(Float64(data=force))
                     spin_until(lambda: status['controller_status'].get(
                         'contact_force_setpoint') == force, 60.0, 'the controller to take the '
@@ -339,10 +341,10 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
     sig = bagplot.read_bag(bag)
     metrics = sig.metrics(STEP_TIME if contact is None else contact['approach_time'])
     if contact is not None:
-        from spm_control.config import node_parameters
+        from spm_control.nodes.parameters import defaults
         metrics.update(sig.contact_metrics(
             contact['force_setpoint'], contact['press_time'], contact['release_time'],
-            float(node_parameters('spm_controller')['max_contact_force'])))
+            float(defaults('spm_controller')['max_contact_force'])))
         metrics.update(env_stiffness=contact['env_stiffness'],
                        force_setpoint=contact['force_setpoint'])
     metrics.update({'case': case, 'controller': controller, 'mode': mode, 'duration': duration,
@@ -398,7 +400,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='case_study', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--case', choices=sorted(CASES) + sorted(contact_cases()), default='A')
-    ap.add_argument('--controller', choices=['C1', 'C2', 'C3', 'C4', 'all'], default='all')
+    ap.add_argument('--controller', choices=[*CONTROLLER_NAMES, 'all'], default='all')
     ap.add_argument('--duration', type=float, default=None,
                     help='sim time [s] (default 3; case C: its own, cases.yaml)')
     ap.add_argument('--env-stiffness', type=float, default=None,
@@ -433,7 +435,7 @@ def main(argv=None) -> int:
     if not 0 <= ns.rt_priority <= 99:
         ap.error(f'--rt-priority must be in 0..99, got {ns.rt_priority}')
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    names = (['C1', 'C2', 'C3'] if contact is None else ['C3', 'C4']) \
+    names = (list(PID_CONTROLLERS) if contact is None else [C3, *CONTACT_CONTROLLERS]) \
         if ns.controller == 'all' else [ns.controller]
     root = Path(ns.out)
 

@@ -19,6 +19,7 @@ import os
 import uuid
 from pathlib import Path
 
+from spm_control.controllers import C3, C4
 from spm_control.tools.study import SCHEDULER_RE, dask_client
 from spm_sim import contact_map as core
 
@@ -66,7 +67,7 @@ def plot_map(rows, path: Path) -> None:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    c4 = [r for r in rows if r['controller'] == 'C4']
+    c4 = [r for r in rows if r['controller'] == C4]
     zetas = sorted({r['damping_ratio'] for r in c4})
     fig, axes = plt.subplots(1, len(zetas), figsize=(4.5 * len(zetas), 4.0), squeeze=False,
                              sharey=True)
@@ -74,7 +75,7 @@ def plot_map(rows, path: Path) -> None:
         for r in (r for r in c4 if r['damping_ratio'] == z):
             ax.scatter(r['env_stiffness'], r['stiffness'], s=120, marker='s',
                        color='tab:green' if r['stable'] else 'tab:red')
-        for r in (r for r in rows if r['controller'] == 'C3'):
+        for r in (r for r in rows if r['controller'] == C3):
             ax.scatter(r['env_stiffness'], max(x['stiffness'] for x in c4) * 2.0, s=60,
                        marker='o', color='tab:green' if r['stable'] else 'tab:red')
         ax.set_xscale('log')

@@ -32,6 +32,7 @@ import time
 import uuid
 from pathlib import Path
 
+from spm_control.controllers import CONTROLLER_NAMES
 from spm_control.tools.cluster import (check_cluster, cluster_run, dask_client,
                                        interrupt_on_sigterm)
 from spm_sim import study as core
@@ -289,7 +290,7 @@ def _fmt(x, digits: int = 3, scale: float = 1.0) -> str:
     return 'n/a' if x is None else f'{x * scale:.{digits}f}'
 
 
-COLOURS = {'C1': 'tab:blue', 'C2': 'tab:orange', 'C3': 'tab:green'}
+COLOURS = dict(zip(CONTROLLER_NAMES, ('tab:blue', 'tab:orange', 'tab:green', 'tab:red')))
 
 
 def plot_factor(summary: dict, factor: str, path: Path) -> None:

@@ -46,6 +46,8 @@ import numpy as np
 
 from spm_control.tools.cluster import (check_cluster, cluster_run, dask_client,
                                        interrupt_on_sigterm)
+from spm_control.controllers import PID_CONTROLLERS
+from spm_control.tools import study as study_tool
 from spm_control.tools.study import _csv_list, check_cluster_and_out, provenance
 from spm_sim import study as core
 from spm_sim import tune as tcore
@@ -61,9 +63,9 @@ def parse_args(argv=None):
     """Options; exits 2 with the reason when an option makes no sense."""
     ap = argparse.ArgumentParser(prog='tune', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--controller', default=','.join(tcore.DEFAULT_CONTROLLERS),
+    ap.add_argument('--controller', default=','.join(PID_CONTROLLERS),
                     help='comma list of ' + ', '.join(tcore.SEARCH_SPACES)
-                    + f' ({",".join(tcore.DEFAULT_CONTROLLERS)})')
+                    + f' ({",".join(PID_CONTROLLERS)})')
     ap.add_argument('--quick', action='store_true',
                     help=f'{QUICK} (options given explicitly still win)')
     ap.add_argument('--trials', type=int, default=None, help=f'per controller ({FULL["trials"]})')
@@ -388,7 +390,7 @@ def validation_table(val, table1, best) -> str:
     return '\n'.join(out) + '\n'
 
 
-COLOURS = {'C1': 'tab:blue', 'C2': 'tab:orange', 'C3': 'tab:green', 'C4': 'tab:red'}
+COLOURS = study_tool.COLOURS
 
 
 def plot_history(records, path: Path) -> None:
