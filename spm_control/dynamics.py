@@ -478,9 +478,9 @@ def gravity_forces(phi, model: RigidBodyModel | None = None) -> np.ndarray:
     Parameters
     ----------
     phi : array_like, shape (3,)
-        User-frame Cardan angles [rad].
+        The pose to hold [rad].
     model : RigidBodyModel, optional
-        The robot's rigid-body model (default: config/robot.yaml's).
+        Whose masses are held; default robot.yaml's.
 
     Returns
     -------
@@ -504,9 +504,9 @@ def mass_matrix(phi, model: RigidBodyModel | None = None) -> np.ndarray:
     Parameters
     ----------
     phi : array_like, shape (3,)
-        User-frame Cardan angles [rad].
-    model : RigidBodyModel, optional
-        The robot's rigid-body model (default: config/robot.yaml's).
+        The pose [rad], user-frame Cardan angles.
+    model : RigidBodyModel
+        Optional: the links' masses and inertias (default robot.yaml's).
 
     Returns
     -------

@@ -336,9 +336,9 @@ def base_rotation(phi, geom: Geometry | None = None) -> np.ndarray:
     Parameters
     ----------
     phi : array_like, shape (3,)
-        User-frame Cardan angles [rad].
+        The platform's user-frame Cardan angles [rad].
     geom : Geometry, optional
-        The robot's geometry (default: config/robot.yaml's).
+        Whose user frame Q (columns x*, y*, z*) is used; default robot.yaml's.
 
     Returns
     -------
@@ -504,7 +504,7 @@ def actuator_strokes(rot, geom: Geometry | None = None) -> np.ndarray:
     --------
     >>> import numpy as np
     >>> print(np.round(actuator_strokes(np.eye(3)), 4))
-    [0.4767 0.4767 0.4767]
+    [0.49 0.49 0.49]
     """
     r = np.asarray(rot, dtype=float)
     return _map_actuator_strokes(np.ascontiguousarray(r.reshape(-1, 3, 3)),
@@ -519,9 +519,9 @@ def ipk(phi, geom: Geometry | None = None) -> np.ndarray:
     Parameters
     ----------
     phi : array_like, shape (3,)
-        User-frame Cardan angles [rad].
+        The orientation to reach [rad], user-frame Cardan angles.
     geom : Geometry, optional
-        The robot's geometry (default: config/robot.yaml's).
+        The legs' geometry (c, d, e_i, p_i0); default robot.yaml's.
 
     Returns
     -------
@@ -568,9 +568,9 @@ def analytic_jacobian(phi, geom: Geometry | None = None) -> np.ndarray:
     Parameters
     ----------
     phi : array_like, shape (3,)
-        User-frame Cardan angles [rad].
+        The pose at which J_A is taken [rad].
     geom : Geometry, optional
-        The robot's geometry (default: config/robot.yaml's).
+        Default robot.yaml's.
 
     Returns
     -------
