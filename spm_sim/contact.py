@@ -53,10 +53,7 @@ def default_tool() -> Tool:
 
 
 def _vec3(name, value) -> tuple:
-    v = np.asarray(value, dtype=float).reshape(-1)
-    if v.shape != (3,):
-        raise InvalidEnvironment(f'{name} must have 3 components, got {list(v)}')
-    return tuple(float(x) for x in v)
+    return tuple(float(x) for x in kin.as_vector3(value, name, error=InvalidEnvironment))
 
 
 def _finite_at_least(name, value, bound, strict=False):
@@ -244,7 +241,7 @@ def tip_and_jacobian(phi, geom=None, tool: Tool | None = None):
     geom = _geometry(geom)
     tool = default_tool() if tool is None else tool
     phi = kin.as_vector3(phi, 'phi')
-    return cl.tip_and_jacobian(phi, kin.geometry_vector(geom), tool.tip_home(geom.user_frame))
+    return cl.tip_and_jacobian_of(phi, kin.geometry_vector(geom), tool.tip_home(geom.user_frame))
 
 
 def tool_tip(phi, geom=None, tool: Tool | None = None) -> np.ndarray:
@@ -259,7 +256,32 @@ def tip_jacobian(phi, geom=None, tool: Tool | None = None) -> np.ndarray:
 
 def contact_force(phi, phi_dot, env: Environment, geom=None,
                   tool: Tool | None = None) -> np.ndarray:
-    """Force [N] the environment exerts on the tip at (phi, phi_dot), base frame."""
+    """Force [N] the environment exerts on the tip at (phi, phi_dot), base frame.
+
+    The contact law of spm_control/contact_law.py (docs/interaction.md): zero off the plane.
+
+    Parameters
+    ----------
+    phi, phi_dot : array_like, shape (3,)
+        User-frame Cardan angles [rad] and their rates [rad/s].
+    env : Environment
+        The plane and its law.
+    geom : Geometry, optional
+        The robot's geometry (default: config/robot.yaml's).
+    tool : Tool, optional
+        The tool (default: robot.yaml's).
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+        The force [N] in the base frame.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> print(contact_force(np.zeros(3), np.zeros(3), Environment()) + 0.0)
+    [0. 0. 0.]
+    """
     geom = _geometry(geom)
     ev = env.vector(tool, geom.user_frame)
     return cl.contact_state(kin.as_vector3(phi, 'phi'), kin.as_vector3(phi_dot, 'phi_dot'),
@@ -275,11 +297,11 @@ def contact_substep(phi, v, dt, ev, gv, mv, fraction) -> float:
     delta_r^(e-1) [N/m], c' the contact damping at delta_r plus the friction's mu F_n / v_s
     [N s/m], delta_r = delta + |v_n| dt + 0.1 mm the depth the step can reach.
     """
-    return float(_contact_substep(phi, v, float(dt), ev, gv, mv, float(fraction)))
+    return float(contact_substep_of(phi, v, float(dt), ev, gv, mv, float(fraction)))
 
 
 @kernel
-def _contact_substep(phi, v, dt, ev, gv, mv, fraction):
+def contact_substep_of(phi, v, dt, ev, gv, mv, fraction):
     """Kernel of :func:`contact_substep`."""
     if ev[cl.EV_KIND] != cl.KIND_PLANE:
         return dt
