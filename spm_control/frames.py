@@ -124,11 +124,11 @@ def joint_values(phi, geom: Geometry | None = None) -> dict[str, float]:
     """Every moving joint's value at the user-frame angles ``phi`` [rad] (the kinematics).
 
     The only calls into :mod:`spm_control.kinematics` here: eq. (8) (``base_rotation``),
-    eq. (3) (``strokes_from_rotation``), ``prismatic_strokes`` and ``joint_angles``.
+    eq. (3) (``actuator_strokes``), ``prismatic_strokes`` and ``joint_angles``.
     """
     phi = np.asarray(phi, dtype=float)
     rot = kin.base_rotation(phi, geom)
-    a = kin.strokes_from_rotation(rot, geom)
+    a = kin.actuator_strokes(rot, geom)
     b = kin.prismatic_strokes(a, geom)
     theta, _ = kin.joint_angles(rot, geom)
     values = dict(zip(VIRTUAL_JOINTS, (float(v) for v in phi)))

@@ -131,8 +131,8 @@ class BagSignals:
         if max_contact_force is None:
             max_contact_force = self.max_contact_force
         if max_contact_force is None:
-            from spm_control.config import node_parameters
-            max_contact_force = float(node_parameters('spm_controller')['max_contact_force'])
+            from spm_control.nodes.parameters import defaults
+            max_contact_force = float(defaults('spm_controller')['max_contact_force'])
         out = []
         for f_d, t0, t1 in self.presses():
             m = self.contact_metrics(f_d, t0, t1, max_contact_force)

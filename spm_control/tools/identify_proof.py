@@ -26,6 +26,7 @@ import numpy as np
 
 from spm_control import identification as idn
 from spm_control.config import default_robot, robot_from_file
+from spm_control.controllers import C2, C3
 from spm_control.dynamics import RigidBodyModel
 from spm_control.tools import identify as ident
 
@@ -33,7 +34,7 @@ from spm_control.tools import identify as ident
 def secret_robot(seed: int):
     """Return the secret robot of ``seed`` (see the module docstring)."""
     from spm_sim.study import combined_perturbation
-    p = combined_perturbation([('mass', 0.2, seed), ('friction', 1.0, seed + 1)], 'C3')
+    p = combined_perturbation([('mass', 0.2, seed), ('friction', 1.0, seed + 1)], C3)
     rng = np.random.default_rng([seed, 29])
     m = p.robot.masses
     scale = 2.0 ** rng.uniform(-1.0, 1.0, 5)
@@ -61,7 +62,7 @@ def robot_yaml(robot) -> str:
 def excitation_bag(out: Path, seed: int, plant_robot: Path) -> Path:
     """Run case E through the ROS graph; the bag's path."""
     exe = Path(sys.argv[0]).resolve().parent / 'case_study'
-    cmd = [str(exe), '--case', 'E', '--controller', 'C3', '--mode', 'lockstep', '--out',
+    cmd = [str(exe), '--case', 'E', '--controller', C3, '--mode', 'lockstep', '--out',
            str(out), '--seed', str(seed), '--plant-robot', str(plant_robot)]
     subprocess.run(cmd, check=True)
     return out / 'caseE_C3' / 'bag'
@@ -120,7 +121,7 @@ def main(argv=None) -> int:
     loops = {}
     ok_loops = True
     for case in ('A', 'B'):
-        for c in ('C2', 'C3'):
+        for c in (C2, C3):
             lvl0 = loop_metrics(nominal, nominal, case, c)
             nom = loop_metrics(secret, nominal, case, c)
             idd = loop_metrics(secret, identified, case, c)
