@@ -33,7 +33,7 @@ class Qos:
         return ', '.join(words + [f'depth {self.depth}'])
 
 
-#: the profiles of spm_control.nodes.qos (a test compares them)
+#: the profiles of the graph; spm_control.nodes.qos makes rclpy's QoSProfiles of these
 SENSOR = Qos('best_effort', depth=1)                 # what a 1 kHz loop reads
 STREAM = Qos(depth=1000)                             # what the 1 kHz streams are written with
 RELIABLE = Qos()                                     # requests, low-rate topics
@@ -42,6 +42,7 @@ LOCKSTEP = Qos(durability='transient_local', depth=1000)   # a lockstep graph: a
 REFERENCE = STATUS                                   # the latched trajectory segment
 TF = Qos(depth=100)                                  # tf2_ros's /tf profile
 TF_STATIC = STATUS                                   # /tf_static, robot_description: latched
+LOCKSTEP_READ = RELIABLE                             # the loop's readers in a lockstep graph
 
 #: who else reads: 'user' (you, a script, ``ros2 topic``), 'all' (any node or tool)
 USER = 'user'
@@ -61,6 +62,7 @@ class Topic:
     lockstep: Qos | None = None        # plant mode:=lockstep, others feedback_reliable:=true
     read: Qos | None = None            # the loop's readers, when not the writer's profile
     pub: str = ''                      # a user's input: the `ros2 topic pub` line that works
+    lockstep_read: Qos | None = None   # the loop's readers in a lockstep graph, when not `qos`
 
 
 LOOP_READ = 'the loop reads best effort, depth 1 (newest wins)'
@@ -70,12 +72,13 @@ TOPICS: tuple[Topic, ...] = (
           ('spm_controller', 'spm_kinematics', 'spm_visualizer', 'all'), STREAM,
           '`rate_hz` (1 kHz)', 'names `a1 a2 a3`; position = measured strokes [m], velocity '
           '[m/s], effort = applied thrust [N]; stamp = sim time; `header.frame_id` = '
-          '`run:<id>`, the plant run (new at every start and reset)', LOCKSTEP, SENSOR),
+          '`run:<id>`, the plant run (new at every start and reset)', LOCKSTEP, SENSOR,
+          lockstep_read=LOCKSTEP_READ),
     Topic('force_command', 'std_msgs/msg/Float64MultiArray', 'spm_controller', ('spm_plant',),
           STREAM, 'one per `joint_states`', '3 thrusts [N], never beyond `force_limit`, never '
           'NaN; `layout.dim[0].label` = `stamp:<ns> controller:<id>` (the state it answers, '
           'the sender); a command without it (typed by hand) is obeyed when no controller '
-          'drives the plant', LOCKSTEP, SENSOR),
+          'drives the plant', LOCKSTEP, SENSOR, lockstep_read=LOCKSTEP_READ),
     Topic('/clock', 'rosgraph_msgs/msg/Clock', 'spm_plant', ('all',), RELIABLE,
           '`clock_rate_hz` (100 Hz of sim time)', 'sim time (`publish_clock`); always the '
           'last one at `stop_time`', LOCKSTEP),
@@ -95,7 +98,8 @@ TOPICS: tuple[Topic, ...] = (
           ('spm_controller', 'spm_visualizer', 'all'), STREAM, 'with every `joint_states`',
           'the simulated force/torque sensor at the tool flange: the wrench the contact of the '
           "tool's tip exerts, frame `spm_tool` [N, N m] (`sensor_noise`, `sensor_bias`); "
-          'stamped as its state ([interaction](interaction.md))', LOCKSTEP, SENSOR),
+          'stamped as its state ([interaction](interaction.md))', LOCKSTEP, SENSOR,
+          lockstep_read=LOCKSTEP_READ),
     Topic('contact_force_setpoint', 'std_msgs/msg/Float64', USER, ('spm_controller',),
           RELIABLE, 'any', "C4's desired contact force along the plane's normal [N]; 0 = "
           'pure impedance ([C4](c4.md)); the one in force is echoed (`controller_status`, '
@@ -177,6 +181,24 @@ TOPICS: tuple[Topic, ...] = (
           'topic so far: what `case_study` waits for before it stops the recorder), '
           '`refused` (topics not recorded, with the reason: a type it cannot load)'),
 )
+
+
+#: topics a node opens only in a mode that the default graph does not run (not in the docs'
+#: tables, nor in the running graph's test): still rows, so that no endpoint is outside a table
+MODE_TOPICS: tuple[Topic, ...] = (
+    Topic('tf_joint_states', 'sensor_msgs/msg/JointState', 'spm_kinematics',
+          ('robot_state_publisher',), RELIABLE, 'with `orientation`',
+          "`tf_publish:=joint_states`: the URDF's moving joints, for a robot_state_publisher "
+          'remapped to read it'),
+)
+
+
+def topic(name: str) -> Topic:
+    """Return the row of topic ``name`` (of TOPICS or MODE_TOPICS); KeyError if none."""
+    for t in TOPICS + MODE_TOPICS:
+        if t.name == name:
+            return t
+    raise KeyError(f'{name!r} is not a topic of spm_control/interface.py TOPICS: add a row')
 
 
 @dataclasses.dataclass(frozen=True)

@@ -5,8 +5,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ('spm_control', 'spm_sim')
-#: the only modules that may import by a string (of what: the recorder's ROS message classes)
-IMPORT_BY_STRING = {'spm_control.nodes.recorder_node'}
+#: the only modules that may import by a string (of what: the ROS message classes of the rows)
+IMPORT_BY_STRING = {'spm_control.nodes.qos'}
 
 
 def allowed_imports() -> dict:

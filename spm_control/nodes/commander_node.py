@@ -7,16 +7,16 @@ import numpy as np
 from geometry_msgs.msg import Vector3
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import Float64MultiArray
 
 from spm_control import kinematics as kin
 from spm_control.config import default_robot
 from spm_control.dynamics import default_model
+from spm_control.nodes.qos import publisher, subscription
 from spm_control.nodes.messages import (MessageError, array_msg, float_array, status_msg,
                                         vector3_array)
 from spm_control.nodes.parameter_binding import NodeParameters
 from spm_control.nodes.process import run_node
-from spm_control.nodes.qos import REFERENCE_QOS, RELIABLE_QOS, STATUS_QOS
 from spm_control.trajectory import FIELDS, Segment, minimum_duration
 from spm_control.warmup import warm_up
 
@@ -49,12 +49,12 @@ class CommanderNode(Node):
         self.seq = 0                         # of the last accepted set point
         self.refused = 0
         self._last = {'accepted': None}
-        self._pub_ref = self.create_publisher(Float64MultiArray, 'reference', REFERENCE_QOS)
-        self._pub_status = self.create_publisher(String, 'commander_status', STATUS_QOS)
-        self.create_subscription(Vector3, 'setpoint', self.on_setpoint, RELIABLE_QOS)
-        self.create_subscription(Float64MultiArray, 'joint_setpoint', self.on_joint_setpoint,
-                                 RELIABLE_QOS)
-        self.create_subscription(Vector3, 'orientation', self.on_orientation, RELIABLE_QOS)
+        self._pub_ref = publisher(self, 'reference')
+        self._pub_status = publisher(self, 'commander_status')
+        subscription(self, 'setpoint', self.on_setpoint)
+        subscription(self, 'joint_setpoint', self.on_joint_setpoint)
+        # read volatile even when a lockstep graph writes it latched: the newest orientation
+        subscription(self, 'orientation', self.on_orientation)
         self.create_timer(1.0 / self.params.values['publish_rate_hz'], self.on_publish_tick)
         self.get_logger().info(
             f"profile {self.params.values['profile']}, fields of 'reference': "

@@ -25,10 +25,7 @@ import time
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from geometry_msgs.msg import WrenchStamped
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray, String
+from std_msgs.msg import Float64, Float64MultiArray
 
 from spm_control import kinematics as kin
 from spm_control.config import default_robot, robot_from_file
@@ -36,13 +33,12 @@ from spm_control.controllers import (CONTROLLER_NAMES, RobotState, controller_fr
                                      impedance_config_from_params, pid_config_from_params)
 from spm_control.dynamics import RigidBodyModel
 from spm_control.nodes.command_label import command_label
+from spm_control.nodes.qos import publisher, subscription
 from spm_control.nodes.latency import LowLatency
 from spm_control.nodes.messages import (MessageError, array_bytes, command_bytes, read_joint_state,
                                         read_wrench, status_msg)
 from spm_control.nodes.parameter_binding import NodeParameters
 from spm_control.nodes.process import run_node
-from spm_control.nodes.qos import (INPUT_QOS, LOCKSTEP_QOS, REFERENCE_QOS, RELIABLE_QOS,
-                                   SENSOR_QOS, STATUS_QOS, STREAM_QOS)
 from spm_control.nodes.throttle import ReasonThrottle, problem_kind
 from spm_control.trajectory import ReferenceSampler, Segment
 from spm_control.warmup import warm_up
@@ -117,27 +113,19 @@ class ControllerNode(Node):
         self.force_setpoint = 0.0
         self._guard_shown = False
         self.wrench_monitor = WrenchMonitor(p['wrench_timeout'], p['C4.contact_threshold'])
-        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        feedback_qos = reliable if lockstep else SENSOR_QOS
         self.silences = 0               # lockstep: silences longer than watchdog_timeout
         self._silence_since = None
-        self._pub_force = self.create_publisher(Float64MultiArray, 'force_command',
-                                                LOCKSTEP_QOS if lockstep else STREAM_QOS)
-        self._pub_state = self.create_publisher(Float64MultiArray, 'controller_state',
-                                                LOCKSTEP_QOS if lockstep else RELIABLE_QOS)
-        self._pub_status = self.create_publisher(String, 'controller_status', STATUS_QOS)
+        self._pub_force = publisher(self, 'force_command', lockstep=lockstep)
+        self._pub_state = publisher(self, 'controller_state', lockstep=lockstep)
+        self._pub_status = publisher(self, 'controller_status')
         # the 1 kHz topics go as bytes (spm_control.nodes.wire): rclpy's conversion of a
         # message to and from Python costs more than the DDS write itself
-        self.create_subscription(JointState, 'joint_states', self.on_joint_states, feedback_qos,
-                                 raw=True)
-        self.create_subscription(Float64MultiArray, 'reference', self.on_reference,
-                                 REFERENCE_QOS)
-        self._sub_wrench = self.create_subscription(WrenchStamped, 'tool_wrench',
-                                                    self.on_tool_wrench, feedback_qos,
-                                                    raw=True)
+        subscription(self, 'joint_states', self.on_joint_states, lockstep=lockstep, raw=True)
+        subscription(self, 'reference', self.on_reference)
+        self._sub_wrench = subscription(self, 'tool_wrench', self.on_tool_wrench,
+                                        lockstep=lockstep, raw=True)
         # a user's input, read volatile: it matches any writer (`ros2 topic pub` is volatile)
-        self.create_subscription(Float64, 'contact_force_setpoint',
-                                 self.on_contact_force_setpoint, INPUT_QOS)
+        subscription(self, 'contact_force_setpoint', self.on_contact_force_setpoint)
         # the watchdog looks 5 times per timeout; while holding it re-sends the hold thrust
         # on the wall clock (steady), never on /clock: a stalled plant stops /clock too
         self.create_timer(p['watchdog_timeout'] / 5.0, self.on_watchdog_tick,

@@ -4,15 +4,15 @@ from __future__ import annotations
 import numpy as np
 from geometry_msgs.msg import Vector3
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import Float64MultiArray
 
+from spm_control import interface as itf
 from spm_control import kinematics as kin
+from spm_control.nodes.qos import publisher, subscription
 from spm_control.nodes.messages import (MessageError, array_msg, float_array, raw_stamp_ns,
                                         read_joint_state, status_msg, vector3_array)
 from spm_control.nodes.parameter_binding import NodeParameters
 from spm_control.nodes.process import run_node
-from spm_control.nodes.qos import LOCKSTEP_QOS, RELIABLE_QOS, SENSOR_QOS, STATUS_QOS, STREAM_QOS
 from spm_control.nodes.tf_publisher import TfPublisher
 from spm_control.warmup import warm_up
 
@@ -31,23 +31,21 @@ class KinematicsNode(Node):
         self._phi = None                    # last tracked solution [rad]
         self._last_stamp = None             # [ns]
         self._refused = 0
-        self._pub_orientation = self.create_publisher(
-            Vector3, 'orientation',
-            LOCKSTEP_QOS if self.params.values['feedback_reliable'] else RELIABLE_QOS)
-        self._pub_ipk = self.create_publisher(Float64MultiArray, 'ipk_response', RELIABLE_QOS)
-        self._pub_dpk = self.create_publisher(Float64MultiArray, 'dpk_response', RELIABLE_QOS)
-        self._pub_status = self.create_publisher(String, 'kinematics_status', STATUS_QOS)
+        reliable = self.params.values['feedback_reliable']
+        self._pub_orientation = publisher(self, 'orientation', lockstep=reliable)
+        self._pub_ipk = publisher(self, 'ipk_response')
+        self._pub_dpk = publisher(self, 'dpk_response')
+        self._pub_status = publisher(self, 'kinematics_status')
         #: the frames of the same states as orientation (docs/frames.md)
         self._tf = TfPublisher(self, self.params.values['tf_publish'],
                                lockstep=self.params.values['feedback_reliable'])
         # joint_states comes at 1 kHz: taken raw, only the stamp is read, and only the states
-        # chosen are deserialised (a few microseconds per message otherwise)
-        self.create_subscription(
-            JointState, 'joint_states', self.on_joint_states,
-            STREAM_QOS if self.params.values['feedback_reliable'] else SENSOR_QOS, raw=True)
-        self.create_subscription(Vector3, 'ipk_request', self.on_ipk_request, RELIABLE_QOS)
-        self.create_subscription(Float64MultiArray, 'dpk_request', self.on_dpk_request,
-                                 RELIABLE_QOS)
+        # chosen are deserialised (a few microseconds per message otherwise); reliable
+        # feedback: every state, with the stream's second of history
+        subscription(self, 'joint_states', self.on_joint_states, raw=True,
+                     qos=itf.STREAM if reliable else None)
+        subscription(self, 'ipk_request', self.on_ipk_request)
+        subscription(self, 'dpk_request', self.on_dpk_request)
         self.get_logger().info(f'orientation and TF ({self._tf.mode}) of joint_states at '
                                f'{rate:g} Hz of sim time')
 

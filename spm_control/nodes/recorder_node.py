@@ -15,31 +15,16 @@ from pathlib import Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
-from std_msgs.msg import String
 from rosbags.typesys import Stores, get_typestore
 
+from spm_control.nodes.qos import message_class, publisher, recording
 from spm_control.nodes.messages import status_msg
 from spm_control.nodes.parameter_binding import NodeParameters
 from spm_control.nodes.process import run_node
-from spm_control.nodes.qos import STATUS_QOS
 
 
 #: the default bag directory of a run, timestamped as ``ros2 bag record`` names its own
 BAG_NAME = 'spm_bag_%Y_%m_%d-%H_%M_%S'
-
-
-def message_class(type_name: str):
-    """Import the Python class of a ROS type name such as 'sensor_msgs/msg/JointState'.
-
-    ValueError with the reason when the type cannot be loaded here (no such package or
-    message, a malformed name).
-    """
-    try:
-        pkg, kind, name = type_name.split('/')
-        module = __import__(f'{pkg}.{kind}', fromlist=[name])
-        return getattr(module, name)
-    except (ValueError, ImportError, AttributeError) as exc:
-        raise ValueError(f'type {type_name!r} cannot be loaded: {exc}') from exc
 
 
 def adapted_qos(infos) -> QoSProfile:
@@ -73,7 +58,7 @@ class RecorderNode(Node):
         self.counts: dict[str, int] = {}
         self.refused: dict[str, str] = {}     # topics not recorded: the reason
         self._subs = []
-        self._pub_status = self.create_publisher(String, 'recorder_status', STATUS_QOS)
+        self._pub_status = publisher(self, 'recorder_status')
         self.create_timer(0.1, self.discover)
         self.create_timer(0.2, self.publish_status)
         self.discover()
@@ -104,8 +89,7 @@ class RecorderNode(Node):
                 self.writer.write(conn, time.time_ns(), data)
                 self.counts[topic] += 1
 
-            self._subs.append(self.create_subscription(msg_class, topic,
-                                                       callback, qos, raw=True))
+            self._subs.append(recording(self, topic, msg_class, callback, qos))
             self.get_logger().info(f'recording {topic} [{type_name}], '
                                    f'{qos.reliability.name.lower()}')
 

@@ -16,7 +16,7 @@ from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
 from spm_control import frames, urdf, visual
-from spm_control.nodes.qos import LOCKSTEP_QOS, RELIABLE_QOS, TF_QOS, TF_STATIC_QOS
+from spm_control.nodes.qos import publisher
 from spm_control.nodes.wire import encode_tf_message
 
 MODES = ('tf', 'joint_states', 'none')
@@ -56,15 +56,14 @@ class TfPublisher:
         self._moving = self._poses.names
         self._edges = [(j.parent, j.child) for j in self._poses.joints]
         if mode == 'tf':
-            self._pub = node.create_publisher(TFMessage, '/tf',
-                                              LOCKSTEP_QOS if lockstep else TF_QOS)
-            self._pub_static = node.create_publisher(TFMessage, '/tf_static', TF_STATIC_QOS)
-            self._pub_urdf = node.create_publisher(String, 'robot_description', TF_STATIC_QOS)
+            self._pub = publisher(node, '/tf', lockstep=lockstep)
+            self._pub_static = publisher(node, '/tf_static')
+            self._pub_urdf = publisher(node, 'robot_description')
             self._pub_static.publish(TFMessage(transforms=[
                 transform_msg(*t) for t in frames.static_transforms(self.tree)]))
             self._pub_urdf.publish(String(data=urdf.urdf_text()))
         elif mode == 'joint_states':
-            self._pub = node.create_publisher(JointState, 'tf_joint_states', RELIABLE_QOS)
+            self._pub = publisher(node, 'tf_joint_states')
 
     def publish(self, stamp_ns: int, phi) -> None:
         """Publish the frames at the user-frame angles ``phi`` [rad], stamped ``stamp_ns`` [ns]."""

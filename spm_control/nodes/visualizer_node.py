@@ -15,7 +15,7 @@ import json
 import types
 
 import numpy as np
-from geometry_msgs.msg import Point, Pose, Vector3, WrenchStamped
+from geometry_msgs.msg import Point, Pose, Vector3
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
@@ -26,10 +26,10 @@ from spm_control import kinematics as kin
 from spm_control import visual
 from spm_control.config import default_robot
 from spm_control.nodes import wire
+from spm_control.nodes.qos import publisher, subscription
 from spm_control.nodes.messages import MessageError, joint_state_arrays, vector3_array
 from spm_control.nodes.parameter_binding import NodeParameters
 from spm_control.nodes.process import run_node
-from spm_control.nodes.qos import REFERENCE_QOS, RELIABLE_QOS, SENSOR_QOS, STATUS_QOS
 from spm_control.trajectory import Segment
 from spm_control.warmup import warm_up
 
@@ -116,15 +116,13 @@ class VisualizerNode(Node):
         self._base_markers = [part_marker(p, Marker().header) for p in visual.base_parts()]
         self._ghost_markers = []
         self._moving = MarkerCache()
-        self._pub = self.create_publisher(MarkerArray, 'robot_markers', RELIABLE_QOS)
+        self._pub = publisher(self, 'robot_markers')
         # joint_states at 1 kHz: kept raw (no deserialisation per message), the newest one
         # deserialised on the timer
         self._latest_state = None
-        self.create_subscription(JointState, 'joint_states', self._keep_state, SENSOR_QOS,
-                                 raw=True)
-        self.create_subscription(Float64MultiArray, 'reference', self.on_reference,
-                                 REFERENCE_QOS)
-        self.create_subscription(Vector3, 'setpoint', self.on_setpoint, RELIABLE_QOS)
+        subscription(self, 'joint_states', self._keep_state, raw=True)
+        subscription(self, 'reference', self.on_reference)
+        subscription(self, 'setpoint', self.on_setpoint)
         # the tool's F/T sensor (1 kHz, kept raw like joint_states) and the environment
         self._latest_wrench = None
         self._environment = None         # (kind, point, normal) drawn
@@ -132,9 +130,8 @@ class VisualizerNode(Node):
         robot = default_robot()
         self._sensor_axes = None if robot.tool is None else \
             robot.tool.sensor_axes(robot.geometry.user_frame)
-        self.create_subscription(WrenchStamped, 'tool_wrench', self._keep_wrench, SENSOR_QOS,
-                                 raw=True)
-        self.create_subscription(String, 'plant_status', self.on_plant_status, STATUS_QOS)
+        subscription(self, 'tool_wrench', self._keep_wrench, raw=True)
+        subscription(self, 'plant_status', self.on_plant_status)
         self._timer = self.create_timer(1.0 / self.params.values['rate_hz'], self.on_tick)
         self.get_logger().info(
             f'robot_markers in frame {self.frame_id} at {self.params.values["rate_hz"]:.1f} Hz, '

@@ -25,21 +25,17 @@ import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from spm_control.config import robot_from_file
 from spm_control import kinematics as kin
+from spm_control.nodes.qos import publisher, subscription
 from spm_control.nodes.latency import LowLatency
 from spm_control.nodes.messages import (RUN_PREFIX, MessageError, joint_state_bytes, read_command,
                                         status_msg, wrench_stamped_bytes)
 from spm_control.nodes.parameter_binding import NodeParameters
 from spm_control.nodes.process import run_node
-from spm_control.nodes.qos import LOCKSTEP_QOS, SENSOR_QOS, STATUS_QOS, STREAM_QOS
 from spm_control.nodes.throttle import ReasonThrottle, problem_kind
 from spm_sim.contact import Environment, ForceSensor
 from spm_sim.plant import SpmPlant
@@ -48,12 +44,6 @@ from spm_sim.plant import SpmPlant
 LATENCY_WINDOW = 20000
 #: the last this many published states are remembered (stamp, wall time) for the latency
 SENT_WINDOW = 16
-#: force_command as read: realtime, the newest wins (best effort, depth 1); lockstep:
-#: reliable, so that no step is lost and the loop stays deterministic.
-COMMAND_QOS = {
-    'realtime': SENSOR_QOS,
-    'lockstep': QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
-}
 #: wall time [s] between the start gate opening and the first lockstep state
 GATE_GRACE = 0.2
 #: a realtime plant this far behind the wall clock [steps] drops the backlog (a stall)
@@ -125,19 +115,19 @@ class PlantNode(Node):
         self.owner = None                            # id of the controller in charge
         self.owner_wall = -math.inf                  # its last valid command [s, monotonic]
         self._foreign: dict[str, float] = {}         # refused controllers: id -> last seen
-        state_qos = LOCKSTEP_QOS if self.mode == 'lockstep' else STREAM_QOS
-        self._pub_state = self.create_publisher(JointState, 'joint_states', state_qos)
-        self._pub_clock = self.create_publisher(
-            ClockMsg, '/clock', LOCKSTEP_QOS if self.mode == 'lockstep' else 10) \
+        lockstep = self.mode == 'lockstep'
+        self._pub_state = publisher(self, 'joint_states', lockstep=lockstep)
+        self._pub_clock = publisher(self, '/clock', lockstep=lockstep) \
             if p['publish_clock'] else None
-        self._pub_status = self.create_publisher(String, 'plant_status', STATUS_QOS)
-        self._pub_wrench = self.create_publisher(WrenchStamped, 'tool_wrench', state_qos)
+        self._pub_status = publisher(self, 'plant_status')
+        self._pub_wrench = publisher(self, 'tool_wrench', lockstep=lockstep)
         self._frozen_wrench = None                   # sensor_fault frozen: the reading kept
         self._peak_force = 0.0                       # largest |F|^2 on the tip since a status
         # the 1 kHz topics go as bytes (spm_control.nodes.wire): rclpy's conversion of a
         # message to and from Python costs more than the DDS write itself
-        self.create_subscription(Float64MultiArray, 'force_command', self.on_force_command,
-                                 COMMAND_QOS[self.mode], raw=True)
+        # force_command as read: realtime, the newest wins; lockstep: reliable, so that no
+        # step is lost and the loop stays deterministic (the row's reader profiles)
+        subscription(self, 'force_command', self.on_force_command, lockstep=lockstep, raw=True)
         self.create_service(Trigger, 'reset', self.on_reset)
         steady = Clock(clock_type=ClockType.STEADY_TIME)   # the plant is the clock source
         self._wall0 = time.monotonic()
