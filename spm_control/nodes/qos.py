@@ -75,8 +75,11 @@ def writer_qos(row: itf.Topic, lockstep: bool = False):
 
 
 def reader_qos(row: itf.Topic, lockstep: bool = False):
-    """Return the QoSProfile the loop's readers of ``row`` read with (``lockstep``: a lockstep
-    graph): the row's ``read`` profile, else its writer's; lockstep: ``lockstep_read`` if set."""
+    """Return the QoSProfile the loop's readers of ``row`` read with.
+
+    The row's ``read`` profile, else its writer's; ``lockstep`` (a lockstep graph): its
+    ``lockstep_read`` if it has one.
+    """
     if lockstep and row.lockstep_read:
         return profile(row.lockstep_read)
     return profile(row.read or row.qos)
@@ -103,6 +106,9 @@ def subscription(node, name: str, callback, *, lockstep: bool = False, raw: bool
 
 
 def recording(node, topic: str, msg_class, callback, qos):
-    """Create a recorder's raw subscription to ``topic``: any topic its ``topics`` parameter
-    names, read with ``qos`` adapted to the publishers found (rosbag2's rule), not a row's."""
+    """Create a recorder's raw subscription to ``topic``, with ``qos`` rather than a row's.
+
+    A recorder reads any topic its ``topics`` parameter names, with the profile adapted to the
+    publishers it found (rosbag2's rule).
+    """
     return node.create_subscription(msg_class, topic, callback, qos, raw=True)
