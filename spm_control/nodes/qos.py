@@ -85,10 +85,15 @@ def reader_qos(row: itf.Topic, lockstep: bool = False):
     return profile(row.read or row.qos)
 
 
-def publisher(node, name: str, *, lockstep: bool = False):
-    """Create ``node``'s publisher of topic ``name`` (a row: its type, its writer's QoS)."""
+def publisher(node, name: str, *, lockstep: bool = False, qos: itf.Qos | None = None):
+    """Create ``node``'s publisher of topic ``name`` (a row: its type, its writer's QoS).
+
+    ``qos``: one of :mod:`spm_control.interface`'s profiles instead of the row's writer's, for
+    a user's writer that is not the row's (a tool that latches a set point).
+    """
     row = itf.topic(name)
-    return node.create_publisher(message_class(row.type), row.name, writer_qos(row, lockstep))
+    return node.create_publisher(message_class(row.type), row.name,
+                                 profile(qos) if qos else writer_qos(row, lockstep))
 
 
 def subscription(node, name: str, callback, *, lockstep: bool = False, raw: bool = False,

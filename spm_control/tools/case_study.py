@@ -36,12 +36,11 @@ from geometry_msgs.msg import Vector3
 from rcl_interfaces.srv import SetParameters
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64, Float64MultiArray, String
+from std_msgs.msg import Float64, Float64MultiArray
 
+from spm_control import interface as itf
 from spm_control.config import config_dir
-from spm_control.nodes.qos import REFERENCE_QOS
+from spm_control.nodes.qos import publisher, subscription
 from spm_control.tools import bagplot
 from spm_control.config import CASES, STEP_TIME, contact_cases, excitation_cases, robot_from_file
 
@@ -222,26 +221,19 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
     status = {'controller_status': {}, 'commander_status': {}, 'recorder_status': {},
               'plant_status': {}}
     clock = {'t': -1.0}
-    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
     def on_status(topic):
         return lambda m: status.__setitem__(topic, json.loads(m.data))
 
-    subs = [node.create_subscription(String, 'controller_status',
-                                     on_status('controller_status'), latched),
-            node.create_subscription(String, 'commander_status',
-                                     on_status('commander_status'), latched),
-            node.create_subscription(String, 'recorder_status',
-                                     on_status('recorder_status'), latched),
-            # the plant's sim time, latched: /clock alone is not enough - on a busy machine our
-            # reader can match the plant's /clock after its last message (a run of 1 s sim)
-            node.create_subscription(String, 'plant_status', on_status('plant_status'), latched),
-            node.create_subscription(Clock, '/clock', lambda m: clock.__setitem__(
-                't', m.clock.sec + m.clock.nanosec * 1e-9), 10)]
-    pub = node.create_publisher(Vector3, 'setpoint', latched)     # a late recorder gets it
-    pub_force = node.create_publisher(Float64, 'contact_force_setpoint', latched)
-    pub_ref = node.create_publisher(Float64MultiArray, 'reference', REFERENCE_QOS)
+    # the status topics are latched (their rows' profile); the plant's sim time on its status
+    # too: /clock alone is not enough - on a busy machine our reader can match the plant's
+    # /clock after its last message (a run of 1 s sim)
+    subs = [subscription(node, topic, on_status(topic)) for topic in status] + [
+            subscription(node, '/clock', lambda m: clock.__setitem__(
+                't', m.clock.sec + m.clock.nanosec * 1e-9))]
+    pub = publisher(node, 'setpoint', qos=itf.STATUS)     # latched: a late recorder gets it
+    pub_force = publisher(node, 'contact_force_setpoint', qos=itf.STATUS)
+    pub_ref = publisher(node, 'reference')
     set_plant = node.create_client(SetParameters, 'spm_plant/set_parameters')
     set_commander = node.create_client(SetParameters, 'spm_commander/set_parameters')
 
