@@ -5,7 +5,9 @@ per executable.  From these tables the pages of ``docs/`` are generated
 (``python -m spm_control.tools.docs_tables --write``), a fast test keeps the pages equal to them, a
 ROS test starts the composed graph and checks that every topic and service it has is here
 with the same type and writer QoS (and that every row of a node it runs is there), and a
-test checks the executables against ``setup.py``.  Adding a topic is adding one ``Topic``.
+test checks the executables against ``setup.py``.  The nodes create their publishers and
+subscriptions from the rows by name (``spm_control.nodes.qos``: type, writer and reader QoS),
+and a fast test fails on one that is not a row.  Adding a topic is adding one ``Topic``.
 
 Names are relative (a namespace or a remap moves them all) except ``/clock``.
 """
