@@ -13,10 +13,11 @@ NODE_SOURCES = sorted((ROOT / 'spm_control' / 'nodes').glob('*_node.py')) \
 
 
 def published_topics() -> set:
-    """Every topic name given to create_publisher in the node sources (leading / dropped)."""
+    """Every topic a node source opens a publisher of (spm_control.nodes.qos.publisher, by its
+    row's name; leading / dropped)."""
     found = set()
     for path in NODE_SOURCES:
-        for name in re.findall(r"create_publisher\(\s*\w+,\s*'([^']+)'", path.read_text()):
+        for name in re.findall(r"\bpublisher\(\s*\w+,\s*'([^']+)'", path.read_text()):
             found.add(name.lstrip('/'))
     return found
 
