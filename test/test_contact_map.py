@@ -23,7 +23,9 @@ def test_map_is_byte_identical_and_names_its_columns(tmp_path, monkeypatch):
         assert col in rows[0], rows[0]
     # C4's defaults press a 1e4 N/m plane stably; no controller reaches 20 N on 1e2 N/m
     assert [r['stable'] for r in rows] == ['True', 'False', 'False'], rows
-    assert 'never settled' in rows[1]['reason']
+    # 20 N would need the tip 0.2 m deep, beyond the stops: the force stays short of it
+    assert ('never settled' in rows[1]['reason']
+            or 'steady force error above' in rows[1]['reason']), rows[1]
     assert (tmp_path / 'a' / 'map.png').stat().st_size > 5000
 
 

@@ -44,8 +44,10 @@ def test_set_point_by_topic_is_reached_and_recorded(start_node, ros_node, tmp_pa
     status = []
     ros_node.create_subscription(String, 'commander_status',
                                  lambda m: status.append(json.loads(m.data)), LATCHED)
+    sent = 0
     for _ in range(40):           # until the commander has it (discovery may drop the first)
         pub.publish(Vector3(x=phi[0], y=phi[1], z=phi[2]))
+        sent += 1
         if ros_node.spin_until(lambda: status and status[-1]['seq'] >= 1, 0.5):
             break
     goal = kin.ipk(phi)
@@ -69,7 +71,10 @@ def test_set_point_by_topic_is_reached_and_recorded(start_node, ros_node, tmp_pa
     assert ros_node.spin_until(recorded_all, 60.0), recorded
     assert rec.stop() == 0
     sig = bagplot.read_bag(bag)
-    assert sig.counts['/setpoint'] == 1 and sig.counts['/joint_states'] > 500
+    # every set point sent until the commander said it had one (a busy machine may take longer
+    # than a retry's 0.5 s to say so: more than one sent), each recorded once
+    assert 1 <= sig.counts['/setpoint'] <= sent and sig.counts['/joint_states'] > 500, \
+        (sig.counts, sent)
     assert np.abs(sig.a[-1] - goal).max() < 1e-3
     assert np.abs(sig.phi[-1] - phi).max() < math.radians(0.3)      # 0.5 mm ~ 0.14 deg
 

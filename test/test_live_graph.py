@@ -157,8 +157,13 @@ def test_a_switch_keeps_the_new_controllers_accuracy(start_node, ros_node, graph
     graph_io.node.spin_until(lambda: False, 0.3)
     around = np.array([c.data for c in graph_io.cmds[n:] if parse_command_label(c)[0]])
     assert np.abs(np.diff(around, axis=0)).max() < 30.0, 'thrust jump at the switch'
+    seq = graph_io.status['controller_status'].get('reference_seq', 0)
     graph_io.send_set_point(PHI_B)
-    t_set = graph_io.states[-1].header.stamp.sec + graph_io.states[-1].header.stamp.nanosec * 1e-9
+    # 3 s from the sim time the controller's new segment starts (its own word), not from the
+    # newest state this test happened to have read (behind the plant on a busy machine)
+    graph_io.wait(lambda: graph_io.status['controller_status'].get('reference_seq', 0) > seq,
+                  30.0, 'the controller never took the set point')
+    t_set = float(graph_io.status['controller_status']['reference_t0'])
     graph_io.wait(lambda: graph_io.states[-1].header.stamp.sec
                   + graph_io.states[-1].header.stamp.nanosec * 1e-9 > t_set + 3.0, 60.0,
                   'lockstep stalled')
