@@ -1,4 +1,4 @@
-"""Identification (issue 29): regressor, base parameters, IDIM-WLS, excitation, robot files."""
+"""Identification: regressor, base parameters, IDIM-WLS, excitation, robot files."""
 import dataclasses
 import functools
 

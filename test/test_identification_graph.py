@@ -1,4 +1,4 @@
-"""Identification through the ROS graph (issue 29), the short version of `make identify`."""
+"""Identification through the ROS graph, the short version of `make identify`."""
 import subprocess
 
 import numpy as np

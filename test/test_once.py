@@ -1,4 +1,4 @@
-"""Each fact once (issue 30): one route to the defaults, one definition of each constant."""
+"""Each fact once: one route to the defaults, one definition of each constant."""
 import ast
 import math
 from pathlib import Path
