@@ -340,17 +340,25 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
-@functools.lru_cache(maxsize=32)
 def robot_from_file(path: str = '') -> RobotModel:
     """Return the robot of a robot.yaml or of an overlay of it ('': config/robot.yaml).
 
     An overlay holds some of robot.yaml's sections and keys (e.g. the ``identified.yaml`` of
     ``identify``); every key it names replaces robot.yaml's, the rest stay.  ConfigError, with
-    the file named, when it is missing, not YAML, names a key robot.yaml lacks or a value
-    out of range.
+    the file named, when it is missing, not YAML, names a key robot.yaml lacks, holds a value
+    of another type than robot.yaml's or out of range.  Read again when the file changes.
     """
     if not path:
         return default_robot()
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        raise ConfigError(f'robot file {path!r}: {exc}') from exc
+    return _robot_file(path, st.st_mtime_ns, st.st_size)
+
+
+@functools.lru_cache(maxsize=32)
+def _robot_file(path: str, mtime_ns: int, size: int) -> RobotModel:
     try:
         with open(path, encoding='utf-8') as f:
             over = yaml.safe_load(f)
@@ -360,12 +368,22 @@ def robot_from_file(path: str = '') -> RobotModel:
         raise ConfigError(f'robot file {path!r}: not a mapping of robot.yaml sections')
     base = load_yaml('robot.yaml')
 
+    def number(x):
+        return isinstance(x, (int, float)) and not isinstance(x, bool)
+
     def unknown(b, o, where):
         for k, v in o.items():
             if k not in b:
                 raise ConfigError(f'robot file {path!r}: {where}{k} is not a key of robot.yaml')
             if isinstance(v, dict) and isinstance(b[k], dict):
                 unknown(b[k], v, f'{where}{k}.')
+            elif number(b[k]) and not number(v):
+                raise ConfigError(f'robot file {path!r}: {where}{k} = {v!r} is not a number')
+            elif isinstance(b[k], list) and not (
+                    isinstance(v, list) and len(v) == len(b[k])
+                    and all(number(x) == number(y) for x, y in zip(v, b[k]))):
+                raise ConfigError(f'robot file {path!r}: {where}{k} = {v!r} is not a list '
+                                  f'like robot.yaml\'s {b[k]!r}')
     unknown(base, over, '')
     try:
         return robot_from_dict(_merge(base, over))

@@ -31,6 +31,7 @@ import dataclasses
 import math
 
 import numpy as np
+import scipy.linalg
 
 from .config import RobotModel, default_robot
 from .dynamics import _GRAV, _IL, _IO, _L2, _M1, _M2, _MP, _MS, _R1, _RP0, _SIZE
@@ -372,24 +373,33 @@ def robot_with(robot: RobotModel, keys: dict) -> RobotModel:
 def fit_overlay(est: Estimate, nominal: RobotModel | None = None):
     """robot.yaml keys (:data:`FITTED`) whose base parameters are nearest the estimate.
 
-    Weighted by the estimate's std (nonlinear least squares from the nominal values, bounded
-    to physical values: masses, lengths, inertias and friction > 0).  Returns (keys, the
-    normalised misfit of each base parameter, the keys held at a bound).
+    Nearest in the estimate's own metric: the Mahalanobis distance with its covariance (the
+    thrusts the overlay predicts on the data are then those of the estimate, as near as the
+    keys allow), a base parameter held fixed as an equality.  Nonlinear least squares from
+    the nominal values, bounded to physical values (masses, lengths, inertias, friction > 0).
+    Returns (keys, the misfit of each base parameter in its std, the keys held at a bound).
     """
     from scipy.optimize import least_squares
     nominal = default_robot() if nominal is None else nominal
     x0 = np.array([_key(nominal, k) for k in FITTED])
     k_mat = est.base.matrix
-    w = 1.0 / np.maximum(est.std, 1e-9 * np.maximum(np.abs(est.value), 1e-12))
+    free = np.array([j for j in range(len(est.value)) if j not in est.fixed], dtype=int)
+    held = np.array(est.fixed, dtype=int)
+    # r^T C^-1 r = |L^-1 r|^2 with C = L L^T: whitening by the covariance's Cholesky factor
+    chol = np.linalg.cholesky(est.covariance[np.ix_(free, free)])
+    tight = 1.0 / (1e-9 * np.maximum(np.abs(est.value[held]), 1e-12))
 
-    def resid(x):
-        th = standard_parameters(robot_with(nominal, dict(zip(FITTED, x))))
-        return (k_mat @ th - est.value) * w
+    def distance(x):
+        r = k_mat @ standard_parameters(robot_with(nominal, dict(zip(FITTED, x)))) - est.value
+        return np.concatenate([scipy.linalg.solve_triangular(chol, r[free], lower=True),
+                               r[held] * tight])
     lo = np.full(len(x0), 1e-9)
-    sol = least_squares(resid, np.maximum(x0, 1e-6), bounds=(lo, np.inf), x_scale=x0,
+    sol = least_squares(distance, np.maximum(x0, 1e-6), bounds=(lo, np.inf), x_scale=x0,
                         xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=2000)
     at_bound = [k for k, v in zip(FITTED, sol.x) if v <= 1e-8]
-    return dict(zip(FITTED, (float(v) for v in sol.x))), resid(sol.x), at_bound
+    th = standard_parameters(robot_with(nominal, dict(zip(FITTED, sol.x))))
+    std = np.maximum(est.std, 1e-9 * np.maximum(np.abs(est.value), 1e-12))
+    return dict(zip(FITTED, (float(v) for v in sol.x))), (k_mat @ th - est.value) / std, at_bound
 
 
 def _key(robot: RobotModel, name: str) -> float:

@@ -93,9 +93,11 @@ def test_overlay_fit_gives_a_robot_file_with_the_identified_dynamics(tmp_path):
     path = tmp_path / 'identified.yaml'
     path.write_text(idn.overlay_text(keys, default_robot(), 'test'))
     fitted = robot_from_file(str(path))
-    # the overlay's robot predicts the thrusts as the estimate does
+    # the overlay's robot predicts the data's thrusts as the estimate does: nearest in the
+    # estimate's covariance, not parameter by parameter (a fit weighted by each std alone
+    # missed by 0.2 N, four times the noise, and moved the gravity thrusts by 0.28 N)
     pred_overlay = w @ idn.standard_parameters(fitted)
-    assert np.sqrt(np.mean((pred_overlay - est.predict(w)) ** 2)) < 0.05 * np.sqrt(np.mean(f**2))
+    assert np.sqrt(np.mean((pred_overlay - est.predict(w)) ** 2)) < 0.2 * 0.05
     assert 'kept' in path.read_text() and 'fitted' in path.read_text()
 
 
@@ -150,14 +152,19 @@ def test_robot_file_overlays_robot_yaml_and_refuses_bad_files(tmp_path):
     assert r.masses.link1_mass == default_robot().masses.link1_mass
     for text, match in (('dynamics:\n  slider_mas: 1.0\n', 'slider_mas'),
                         ('dynamics:\n  slider_mass: -1.0\n', 'slider_mass'),
+                        ('dynamics:\n  slider_mass: heavy\n', 'slider_mass .* not a number'),
+                        ('dynamics:\n  platform_inertia: [0.1, 0.2]\n', 'platform_inertia'),
                         ('[1, 2]\n', 'mapping')):
         bad = tmp_path / 'bad.yaml'
         bad.write_text(text)
-        robot_from_file.cache_clear()
         with pytest.raises(ConfigError, match=match):
             robot_from_file(str(bad))
     with pytest.raises(ConfigError, match='missing'):
         robot_from_file(str(tmp_path / 'missing.yaml'))
+    # a file written again is read again (a tool that writes a robot file and runs it)
+    good.write_text('dynamics:\n  slider_mass: 9.25\n')
+    r = robot_from_file(str(good))
+    assert r.masses.slider_mass == 9.25 and r.friction.viscous == default_robot().friction.viscous
 
 
 def test_identify_exits_2_on_a_directory_without_a_bag(tmp_path, capsys):

@@ -1,4 +1,5 @@
 """Identification through the ROS graph, the short version of `make identify`."""
+import dataclasses
 import subprocess
 
 import numpy as np
@@ -9,7 +10,8 @@ from conftest import EXE_DIR  # noqa: E402
 from spm_control import identification as idn  # noqa: E402
 from spm_control.config import default_robot, robot_from_file  # noqa: E402
 from spm_control.tools import identify  # noqa: E402
-from spm_control.tools.identify_proof import robot_yaml, secret_robot  # noqa: E402
+from spm_control.tools.identify_proof import (loop_metrics, no_worse, robot_yaml,  # noqa: E402
+                                              secret_robot)
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -38,3 +40,17 @@ def test_an_excitation_bag_of_a_secret_robot_identifies_its_masses_and_friction(
     fitted = robot_from_file(str(tmp_path / 'id' / 'identified.yaml'))
     assert fitted.friction.viscous == pytest.approx(
         robot_from_file(str(secret_file)).friction.viscous, rel=0.03)
+    # what C2 compensates with the model: the gravity thrusts at case A's and B's set points
+    secret = robot_from_file(str(secret_file))
+    for deg in ([-15.0, -15.0, -15.0], [15.0, 0.0, 0.0]):
+        w = base.columns(idn.regressor(np.radians([deg]), np.zeros((1, 3)), np.zeros((1, 3))))
+        gap = w @ (base.matrix @ (idn.standard_parameters(fitted)
+                                  - idn.standard_parameters(secret)))
+        assert np.abs(gap).max() < 0.3, (deg, gap)
+    # and C2 with it, on the secret robot's dynamics (robot.yaml's friction): no worse than
+    # level 0, where robot.yaml's model is
+    nominal = default_robot()
+    plant = dataclasses.replace(secret, friction=nominal.friction)
+    level0 = loop_metrics(nominal, nominal, 'A', 'C2')
+    assert no_worse(loop_metrics(plant, fitted, 'A', 'C2'), level0)
+    assert not no_worse(loop_metrics(plant, nominal, 'A', 'C2'), level0)
