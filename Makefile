@@ -11,6 +11,8 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export ROS_DOMAIN_ID ?= 57
 ENV     := source scripts/env.sh &&
 EXE     ?= kinematics
+# the page of dated measurements that make bench, study and identify update (their section each)
+RESULTS_PAGE ?= docs/results.md
 ARGS    ?=
 PKG_SRC := $(shell find spm_control spm_sim config launch -type f \( -name '*.py' -o -name '*.yaml' \) 2>/dev/null) setup.py setup.cfg package.xml
 
@@ -60,7 +62,7 @@ demo: setup
 	$(ENV) bash scripts/demo.sh
 
 bench: setup
-	$(ENV) $(PY) benchmarks/run.py --out results/bench.json
+	$(ENV) $(PY) benchmarks/run.py --out results/bench.json --results-page $(RESULTS_PAGE)
 
 chaos: setup
 	$(ENV) $(PY) benchmarks/chaos.py --rounds $${CHAOS_ROUNDS:-10} --contact-rounds $${CHAOS_CONTACT_ROUNDS:-3} --determinism $${CHAOS_DETERMINISM:-20} --out results
@@ -69,14 +71,14 @@ soak: setup
 	$(ENV) $(PY) benchmarks/soak.py --seconds $${SOAK_SECONDS:-600} --out results/soak.json
 
 study: setup
-	$(ENV) install/spm_control/lib/spm_control/study --out results/study $(STUDY_ARGS)
+	$(ENV) install/spm_control/lib/spm_control/study --out results/study --results-page $(RESULTS_PAGE) $(STUDY_ARGS)
 
 tune: setup
 	$(ENV) install/spm_control/lib/spm_control/tune --out results/tune $(TUNE_ARGS)
 
 # identification proven on a secret robot (docs/identification.md); results/identify/
 identify: setup
-	$(ENV) install/spm_control/lib/spm_control/identify_proof --out results/identify $(IDENTIFY_ARGS)
+	$(ENV) install/spm_control/lib/spm_control/identify_proof --out results/identify --results-page $(RESULTS_PAGE) $(IDENTIFY_ARGS)
 
 lint: setup
 	$(ENV) $(PY) -m pytest -q test/test_lint.py

@@ -27,6 +27,7 @@ from spm_control import kinematics as kin  # noqa: E402
 from spm_control.config import controller_parameters  # noqa: E402
 from spm_control.controllers import (CONTROLLER_NAMES, PID_CONTROLLERS,  # noqa: E402
                                      RobotState, controller_from_params)
+from spm_control.tools import results_page  # noqa: E402
 from spm_control.trajectory import ReferenceSampler, Segment  # noqa: E402
 from spm_sim.plant import SpmPlant  # noqa: E402
 
@@ -521,7 +522,11 @@ def main(argv=None) -> int:
                          'study, floor, loop_1khz, lockstep, case_study); default all')
     ap.add_argument('--baseline-exe', default='',
                     help="another build's lib/spm_control directory: its graph too, this run")
+    results_page.add_option(ap)
     ns = ap.parse_args(argv)
+    results_page.check_option(ap, ns, 'bench')
+    measurement = results_page.Measurement(
+        command=results_page.command_line(argv, prog='python benchmarks/run.py'))
     out: dict = {'machine': f'{platform.machine()}, {os.cpu_count()} cores, '
                             f'Python {platform.python_version()}, {platform.platform()}',
                  'date': time.strftime('%Y-%m-%d %H:%M')}
@@ -554,6 +559,9 @@ def main(argv=None) -> int:
     path.write_text(json.dumps(out, indent=2))
     print(table(out))
     print(f'\nwritten to {path}')
+    if ns.results_page:
+        measurement.write(ns.results_page, 'bench', 'make bench', table(out))
+        print(f'section bench of {ns.results_page} updated')
     return 0
 
 

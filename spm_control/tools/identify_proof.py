@@ -29,6 +29,7 @@ from spm_control.config import default_robot, robot_from_file
 from spm_control.controllers import C2, C3
 from spm_control.dynamics import RigidBodyModel
 from spm_control.tools import identify as ident
+from spm_control.tools import results_page
 
 
 def secret_robot(seed: int):
@@ -85,7 +86,11 @@ def main(argv=None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--out', default='results/identify')
     ap.add_argument('--seed', type=int, default=7, help='secret robot and excitation seed')
+    results_page.add_option(ap)
     ns = ap.parse_args(argv)
+    results_page.check_option(ap, ns, 'identify')
+    measurement = results_page.Measurement(
+        command=results_page.command_line(argv, 'identify_proof'))
     out = Path(ns.out)
     (out / 'secret').mkdir(parents=True, exist_ok=True)
     secret = secret_robot(ns.seed)
@@ -174,6 +179,9 @@ def main(argv=None) -> int:
     lines += [f'| {k} | {v} |' for k, v in checks.items()]
     (out / 'proof.md').write_text('\n'.join(lines) + '\n')
     print('\n'.join(lines))
+    if ns.results_page:
+        measurement.write(ns.results_page, 'identify', 'make identify',
+                          '\n'.join([f'Seed {ns.seed}.', ''] + lines[2:]))
     return 0 if all(checks.values()) else 1
 
 

@@ -33,6 +33,7 @@ import uuid
 from pathlib import Path
 
 from spm_control.controllers import CONTROLLER_NAMES
+from spm_control.tools import results_page
 from spm_control.tools.cluster import (check_cluster, cluster_run, dask_client,
                                        interrupt_on_sigterm)
 from spm_sim import study as core
@@ -70,7 +71,9 @@ def parse_args(argv=None):
     ap.add_argument('--scheduler', default=None,
                     help='address of an existing Dask scheduler, e.g. tcp://host:8786')
     ap.add_argument('--no-progress', action='store_true', help='no progress bar')
+    results_page.add_option(ap)
     ns = ap.parse_args(argv)
+    results_page.check_option(ap, ns, 'study')
     preset = QUICK if ns.quick else FULL
     levels = ns.levels if ns.levels is not None else preset['levels']
     ns.draws = ns.draws if ns.draws is not None else preset['draws']
@@ -371,6 +374,13 @@ def provenance(physics) -> dict:
     return {'package_version': core.package_version(), 'physics_sha256': physics.digest()}
 
 
+def report_tables(summary: dict, level: str = '##') -> str:
+    """Return table.md: the sensitivity and response tables under headings of ``level``."""
+    return (f'{level} Shift of the real final pose from the nominal one, at full scale (p95 '
+            f'over draws)\n\n' + sensitivity_table(summary)
+            + f'\n{level} Response at full scale (p95 over draws)\n\n' + response_table(summary))
+
+
 def write_outputs(rows, ns, wall: float, run_timing: dict, physics=None) -> dict:
     """runs.csv, summary.json, table.md, timing.json and the figures into ``ns.out``."""
     options = {'factors': ns.factor_names, 'level_fractions': ns.level_fractions,
@@ -380,10 +390,7 @@ def write_outputs(rows, ns, wall: float, run_timing: dict, physics=None) -> dict
     summary['provenance'] = provenance(physics or core.physics_from_config())
     write_csv(rows, ns.out / 'runs.csv')
     (ns.out / 'summary.json').write_text(json.dumps(summary, indent=1) + '\n')
-    (ns.out / 'table.md').write_text(
-        '## Shift of the real final pose from the nominal one, at full scale (p95 over draws)'
-        '\n\n' + sensitivity_table(summary) + '\n## Response at full scale (p95 over draws)'
-        '\n\n' + response_table(summary))
+    (ns.out / 'table.md').write_text(report_tables(summary))
     distinct = len({s.identity() for s in ns.specs})
     sim = distinct * ns.duration
     workers = ns.workers if ns.scheduler is None else None
@@ -406,6 +413,7 @@ def write_outputs(rows, ns, wall: float, run_timing: dict, physics=None) -> dict
 
 def main(argv=None) -> int:
     """Entry point of ``study``."""
+    measurement = results_page.Measurement(command=results_page.command_line(argv, 'study'))
     ns = parse_args(argv)
     distinct = len({s.identity() for s in ns.specs})
     where = ns.scheduler or f'a LocalCluster of {ns.workers} workers on 127.0.0.1'
@@ -426,6 +434,13 @@ def main(argv=None) -> int:
     print(f'study: {timing["runs"]} rows in {timing["wall_s"]} s, '
           f'{timing["sim_s_per_wall_s"]} simulated s per wall s; results in {ns.out}',
           file=sys.stderr)
+    if ns.results_page:
+        measurement.write(ns.results_page, 'study', 'make study',
+                          f'{timing["runs"]} rows ({timing["distinct_runs"]} distinct runs of '
+                          f'{ns.duration} s), {timing["runs_wall_s"]} s of runs on '
+                          + (f'{ns.workers} workers' if ns.scheduler is None
+                             else ns.scheduler) + '; every row in '
+                          f'`{ns.out}/runs.csv`.\n\n' + report_tables(summary, '###'))
     if summary['failed']:
         reasons = sorted({r['reason'][:160] for r in rows
                           if not math.isfinite(r['true_error_deg'])})
