@@ -103,3 +103,58 @@ def test_images_in_docs_are_small():
     for path in sorted((ROOT / 'docs').iterdir()):
         if path.suffix in ('.png', '.gif', '.jpg', '.mp4'):
             assert path.stat().st_size < 1_500_000, (path.name, path.stat().st_size)
+
+
+PRODUCT_PAGES = [p for p in DOCS if p.name != 'results.md']
+NOTEBOOK = {
+    'the date of a run': re.compile(r'\b20\d\d-[01]\d-[0-3]\d\b'),
+    'a load average': re.compile(r'\bload(?:\s+average)?(?:\s+of)?\s*(?:~\s*)?\d', re.I),
+    'a commit hash': re.compile(r'(?<![\w.])(?=[0-9a-f]*\d)(?=[0-9a-f]*[a-f])'
+                                r'(?:[0-9a-f]{7,12}|[0-9a-f]{40})(?![\w.])'),
+    'history talk': re.compile(r'previous (?:commit|revision)|last turn|this turn|from memory',
+                               re.I),
+}
+
+
+def notebook_entries(text: str) -> list:
+    """Return (what, line number, excerpt) of every dated-run trace in a page's text."""
+    found = []
+    for what, pattern in NOTEBOOK.items():
+        for m in pattern.finditer(text):
+            line = text[:m.start()].count('\n') + 1
+            found.append((what, line, text[max(0, m.start() - 30):m.end() + 10]))
+    return found
+
+
+@pytest.mark.parametrize('text,what', [
+    ('measured 2026-12-16 15:46', 'the date of a run'), ('at a load of ~3.5', 'a load average'),
+    ('load average 11', 'a load average'), ('the code of 53c56d8', 'a commit hash'),
+    ('the previous commit is slower', 'history talk'), ('(from memory)', 'history talk')])
+def test_a_dated_run_in_a_product_page_is_found(text, what):
+    assert [w for w, _, _ in notebook_entries(text)] == [what]
+
+
+def test_product_pages_hold_no_dated_runs():
+    """README and docs/ describe the product; dates, loads and commits of runs: docs/results.md."""
+    bad = [f'{p.name}:{line}: {what}: {excerpt!r}' for p in PRODUCT_PAGES
+           for what, line, excerpt in notebook_entries(p.read_text())]
+    assert not bad, 'move these to docs/results.md and link there:\n' + '\n'.join(bad)
+
+
+def heading_anchors(path: Path) -> set:
+    """The anchors of a markdown page's headings, as GitHub makes them."""
+    text = re.sub(r'^```.*?^```', '', path.read_text(), flags=re.M | re.S)
+    return {re.sub(r'[^\w\- ]', '', m.group(1).strip().lower()).replace(' ', '-')
+            for m in re.finditer(r'^#{1,6}\s+(.*?)\s*$', text, re.M)}
+
+
+def test_links_to_a_section_find_it():
+    """A link to page.md#section names a heading of that page (results.md's above all)."""
+    missing = []
+    for path in DOCS:
+        text = re.sub(r'^```.*?^```', '', path.read_text(), flags=re.M | re.S)
+        for target, anchor in re.findall(r'\]\(([^)#\s]*)#([^)\s]+)\)', text):
+            dest = path if not target else path.parent / target
+            if dest.suffix == '.md' and dest.exists() and anchor not in heading_anchors(dest):
+                missing.append(f'{path.name} -> {target}#{anchor}')
+    assert not missing, missing
