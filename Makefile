@@ -21,6 +21,7 @@ help:
 	@echo "make setup | make test | make check | make lint | make demo | make bench | make soak | make chaos | make run EXE=<name> ARGS='...' | make clean"
 	@echo "make study    the full sensitivity study of C1/C2/C3 (Dask); results/study/ (STUDY_ARGS='--quick' for a short one)"
 	@echo "make identify the robot's dynamics from its bags, proven on a secret robot; results/identify/"
+	@echo "              make bench, study and identify also rewrite their section of RESULTS_PAGE (docs/results.md)"
 	@echo "make tune     robust gains of C1/C2/C3 (Optuna on Dask), tuned.yaml and validation; results/tune/ (TUNE_ARGS)"
 
 $(STAMP_V): requirements.txt

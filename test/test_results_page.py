@@ -141,6 +141,6 @@ def test_make_bench_study_and_identify_write_docs_results_md():
 
 def test_docs_results_md_holds_the_sections_the_tools_write():
     text = (ROOT / 'docs' / 'results.md').read_text()
-    for name in ('bench', 'study', 'identify'):
+    for name in ('bench', 'study', 'identify', 'tune', 'tune-c4'):
         results_page.check_page(ROOT / 'docs' / 'results.md', name)
         assert f'<!-- results:{name} -->' in text, name
