@@ -84,6 +84,11 @@ def test_a_measurement_writes_machine_date_load_and_command(tmp_path):
         assert line in text, line
 
 
+def test_a_run_past_midnight_gives_the_end_its_date():
+    m = results_page.Measurement(command='x', started=86400 - 60, load_start=None, machine='m')
+    assert '- date: 1970-01-01 23:59 to 1970-01-02 00:01 UTC' in m.header('t', None, 86400 + 60)
+
+
 def test_the_machine_names_the_cpus_and_their_model(tmp_path):
     info = tmp_path / 'cpuinfo'
     info.write_text('processor\t: 0\nmodel name\t: AMD EPYC 7B13\n')

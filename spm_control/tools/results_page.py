@@ -148,12 +148,13 @@ class Measurement:
     def header(self, title: str, load_end: float | None = None, ended: float | None = None) -> str:
         """Return the section's heading and its machine, date, load and command lines."""
         ended = time.time() if ended is None else ended
-        fmt = '%Y-%m-%d %H:%M'
+        start, end = time.gmtime(self.started), time.gmtime(ended)
+        end_fmt = '%H:%M' if end[:3] == start[:3] else '%Y-%m-%d %H:%M'
         return '\n'.join([
             f'## {title}', '',
             f'- machine: {self.machine}',
-            f'- date: {time.strftime(fmt, time.gmtime(self.started))} to '
-            f'{time.strftime("%H:%M", time.gmtime(ended))} UTC',
+            f'- date: {time.strftime("%Y-%m-%d %H:%M", start)} to '
+            f'{time.strftime(end_fmt, end)} UTC',
             f'- load (1-minute average): {self.load_start} at start, {load_end} at end',
             f'- command: `{self.command}`', ''])
 
