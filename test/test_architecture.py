@@ -142,3 +142,25 @@ def test_the_page_lists_every_shared_module_of_the_ros_layer():
     shared = {p.name for p in (ROOT / 'spm_control' / 'nodes').glob('*.py')
               if p.name != '__init__.py' and not p.name.endswith('_node.py')}
     assert listed == shared, (sorted(shared - listed), sorted(listed - shared))
+
+
+#: the packages of one job per module (docs/architecture.md, "Rooms of one job")
+ROOMS = ('spm_control/controllers',)
+
+
+def test_the_page_lists_every_module_of_the_rooms():
+    text = (ROOT / 'docs' / 'architecture.md').read_text()
+    listed = set(re.findall(r'^\| `((?:spm_control|spm_sim)/[\w/]+\.py)` \|', text, re.M))
+    modules = {p.relative_to(ROOT).as_posix() for room in ROOMS
+               for p in (ROOT / room).glob('*.py') if p.name != '__init__.py'}
+    assert modules and listed == modules, (sorted(modules - listed), sorted(listed - modules))
+
+
+def test_setup_py_installs_every_package():
+    """A package directory missing from setup.py's list is not installed by a normal build."""
+    text = (ROOT / 'setup.py').read_text()
+    listed = set(re.findall(r"'((?:spm_control|spm_sim)[\w.]*)'",
+                            text.split('packages=', 1)[1].split(']', 1)[0]))
+    found = {'.'.join(p.parent.relative_to(ROOT).parts) for pkg in PACKAGES
+             for p in (ROOT / pkg).rglob('__init__.py')}
+    assert listed == found, (sorted(found - listed), sorted(listed - found))

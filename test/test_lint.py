@@ -9,7 +9,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SOURCES = ['spm_control', 'spm_sim', 'test', 'setup.py', 'launch', 'benchmarks']
 CORE = ['spm_control/warmup.py', 'spm_control/_jit.py',
         'spm_control/config.py', 'spm_control/kinematics.py', 'spm_control/dynamics.py',
-        'spm_control/pid.py', 'spm_control/controllers.py', 'spm_control/trajectory.py',
+        'spm_control/pid.py', 'spm_control/controllers', 'spm_control/trajectory.py',
         'spm_control/metrics.py', 'spm_control/visual.py', 'spm_control/tools/bagplot.py',
         'spm_sim/plant.py', 'spm_sim/closed_loop.py', 'spm_sim/contact.py',
         'spm_control/contact_law.py', 'spm_control/interface.py',
@@ -37,9 +37,18 @@ def test_pep257():
     assert res.returncode == 0, res.stdout + res.stderr
 
 
+def _modules(path: str) -> list[str]:
+    """Dotted names of a core file, or of every module of a core package (a directory)."""
+    where = ROOT / path
+    assert where.exists(), path
+    files = sorted(where.rglob('*.py')) if where.is_dir() else [where]
+    return ['.'.join(f.relative_to(ROOT).with_suffix('').parts).removesuffix('.__init__')
+            for f in files]
+
+
 def test_core_modules_never_import_rclpy():
     """Import every core module in a fresh interpreter and check that rclpy stays out."""
-    mods = [p[:-3].replace('/', '.') for p in CORE if (ROOT / p).exists()]
+    mods = [m for p in CORE for m in _modules(p)]
     code = ('import sys\n' + ''.join(f'import {m}\n' for m in mods)
             + "bad = sorted(m for m in sys.modules if m.split('.')[0] in "
               "('rclpy', 'std_msgs', 'sensor_msgs', 'geometry_msgs'))\n"

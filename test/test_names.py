@@ -5,7 +5,10 @@ import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-CORE = sorted((ROOT / 'spm_control').glob('*.py')) + sorted((ROOT / 'spm_sim').glob('*.py'))
+#: the core's modules: those of spm_control and spm_sim and of their core packages (e.g.
+#: spm_control/controllers/), not the ROS layer (nodes) nor the tools
+CORE = sorted(p for pkg in ('spm_control', 'spm_sim') for p in (ROOT / pkg).rglob('*.py')
+              if not {'nodes', 'tools'} & set(p.relative_to(ROOT / pkg).parts))
 
 
 def functions(paths=CORE) -> dict:
@@ -64,7 +67,8 @@ def test_the_kinematics_table_pairs_each_public_function_with_its_kernel():
             assert kernel in (public + '_of', 'base_geometric_jacobian_of'), (public, kernel)
 
 
-#: where a controller's name may be written as a string: the tuple of spm_control/controllers.py
+#: where a controller's name may be written as a string: the tuple of
+#: spm_control/controllers/base.py
 NAME_SOURCES = ['spm_control', 'spm_sim', 'launch']
 
 
@@ -73,8 +77,10 @@ def literal_controller_names(path: Path) -> list:
     from spm_control.controllers import CONTROLLER_NAMES
     tree = ast.parse(path.read_text())
     skip = set()
-    for node in ast.walk(tree):                  # the tuple itself: CONTROLLER_NAMES = (...)
-        if isinstance(node, ast.Assign) and any(getattr(t, 'id', '') == 'CONTROLLER_NAMES'
+    for node in ast.walk(tree):   # the tuple itself: CONTROLLER_NAMES = (...); and __all__,
+        #                           where 'C1' names the constant C1 of a package's API
+        if isinstance(node, ast.Assign) and any(getattr(t, 'id', '') in ('CONTROLLER_NAMES',
+                                                                         '__all__')
                                                 for t in node.targets):
             skip |= {id(n) for n in ast.walk(node.value)}
     return [(n.lineno, n.value) for n in ast.walk(tree)
@@ -90,5 +96,6 @@ def test_controller_names_are_written_once():
 
 def test_the_name_check_can_fail(tmp_path):
     f = tmp_path / 'x.py'
-    f.write_text("CONTROLLER_NAMES = ('C1', 'C2', 'C3', 'C4')\nif c == 'C4':\n    pass\n")
-    assert literal_controller_names(f) == [(2, 'C4')]
+    f.write_text("CONTROLLER_NAMES = ('C1', 'C2', 'C3', 'C4')\nif c == 'C4':\n    pass\n"
+                 "__all__ = ['C1']\nnames = ['C2']\n")
+    assert literal_controller_names(f) == [(2, 'C4'), (5, 'C2')]

@@ -98,15 +98,22 @@ def literals(path: Path, value, also=()) -> list:
             and n.value == value and id(n) not in skip]
 
 
+def files_of(module: str) -> list[Path]:
+    """The source file of a module, or every file of a package (e.g. spm_control.controllers)."""
+    import importlib
+    path = Path(importlib.import_module(module).__file__)
+    return sorted(path.parent.rglob('*.py')) if path.name == '__init__.py' else [path]
+
+
 @pytest.mark.parametrize('module, name, value, users, also', CONSTANTS)
 def test_each_constant_is_written_once(module, name, value, users, also):
-    """The value is a literal once in its module (the assignment), never in its users."""
+    """The value is a literal once in its module or package (the assignment), never in its
+    users."""
     import importlib
-    mod = importlib.import_module(module)
-    assert getattr(mod, name) == value
-    assert len(literals(Path(mod.__file__), value, also)) == 1, name
+    assert getattr(importlib.import_module(module), name) == value
+    assert sum(len(literals(f, value, also)) for f in files_of(module)) == 1, name
     for user in users:
-        assert not literals(Path(importlib.import_module(user).__file__), value), (name, user)
+        assert not [f for f in files_of(user) if literals(f, value)], (name, user)
 
 
 def test_saturated_is_defined_once():
@@ -119,7 +126,7 @@ def test_saturated_is_defined_once():
             if ('np.minimum(np.maximum(' in code or '>= limit' in code or
                     '> 1e-9 * (1.0 + np.abs' in code) and 'def ' not in code:
                 bad.append(f'{path.relative_to(ROOT)}:{k}: {line.strip()}')
-    allowed = {'spm_control/controllers.py', 'spm_control/pid.py'}
+    allowed = {'spm_control/controllers/kernels.py', 'spm_control/pid.py'}
     bad = [b for b in bad if b.split(':')[0] not in allowed]
     assert not bad, '\n'.join(bad)
 

@@ -1,30 +1,7 @@
-"""The paper's three position controllers behind one interface, ``update(state, ref, dt)``.
+"""The laws: the common machinery of a controller and C1, C2, C3, C4 (docs/controllers.md, c4.md).
 
-* **C1**, joint-resolved PID, eqs. (11)-(12): ``f = PID(a_D - a)``, a_D = IPK(phi_D).
-* **C2**, C1 plus gravity compensation, eq. (13): ``f = PID(a_D - a) + f_g(phi_D)``.
-  f_g is evaluated at the **desired** pose: C2 is a joint-space scheme and needs no direct
-  kinematics (the paper names DPK as the extra cost of C3 only); at rest on the set point the
-  desired and measured poses coincide, so the compensation is exact there, and during a step
-  it is a constant feed-forward.
-* **C3**, task-space PID plus gravity compensation, eq. (14):
-  ``f = J_A^-T (PID'(phi_D - phi) + G(phi))`` with phi = DPK(a) (warm-started) and
-  J_A, G at the **measured** pose: eq. (14) maps generalised forces to thrusts through the
-  Jacobian of the actual configuration.  Near a singularity the inverse is damped:
-  ``J_A^-T ~ (J_A J_A^T + lambda^2 I)^-1 J_A`` with lambda^2 = (1 - (s_min/s_0)^2) s_0^2 when
-  the smallest singular value s_min of J_A falls below s_0 = d / singular_cond (robot.yaml),
-  exact inverse otherwise; the singularity measure cond(J_A) is reported.
-
-Every controller knows the thrust limit: its anti-windup sees the saturated thrust and its
-output never exceeds the limit.  G(phi) = -sum m_i J_i^T g is the generalised gravity force,
-so that f_g = J_A^-T G (eq. 13).
-
-* **C4**, impedance control in SO(3) with an optional force loop along a plane's normal
-  (:class:`ImpedanceForce`; the maths in :mod:`spm_control.impedance`, the law in docs/c4.md).
-
-The contact guard (every controller): with a force/torque reading in the state
-(``RobotState.wrench``), a contact force above ``guard_fraction * max_contact_force`` makes
-C1-C3 hold the last pose where the force was below half the limit, until the reference
-changes; the output says why (``reason``).  C4 saturates its force demand instead.
+Each class steps its law with the kernels of :mod:`.kernels`; C1-C3 hold under the contact
+guard (:mod:`.guard`).
 """
 from __future__ import annotations
 
@@ -34,116 +11,26 @@ import math
 
 import numpy as np
 
-from . import impedance as imp
-from . import kinematics as kin
-from ._jit import kernel
-from .config import Geometry, default_robot, load_yaml
-from .dynamics import RigidBodyModel, default_model, gravity_and_jacobian, mass_matrix_of
-from .kinematics import finite3, mat_vec
-from .pid import Pid, PidConfig, PidGains, PidState, pid_step_affine
-from .trajectory import Reference
+from .. import impedance as imp
+from .. import kinematics as kin
+from ..config import Geometry, default_robot, load_yaml
+from ..dynamics import RigidBodyModel, default_model
+from ..kinematics import finite3
+from ..pid import Pid, PidConfig, PidState
+from ..trajectory import Reference
+from .base import C1, C2, C3, C4, ControllerState, ControlOutput, RobotState
+from .guard import GUARD_FRACTION, ContactGuard
+from .kernels import (at_limit_of, damped_inverse_transpose, impedance_pose_terms,
+                      impedance_thrust, saturation_of, task_pid_gravity_step)
 
-#: the controllers' names, the one place they are written (test/test_names.py): C1 joint PID,
-#: C2 joint PID + gravity, C3 task PID + gravity (Sect. 3), C4 impedance with a force loop
-CONTROLLER_NAMES = ('C1', 'C2', 'C3', 'C4')
-C1, C2, C3, C4 = CONTROLLER_NAMES
-#: those of them that are PIDs (gains kp, ti, td per axis; cases A, B)
-PID_CONTROLLERS = (C1, C2, C3)
-#: those that control a contact force (case C)
-CONTACT_CONTROLLERS = (C4,)
 _ZERO3 = np.zeros(3)
-#: the guard trips at this fraction of max_contact_force (the momentum of the approach
-#: carries the force a little further before the hold takes effect).
-GUARD_FRACTION = 0.8
-#: the guard's hold is the last pose where the force was below this fraction of the limit
-GUARD_RELEASE_FRACTION = 0.5
 #: C4 integrates the force error only while it is within this fraction of the set force
 FORCE_INTEGRATION_WINDOW = 0.05
 _EYE = np.eye(3)
 _NAN3 = np.full(3, np.nan)
 
 
-@dataclasses.dataclass(frozen=True)
-class RobotState:
-    """Measured joint state: strokes a [m], velocities a_dot [m/s], sim time t [s].
-
-    ``wrench``: the force/torque sensor's reading (6,) [N, N m] in the tool frame ``spm_tool``
-    (force first), the wrench the contact exerts on the tool; None without a sensor.
-    ``sensor_fault``: '' when the reading is usable, else why not (missing, stale or frozen:
-    :class:`spm_control.wrench_monitor.WrenchMonitor`); the controllers then act on no reading
-    (C4: no force loop; C1-C3: the guard holds, docs/safety.md).
-    """
-
-    a: np.ndarray
-    a_dot: np.ndarray
-    t: float = 0.0
-    wrench: np.ndarray | None = None
-    sensor_fault: str = ''
-
-
-@dataclasses.dataclass
-class ControlOutput:
-    """Everything a controller computed in one update (for the thrust and the state topics)."""
-
-    thrust: np.ndarray           # command sent, saturated [N]
-    thrust_unsat: np.ndarray     # before saturation [N]
-    gravity: np.ndarray          # gravity component f_g [N] (0 for C1)
-    joint_error: np.ndarray      # a_D - a [m]
-    task_error: np.ndarray       # phi_D - phi [rad] (NaN where phi is not computed)
-    phi: np.ndarray              # measured orientation [rad] (NaN where not computed)
-    integral: np.ndarray         # PID integral term, in the PID's own units
-    saturated: np.ndarray        # thrust at the limit, per actuator
-    singularity: float           # cond(J_A) at the pose used (NaN where not computed)
-    ok: bool = True              # False: the update could not be computed, output held
-    reason: str = ''
-    contact_force: float = math.nan   # sensed force along the plane's normal (C4), |F| else [N]
-    force_demand: float = math.nan    # C4: push along the normal it asks for [N]
-    guard: bool = False               # the contact guard holds or saturates
-
-
-@kernel
-def damped_inverse_t(ja, s0):
-    """J_A^-T, damped below the singular value s0 [m/rad]: (matrix, cond(J_A)), eq. (14)."""
-    u, s, vt = np.linalg.svd(ja)
-    s_min = s[-1]
-    cond = s[0] / s_min if s_min > 0 else np.inf
-    lam2 = 0.0 if s_min >= s0 else (1.0 - (s_min / s0) ** 2) * s0**2
-    # J^-T = U diag(1/s) V^T ; damped: U diag(s / (s^2 + lam^2)) V^T
-    return (u * (s / (s**2 + lam2))) @ vt, cond
-
-
-def damped_inverse_transpose(ja: np.ndarray, s0: float):
-    """J_A^-T, damped below the singular value s0 [m/rad]: returns (matrix, cond(J_A))."""
-    inv, cond = damped_inverse_t(np.ascontiguousarray(ja, dtype=float), float(s0))
-    return inv, float(cond)
-
-
-@kernel(inline=True)
-def saturation_of(f, limit):
-    """Actuator model: each thrust f [N] clipped to [-limit, limit] [N]."""
-    return np.minimum(np.maximum(f, -limit), limit)
-
-
-@kernel(inline=True)
-def at_limit_of(f, limit):
-    """Which thrusts f [N] are at (or beyond) the thrust limit [N]."""
-    return np.abs(f) >= limit
-
-
-@dataclasses.dataclass(frozen=True)
-class ControllerState:
-    """A controller's state, what it carries from one sample to the next.
-
-    Its PID's (PidState, None for C4), the last output, the DPK's last solution phi [rad]
-    (C3, C4's warm start; None without one).
-    """
-
-    pid: PidState | None
-    last: ControlOutput | None
-    phi: np.ndarray | None
-
-
-class Controller:
+class Controller(ContactGuard):
     """Common machinery: one PID, the thrust limit, a fresh start from a measured state."""
 
     name = ''
@@ -158,75 +45,7 @@ class Controller:
         self.model = model or default_model()
         self.geom = geom or self.model.robot.geometry
         self.last: ControlOutput | None = None
-        self.max_contact_force = math.inf
-        self.set_max_contact_force(max_contact_force)
-        self._guard_ref: Reference | None = None       # the pose the guard holds
-        self._guard_key = None                         # the set point it was tripped on
-        self._fault_hold = ''                          # the sensor fault the guard holds on
-        self._safe_a: np.ndarray | None = None         # last strokes below half the limit
-
-    def set_max_contact_force(self, value: float) -> None:
-        """Contact guard limit [N] (> 0; inf: no guard)."""
-        value = float(value)
-        if math.isnan(value) or value <= 0.0:
-            raise ValueError(f'max_contact_force must be > 0 N, got {value}')
-        self.max_contact_force = value
-
-    def guarded_reference(self, state: RobotState, ref: Reference) -> tuple[Reference, float]:
-        """Contact guard of C1-C3: (the reference to follow, |F| [N] or NaN without a sensor).
-
-        Above GUARD_FRACTION * max_contact_force the controller holds the last measured pose
-        where |F| was below half the limit, until a new set point (``ref.target``: a new
-        command, not the next sample of a moving reference).  A sensor fault
-        (``state.sensor_fault``) holds that pose too, until fresh readings return.
-        """
-        key = ref.phi.tobytes() if ref.target is None else ref.target
-        if state.sensor_fault:
-            if self._guard_ref is None:
-                self._trip(state, ref, key)
-                self._fault_hold = state.sensor_fault
-            elif self._fault_hold:
-                self._fault_hold = state.sensor_fault
-            return self._guard_ref, math.nan
-        if self._fault_hold:                         # fresh readings: the fault's hold ends
-            self._fault_hold = ''
-            self._guard_ref = None
-        if state.wrench is None:
-            return ref, math.nan
-        w = state.wrench
-        f = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
-        limit = self.max_contact_force
-        if self._guard_ref is not None and key != self._guard_key:
-            self._guard_ref = None                   # a new set point: the guard lets go
-        if f <= GUARD_RELEASE_FRACTION * limit:
-            self._safe_a = np.array(state.a, dtype=float)
-        if self._guard_ref is None and f > GUARD_FRACTION * limit:
-            self._trip(state, ref, key)
-        return (self._guard_ref or ref), f
-
-    def _trip(self, state: RobotState, ref: Reference, key) -> None:
-        """Trip the guard: hold the last pose with |F| below half the limit (else this one)."""
-        a_hold = self._safe_a if self._safe_a is not None else np.array(state.a, float)
-        try:
-            phi_hold = kin.dpk(a_hold, hint=ref.phi, geom=self.geom)
-        except ValueError:
-            phi_hold = ref.phi
-        z = np.zeros(3)
-        self._guard_ref, self._guard_key = Reference(phi_hold, a_hold, z, z), key
-
-    def _guard_note(self, out: ControlOutput, f: float) -> ControlOutput:
-        """Mark an output produced under the contact guard (reason for controller_status)."""
-        out.contact_force = f
-        if self._fault_hold:
-            out.guard = True
-            out.reason = (f'contact guard: sensor fault ({self._fault_hold}); holding the '
-                          'last pose below half of max_contact_force until fresh readings')
-        elif self._guard_ref is not None:
-            out.guard = True
-            out.reason = (f'contact guard: |F| {f:.1f} N went above '
-                          f'{GUARD_FRACTION:g} x max_contact_force {self.max_contact_force:g} N;'
-                          ' holding the last pose below half of it until a new reference')
-        return out
+        self._init_guard(max_contact_force)
 
     def saturate(self, f: np.ndarray) -> np.ndarray:
         """Actuator model: the thrust limit [N]."""
@@ -314,37 +133,6 @@ class JointPidGravity(JointPid):
         if self._fg_cache[0] != key:
             self._fg_cache = (key, self.model.gravity_forces(ref.phi))
         return self._fg_cache[1]
-
-
-@kernel
-def task_pid_gravity_step(a, hint, has_hint, phi_d, a_d, dt, kp, ti, td, tf, tt, mode,
-                          integral, derivative, x_prev, gv_dpk, gv, mv, s0, limit, max_step,
-                          on_measurement):
-    """C3 for one sample, eq. (14): DPK, G and J_A, damped J_A^-T, PID (12)-(15), thrust [N].
-
-    The kernels of each step called in one compiled call (a 1 kHz loop pays one dispatch):
-    (status of dpk_select, phi, cond(J_A), J_A^-T G, e, a_D - a, P, I, D, v, u, the PID's
-    saturated, f unsat, f saturated, saturated per motor, the derivative's input x).
-    x_prev: the derivative's last input, NaN before the first sample (then x); x = e, or
-    -phi with ``on_measurement`` (derivative on measurement: no set-point kick); gv_dpk: the
-    geometry DPK is solved on, gv and mv: the model's.
-    """
-    phi, status = kin.dpk_select(a, hint, has_hint, gv_dpk, max_step)
-    z = np.zeros(3)
-    no = np.zeros(3, np.bool_)
-    if status != kin.DPK_FOUND:
-        return status, phi, np.inf, z, z, z, z, z, z, z, z, no, z, z, no, z
-    grav, ja = gravity_and_jacobian(phi, gv, mv)
-    jinv_t, cond = damped_inverse_t(ja, s0)
-    e = phi_d - phi
-    x = -phi if on_measurement else e
-    prev = x if np.isnan(x_prev[0]) else x_prev
-    p, i, d, v, u, pid_sat = pid_step_affine(e, x, prev, dt, kp, ti, td, tf, tt, mode,
-                                             integral, derivative, jinv_t, grav,
-                                             np.ascontiguousarray(ja.T), limit)
-    f_unsat = jinv_t @ (v + grav)
-    return (status, phi, cond, jinv_t @ grav, e, a_d - a, p, i, d, v, u, pid_sat, f_unsat,
-            saturation_of(f_unsat, limit), at_limit_of(f_unsat, limit), x)
 
 
 class TaskPidGravity(Controller):
@@ -485,39 +273,6 @@ def tool_geometry() -> dict:
     return {'tip': float(tool.get('tip_distance', 0.25)) * axis,
             'sensor': np.column_stack([sx, np.cross(axis, sx), axis]),
             'normal': normal / np.linalg.norm(normal)}
-
-
-@kernel
-def impedance_pose_terms(phi, a_dot, phi_d, phi_d_dot, gv, mv, stiffness, zeta, s0,
-                         tip_home, sensor_home, normal, force_s):
-    """C4's terms at the measured pose, one compiled pass (eqs. 13-14, docs/c4.md steps 1-4).
-
-    Calls gravity_and_jacobian, damped_inverse_t, mass_matrix_of, impedance_terms and
-    normal_terms; phi_dot = J_A^-1 a_dot [rad/s].  Returns (tau [N m] base frame, e [rad],
-    J_w, J_A^-T, G [N m], cond(J_A), F_n [N], n . p [m], w [m], |w|^2, m_n [kg],
-    v_push [m/s], tau . w / |w| [N m]).
-    """
-    grav, ja = gravity_and_jacobian(phi, gv, mv)
-    jinv_t, cond = damped_inverse_t(ja, s0)
-    phi_dot = mat_vec(np.ascontiguousarray(jinv_t.T), a_dot)
-    tau, e, rot, jw, lam, omega = imp.impedance_terms(
-        phi, phi_dot, phi_d, phi_d_dot, mass_matrix_of(phi, gv, mv), gv, stiffness, zeta)
-    f_n, s_tip, w, w2, m_n, v_push, tau_w = imp.normal_terms(
-        rot, tip_home, sensor_home, normal, force_s, lam, omega, tau)
-    return tau, e, jw, jinv_t, grav, cond, f_n, s_tip, w, w2, m_n, v_push, tau_w
-
-
-@kernel
-def impedance_thrust(jinv_t, jw, tau, lever, push_torque, grav, limit):
-    """Thrusts of the torque tau - push_torque w [N m] (docs/c4.md step 5), saturated at limit.
-
-    Returns (f [N] saturated, f unsaturated [N], at the limit (3,), any at the limit,
-    f_g = J_A^-T G [N]).
-    """
-    f_unsat = imp.thrust_of(jinv_t, jw, tau - lever * push_torque, grav)
-    at_limit = at_limit_of(f_unsat, limit)
-    return (saturation_of(f_unsat, limit), f_unsat, at_limit, at_limit.any(),
-            mat_vec(jinv_t, grav))
 
 
 class ImpedanceForce(Controller):
@@ -704,71 +459,3 @@ class ImpedanceForce(Controller):
         self.phi = None
         self._reset_force_loop()
         self.last = None
-
-
-CONTROLLER_CLASSES = {C1: JointPid, C2: JointPidGravity, C3: TaskPidGravity,
-                      C4: ImpedanceForce}
-
-
-def make_controller(name: str, pid_config: PidConfig | None, force_limit: float,
-                    model: RigidBodyModel | None = None, max_contact_force: float = math.inf,
-                    impedance: ImpedanceConfig | None = None) -> Controller:
-    """Build C1, C2, C3 or C4; ValueError for another name."""
-    if name not in CONTROLLER_CLASSES:
-        raise ValueError(f'controller must be one of {CONTROLLER_NAMES}, got {name!r}')
-    if name == C4:
-        return ImpedanceForce(None, force_limit, model, None, max_contact_force, impedance)
-    return CONTROLLER_CLASSES[name](pid_config, force_limit, model,
-                                    max_contact_force=max_contact_force)
-
-
-def impedance_config_from_params(params: dict) -> ImpedanceConfig:
-    """C4's configuration from ``spm_controller`` parameters (nested ``C4:`` or ``'C4.x'``)."""
-    kw = {}
-    for f in dataclasses.fields(ImpedanceConfig):
-        if f'C4.{f.name}' in params:
-            kw[f.name] = params[f'C4.{f.name}']
-        elif isinstance(params.get(C4), dict) and f.name in params[C4]:
-            kw[f.name] = params[C4][f.name]
-    for key in ('stiffness', 'contact_normal'):
-        if key in kw:
-            kw[key] = tuple(kw[key])
-    return ImpedanceConfig(**kw)
-
-
-def pid_config_from_params(params: dict, name: str) -> PidConfig:
-    """Build the PID configuration of ``name`` from ``spm_controller`` parameters (spm.yaml).
-
-    ``params`` holds nested ``{name: {kp, ti, td}}`` or flat ``'C1.kp'`` keys, plus
-    ``derivative_filter_n``, ``antiwindup``, ``tracking_time`` (0: automatic) and
-    ``derivative_on``: every one given (the defaults are merged at the edges, e.g.
-    ``config.controller_parameters()``).  ValueError with the reason when a value makes no
-    sense, KeyError when one is missing.  C4 has no PID: None.
-    """
-    if name == C4:
-        return None
-
-    def get(key):
-        if f'{name}.{key}' in params:
-            return params[f'{name}.{key}']
-        return params[name][key]
-
-    gains = PidGains(kp=get('kp'), ti=get('ti'), td=get('td'), n=params['derivative_filter_n'])
-    tt = float(params['tracking_time'])
-    if not math.isfinite(tt) or tt < 0.0:
-        raise ValueError(f'tracking_time must be >= 0 s (0: automatic), got {tt}')
-    return PidConfig(gains=gains, antiwindup=params['antiwindup'],
-                     tracking_time=tt if tt > 0.0 else None, derivative=params['derivative_on'])
-
-
-def controller_from_params(params: dict, name: str | None = None,
-                           model: RigidBodyModel | None = None) -> Controller:
-    """Build the controller ``name`` (default ``params['controller']``) from parameters.
-
-    ``params``: complete, as :func:`pid_config_from_params` takes them, plus ``force_limit``.
-    """
-    name = params['controller'] if name is None else name
-    mcf = float(params.get('max_contact_force', math.inf))
-    imp_cfg = impedance_config_from_params(params) if name == C4 else None
-    return make_controller(name, pid_config_from_params(params, name),
-                           float(params['force_limit']), model, mcf, imp_cfg)

@@ -1,0 +1,78 @@
+"""The parameter adapters: a controller from the ``spm_controller`` parameters (spm.yaml)."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from ..dynamics import RigidBodyModel
+from ..pid import PidConfig, PidGains
+from .base import C1, C2, C3, C4, CONTROLLER_NAMES
+from .laws import (Controller, ImpedanceConfig, ImpedanceForce, JointPid, JointPidGravity,
+                   TaskPidGravity)
+
+CONTROLLER_CLASSES = {C1: JointPid, C2: JointPidGravity, C3: TaskPidGravity,
+                      C4: ImpedanceForce}
+
+
+def make_controller(name: str, pid_config: PidConfig | None, force_limit: float,
+                    model: RigidBodyModel | None = None, max_contact_force: float = math.inf,
+                    impedance: ImpedanceConfig | None = None) -> Controller:
+    """Build C1, C2, C3 or C4; ValueError for another name."""
+    if name not in CONTROLLER_CLASSES:
+        raise ValueError(f'controller must be one of {CONTROLLER_NAMES}, got {name!r}')
+    if name == C4:
+        return ImpedanceForce(None, force_limit, model, None, max_contact_force, impedance)
+    return CONTROLLER_CLASSES[name](pid_config, force_limit, model,
+                                    max_contact_force=max_contact_force)
+
+
+def impedance_config_from_params(params: dict) -> ImpedanceConfig:
+    """C4's configuration from ``spm_controller`` parameters (nested ``C4:`` or ``'C4.x'``)."""
+    kw = {}
+    for f in dataclasses.fields(ImpedanceConfig):
+        if f'C4.{f.name}' in params:
+            kw[f.name] = params[f'C4.{f.name}']
+        elif isinstance(params.get(C4), dict) and f.name in params[C4]:
+            kw[f.name] = params[C4][f.name]
+    for key in ('stiffness', 'contact_normal'):
+        if key in kw:
+            kw[key] = tuple(kw[key])
+    return ImpedanceConfig(**kw)
+
+
+def pid_config_from_params(params: dict, name: str) -> PidConfig:
+    """Build the PID configuration of ``name`` from ``spm_controller`` parameters (spm.yaml).
+
+    ``params`` holds nested ``{name: {kp, ti, td}}`` or flat ``'C1.kp'`` keys, plus
+    ``derivative_filter_n``, ``antiwindup``, ``tracking_time`` (0: automatic) and
+    ``derivative_on``: every one given (the defaults are merged at the edges, e.g.
+    ``config.controller_parameters()``).  ValueError with the reason when a value makes no
+    sense, KeyError when one is missing.  C4 has no PID: None.
+    """
+    if name == C4:
+        return None
+
+    def get(key):
+        if f'{name}.{key}' in params:
+            return params[f'{name}.{key}']
+        return params[name][key]
+
+    gains = PidGains(kp=get('kp'), ti=get('ti'), td=get('td'), n=params['derivative_filter_n'])
+    tt = float(params['tracking_time'])
+    if not math.isfinite(tt) or tt < 0.0:
+        raise ValueError(f'tracking_time must be >= 0 s (0: automatic), got {tt}')
+    return PidConfig(gains=gains, antiwindup=params['antiwindup'],
+                     tracking_time=tt if tt > 0.0 else None, derivative=params['derivative_on'])
+
+
+def controller_from_params(params: dict, name: str | None = None,
+                           model: RigidBodyModel | None = None) -> Controller:
+    """Build the controller ``name`` (default ``params['controller']``) from parameters.
+
+    ``params``: complete, as :func:`pid_config_from_params` takes them, plus ``force_limit``.
+    """
+    name = params['controller'] if name is None else name
+    mcf = float(params.get('max_contact_force', math.inf))
+    imp_cfg = impedance_config_from_params(params) if name == C4 else None
+    return make_controller(name, pid_config_from_params(params, name),
+                           float(params['force_limit']), model, mcf, imp_cfg)
