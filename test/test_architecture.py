@@ -145,7 +145,7 @@ def test_the_page_lists_every_shared_module_of_the_ros_layer():
 
 
 #: the packages of one job per module (docs/architecture.md, "Rooms of one job")
-ROOMS = ('spm_control/controllers',)
+ROOMS = ('spm_control/controllers', 'spm_sim/study')
 
 
 def test_the_page_lists_every_module_of_the_rooms():

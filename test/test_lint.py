@@ -12,6 +12,7 @@ CORE = ['spm_control/warmup.py', 'spm_control/_jit.py',
         'spm_control/pid.py', 'spm_control/controllers', 'spm_control/trajectory.py',
         'spm_control/metrics.py', 'spm_control/visual.py', 'spm_control/tools/bagplot.py',
         'spm_sim/plant.py', 'spm_sim/closed_loop.py', 'spm_sim/contact.py',
+        'spm_sim/study', 'spm_sim/fingerprint.py',
         'spm_control/contact_law.py', 'spm_control/interface.py',
         'spm_control/tools/docs_tables.py']
 

@@ -16,7 +16,7 @@ def _raise(exc):
 @pytest.mark.parametrize('exc', [TypeError('bad call'), NameError('x'),
                                  AttributeError('no attribute'), KeyError('missing')])
 def test_a_programming_error_fails_a_study_run_with_its_traceback(monkeypatch, exc):
-    monkeypatch.setattr(study, 'measure', _raise(exc))
+    monkeypatch.setattr(study.runs, 'measure', _raise(exc))     # where run_one looks it up
     with pytest.raises(type(exc)):
         study.run_one(SPEC)
 
@@ -24,7 +24,7 @@ def test_a_programming_error_fails_a_study_run_with_its_traceback(monkeypatch, e
 @pytest.mark.parametrize('exc', [kin.WorkspaceError('no DPK branch'),
                                  FloatingPointError('integration diverged')])
 def test_a_physics_failure_is_a_study_row_with_its_reason(monkeypatch, exc):
-    monkeypatch.setattr(study, 'measure', _raise(exc))
+    monkeypatch.setattr(study.runs, 'measure', _raise(exc))
     row = study.run_one(SPEC)
     assert type(exc).__name__ in row['reason']
 

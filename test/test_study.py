@@ -121,7 +121,7 @@ def test_a_run_that_reaches_a_stop_is_unstable_with_the_reason():
 
 def test_angles_are_exact_also_when_tiny():
     for phi, deg in (([1e-9, 0, 0], math.degrees(1e-9)), ([0, 0, 0.3], math.degrees(0.3))):
-        assert study._angle_deg(np.array(phi), np.zeros(3)) == pytest.approx(deg, rel=1e-12)
+        assert study.runs._angle_deg(np.array(phi), np.zeros(3)) == pytest.approx(deg, rel=1e-12)
 
 
 def test_most_sensitive_names_ties():

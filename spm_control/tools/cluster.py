@@ -4,11 +4,12 @@ A worker that cannot import this package, or runs other versions of it, numpy or
 would turn every run into NaN (it cannot unpickle the tasks) or, worse, into other numbers.
 :func:`check_cluster` asks every worker before anything is submitted, with what
 dask.distributed gives: ``Client.get_versions`` (Python, dask, distributed, cloudpickle,
-msgpack, ... and the packages of ``spm_sim.study.CHECKED_PACKAGES``) and ``Client.run`` of a
-probe that imports ``spm_sim.study`` and reports its ``environment()`` (package versions and
-a hash of the code).  The probe is a closure, so cloudpickle sends it by value: it reaches
-even a worker that cannot import this package, and says so.  Tasks then go to the checked
-workers only; each task checks its worker again (``spm_sim.study.check_environment``).
+msgpack, ... and the packages of ``spm_sim.fingerprint.CHECKED_PACKAGES``) and ``Client.run``
+of a probe that imports ``spm_sim.study`` (the tasks' code) and reports the worker's
+``spm_sim.fingerprint.environment()`` (package versions and a hash of the code).  The probe
+is a closure, so cloudpickle sends it by value: it reaches even a worker that cannot import
+this package, and says so.  Tasks then go to the checked workers only; each task checks its
+worker again (``spm_sim.fingerprint.check_environment``).
 """
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ import logging
 import signal
 import sys
 
-from spm_sim import study as core
+from spm_sim import fingerprint
 
 #: [s] waiting for the first worker of an external scheduler, then for the probes' answers
 WAIT_FOR_WORKERS_S = 15.0
@@ -85,17 +86,19 @@ def dask_client(scheduler: str | None, workers: int):
 
 def _make_probe():
     """Return the probe run on every worker (a closure: cloudpickle sends it by value)."""
+    packages = fingerprint.CHECKED_PACKAGES          # sent with the probe, as a value
+
     def probe():
         import importlib.metadata
         import sys
         out = {'python': '.'.join(map(str, sys.version_info[:3])), 'executable': sys.executable}
         try:
-            from spm_sim import study
-            out.update(study.environment())
+            from spm_sim import fingerprint, study   # noqa: F401 (study: the tasks' code)
+            out.update(fingerprint.environment())
         except Exception as exc:          # noqa: BLE001 - reported to the client
             out['import_error'] = f'{type(exc).__name__}: {exc}'
             out['packages'] = {}
-            for name in ('spm_control', 'numpy', 'numba', 'llvmlite', 'scipy'):
+            for name in packages:
                 try:
                     out['packages'][name] = importlib.metadata.version(name)
                 except importlib.metadata.PackageNotFoundError:
@@ -110,7 +113,7 @@ def _dask_differences(versions: dict, worker: str) -> list[str]:
     theirs = (versions['workers'].get(worker) or {}).get('packages', {})
     return [f'{name} {theirs.get(name) or "missing"} (client: {v or "missing"})'
             for name, v in sorted(mine.items())
-            if name not in core.CHECKED_PACKAGES and name != 'python'
+            if name not in fingerprint.CHECKED_PACKAGES and name != 'python'
             and theirs.get(name) != v]
 
 
@@ -127,11 +130,12 @@ def check_cluster(client, wait_s: float = WAIT_FOR_WORKERS_S,
         client.wait_for_workers(1, timeout=wait_s)
     except TimeoutError as exc:
         raise ClusterError(f'no worker joined the scheduler within {wait_s:.0f} s') from exc
-    mine = core.environment()
+    mine = fingerprint.environment()
     pool = concurrent.futures.ThreadPoolExecutor(1)
     try:
-        fut = pool.submit(lambda: (client.get_versions(packages=list(core.CHECKED_PACKAGES)),
-                                   client.run(_make_probe(), on_error='return')))
+        fut = pool.submit(lambda: (
+            client.get_versions(packages=list(fingerprint.CHECKED_PACKAGES)),
+            client.run(_make_probe(), on_error='return')))
         versions, reports = fut.result(timeout=probe_s)
     except concurrent.futures.TimeoutError as exc:
         raise ClusterError(f'the workers did not answer the check within {probe_s:.0f} s') \
@@ -152,7 +156,7 @@ def check_cluster(client, wait_s: float = WAIT_FOR_WORKERS_S,
             diff.append(f'cannot import spm_sim.study ({rep["import_error"]}; python '
                         f'{rep.get("executable")}: was the project environment, e.g. '
                         f'`source scripts/env.sh`, loaded where the worker started?)')
-        diff += core.environment_differences(
+        diff += fingerprint.environment_differences(
             mine, rep if 'code' in rep else {**rep, 'code': mine['code']})
         diff += _dask_differences(versions, worker)
         if diff:
