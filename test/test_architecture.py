@@ -145,14 +145,14 @@ def test_the_page_lists_every_shared_module_of_the_ros_layer():
 
 
 #: the packages of one job per module (docs/architecture.md, "Rooms of one job")
-ROOMS = ('spm_control/controllers', 'spm_sim/study')
+ROOMS = ('spm_control/controllers', 'spm_sim/study', 'spm_control/tools/bagplot')
 
 
 def test_the_page_lists_every_module_of_the_rooms():
     text = (ROOT / 'docs' / 'architecture.md').read_text()
     listed = set(re.findall(r'^\| `((?:spm_control|spm_sim)/[\w/]+\.py)` \|', text, re.M))
     modules = {p.relative_to(ROOT).as_posix() for room in ROOMS
-               for p in (ROOT / room).glob('*.py') if p.name != '__init__.py'}
+               for p in (ROOT / room).glob('*.py') if not p.name.startswith('__')}
     assert modules and listed == modules, (sorted(modules - listed), sorted(listed - modules))
 
 

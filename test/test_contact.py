@@ -361,7 +361,7 @@ def test_a_bag_with_plant_status_and_tool_wrench_animates_the_plane_and_the_forc
             writer.write(c_w, 11 + k, store.serialize_cdr(w, 'geometry_msgs/msg/WrenchStamped'))
     sig = bagplot.read_bag(bag)
     assert sig.environment.kind == 'plane' and sig.wrench.shape == (5, 6)   # F, M at each state
-    np.testing.assert_allclose(bagplot._contact_force_at(sig, 4),
+    np.testing.assert_allclose(bagplot.animation._contact_force_at(sig, 4),
                                contact_force(phi, np.zeros(3), env), atol=1e-9)
     files = bagplot.animate_run(sig, tmp_path / 'anim', max_frames=2)
     assert files[0].stat().st_size > 0

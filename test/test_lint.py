@@ -10,7 +10,7 @@ SOURCES = ['spm_control', 'spm_sim', 'test', 'setup.py', 'launch', 'benchmarks']
 CORE = ['spm_control/warmup.py', 'spm_control/_jit.py',
         'spm_control/config.py', 'spm_control/kinematics.py', 'spm_control/dynamics.py',
         'spm_control/pid.py', 'spm_control/controllers', 'spm_control/trajectory.py',
-        'spm_control/metrics.py', 'spm_control/visual.py', 'spm_control/tools/bagplot.py',
+        'spm_control/metrics.py', 'spm_control/visual.py', 'spm_control/tools/bagplot',
         'spm_sim/plant.py', 'spm_sim/closed_loop.py', 'spm_sim/contact.py',
         'spm_sim/study', 'spm_sim/fingerprint.py',
         'spm_control/contact_law.py', 'spm_control/interface.py',
@@ -39,10 +39,12 @@ def test_pep257():
 
 
 def _modules(path: str) -> list[str]:
-    """Dotted names of a core file, or of every module of a core package (a directory)."""
+    """Dotted names of a core file, or of every module of a core package (a directory; its
+    ``__main__``, which runs the executable, aside)."""
     where = ROOT / path
     assert where.exists(), path
-    files = sorted(where.rglob('*.py')) if where.is_dir() else [where]
+    files = sorted(p for p in where.rglob('*.py') if p.name != '__main__.py') \
+        if where.is_dir() else [where]
     return ['.'.join(f.relative_to(ROOT).with_suffix('').parts).removesuffix('.__init__')
             for f in files]
 
