@@ -9,7 +9,8 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=['spm_control', 'spm_control.controllers', 'spm_control.nodes', 'spm_control.tools',
-              'spm_control.tools.bagplot', 'spm_sim', 'spm_sim.nodes', 'spm_sim.study'],
+              'spm_control.tools.bagplot', 'spm_control.tools.tune', 'spm_sim', 'spm_sim.nodes',
+              'spm_sim.study'],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),

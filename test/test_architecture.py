@@ -145,7 +145,8 @@ def test_the_page_lists_every_shared_module_of_the_ros_layer():
 
 
 #: the packages of one job per module (docs/architecture.md, "Rooms of one job")
-ROOMS = ('spm_control/controllers', 'spm_sim/study', 'spm_control/tools/bagplot')
+ROOMS = ('spm_control/controllers', 'spm_sim/study', 'spm_control/tools/bagplot',
+         'spm_control/tools/tune')
 
 
 def test_the_page_lists_every_module_of_the_rooms():

@@ -167,7 +167,7 @@ def test_study_and_tune_exit_with_the_code_of_their_cluster_failure(exc, code, m
     def fail(*args, **kwargs):
         raise exc
     monkeypatch.setattr(tool, 'run_all', fail)
-    monkeypatch.setattr(tune, 'dask_client', fail)
+    monkeypatch.setattr(tune.cli, 'dask_client', fail)           # where main looks it up
     assert tool.main(['--quick', '--out', str(tmp_path / 'study')]) == code
     assert tune.main(['--quick', '--out', str(tmp_path / 'tune')]) == code
     err = capsys.readouterr().err

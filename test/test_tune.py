@@ -118,7 +118,7 @@ def test_gains_are_rounded_and_written_as_doubles():
     assert tune.round_gain(131234.5678) == 131200.0
     assert tune.round_gain(0.0401449) == 0.04014
     for x in (1e-05, 25000.0, 2e5, 0.5):
-        text = tool._yaml_float(x)
+        text = tool.report._yaml_float(x)
         assert float(text) == x and ('.' in text.split('e')[0]), text
 
 
