@@ -75,7 +75,7 @@ study: setup
 	$(ENV) install/spm_control/lib/spm_control/study --out results/study --results-page $(RESULTS_PAGE) $(STUDY_ARGS)
 
 tune: setup
-	$(ENV) install/spm_control/lib/spm_control/tune --out results/tune $(TUNE_ARGS)
+	$(ENV) install/spm_control/lib/spm_control/tune --out results/tune --results-page $(RESULTS_PAGE) $(TUNE_ARGS)
 
 # identification proven on a secret robot (docs/identification.md); results/identify/
 identify: setup

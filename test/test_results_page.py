@@ -135,9 +135,10 @@ def test_make_bench_takes_results_page():
 @pytest.mark.skipif(shutil.which('make') is None, reason='no make')
 def test_make_bench_study_and_identify_write_docs_results_md():
     dry = subprocess.run(['make', '-n', '-o', 'setup', '-C', str(ROOT), 'bench', 'study',
-                          'identify'], capture_output=True, text=True, timeout=60)
+                          'identify', 'tune'], capture_output=True, text=True, timeout=60)
     assert dry.returncode == 0, dry.stderr
-    tools = ('benchmarks/run.py', 'spm_control/study', 'spm_control/identify_proof')
+    tools = ('benchmarks/run.py', 'spm_control/study', 'spm_control/identify_proof',
+             'spm_control/tune')
     for tool in tools:
         lines = [ln for ln in dry.stdout.splitlines() if tool + ' ' in ln]
         assert len(lines) == 1, (tool, dry.stdout)

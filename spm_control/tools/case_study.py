@@ -53,6 +53,13 @@ QUIET = 0.5
 #: set point is also re-sent, until the commander has it
 RESENT = ('sensor_msgs/msg/JointState', 'std_msgs/msg/Float64MultiArray',
           'geometry_msgs/msg/WrenchStamped')
+#: the status topics: latched, sent on the wall clock (left out of a run's digest)
+STATUS_TOPICS = frozenset(itf.topic(n) for n in (
+    'plant_status', 'commander_status', 'kinematics_status', 'controller_status',
+    'recorder_status'))
+#: the set points: a user input re-sent until matched, the same message each time
+SETPOINT_TOPICS = frozenset(itf.topic(n) for n in (
+    'contact_force_setpoint', 'setpoint', 'joint_setpoint'))
 #: wall-clock diagnostics of controller_state: not part of what a deterministic run repeats
 WALL_FIELDS = ('loop_period', 'compute_time')
 
@@ -74,7 +81,8 @@ def bag_digest(bag) -> dict:
     seen: dict[str, dict] = {}
     with Reader(Path(bag)) as reader:
         for conn, _, raw in reader.messages():
-            if conn.topic.endswith('_status'):
+            row = bagplot.bag.topic_row(conn.topic)
+            if row in STATUS_TOPICS:
                 continue
             m = store.deserialize_cdr(raw, conn.msgtype)
             if conn.msgtype == 'sensor_msgs/msg/JointState':
@@ -82,10 +90,10 @@ def bag_digest(bag) -> dict:
                        tuple(m.velocity), tuple(m.effort))
             elif conn.msgtype == 'std_msgs/msg/Float64MultiArray':
                 label = m.layout.dim[0].label if len(m.layout.dim) else ''
-                if conn.topic.endswith('force_command') and 'stamp:' not in label:
+                if row is itf.topic('force_command') and 'stamp:' not in label:
                     continue              # a watchdog hold: wall-clock driven
                 data = list(m.data)
-                if conn.topic.endswith('controller_state'):
+                if row is itf.topic('controller_state'):
                     names = label.split(',')
                     data = [v for n, v in zip(names, data) if n not in WALL_FIELDS]
                     label = ''
@@ -96,7 +104,7 @@ def bag_digest(bag) -> dict:
             else:
                 key = (m.x, m.y, m.z) if hasattr(m, 'x') else (repr(m),)
             keys = seen.setdefault(conn.topic, {})
-            if conn.msgtype in RESENT or conn.topic.endswith('setpoint'):
+            if conn.msgtype in RESENT or row in SETPOINT_TOPICS:
                 keys[key] = None                  # a re-send is the same message
             else:
                 keys[(len(keys),) + key] = None
@@ -343,7 +351,8 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
 
         def recorded_all():
             counts = {k: v for k, v in status.get('recorder_status', {}).get('counts', {}).items()
-                      if not k.endswith(('_status', 'force_command'))}   # not: wall-clock holds
+                      if bagplot.bag.topic_row(k) not in STATUS_TOPICS   # not: wall-clock holds
+                      and bagplot.bag.topic_row(k) is not itf.topic('force_command')}
             if counts != quiet['counts']:
                 quiet.update(counts=counts, since=time.monotonic())
             return bool(counts) and time.monotonic() - quiet['since'] > QUIET

@@ -40,6 +40,7 @@ import sys
 import time
 
 from spm_control.controllers import PID_CONTROLLERS
+from spm_control.tools import results_page
 from spm_control.tools.cluster import (check_cluster, cluster_run, dask_client,
                                        interrupt_on_sigterm)
 from spm_control.tools.study import _csv_list, check_cluster_and_out, provenance
@@ -86,6 +87,7 @@ def parse_args(argv=None):
                     help='worker processes of the embedded cluster (default: CPU count)')
     ap.add_argument('--scheduler', default=None,
                     help='address of an existing Dask scheduler, e.g. tcp://host:8786')
+    results_page.add_option(ap)
     ns = ap.parse_args(argv)
     preset = QUICK if ns.quick else FULL
     for key in ('trials', 'batch', 'draws', 'contact_draws', 'validation_draws', 'cases'):
@@ -113,6 +115,9 @@ def parse_args(argv=None):
             + core.STEADY_WINDOW):
         ap.error(f'--duration must exceed {physics.step_time + core.STEADY_WINDOW} s')
     check_cluster_and_out(ap, ns)
+    ns.section = 'tune-c4' if any(c in tcore.CONTACT_CONTROLLERS for c in ns.controllers) \
+        else 'tune'
+    results_page.check_option(ap, ns, ns.section)
     ns.physics = physics
     return ns
 
@@ -120,6 +125,7 @@ def parse_args(argv=None):
 def main(argv=None) -> int:
     """Entry point of ``tune``."""
     ns = parse_args(argv)
+    measurement = results_page.Measurement(command=results_page.command_line(argv, 'tune'))
     where = ns.scheduler or f'a LocalCluster of {ns.workers} workers on 127.0.0.1'
     print(f'tune: {ns.trials} trials in batches of {ns.batch}; {plan_text(ns)} per trial; '
           f'on {where}', file=sys.stderr)
@@ -167,6 +173,16 @@ def main(argv=None) -> int:
               'load_average_1min_at_end': round(os.getloadavg()[0], 2)}
     (ns.out / 'timing.json').write_text(json.dumps(timing, indent=1) + '\n')
     print(table, end='')
+    if ns.results_page:
+        title = 'tune --controller C4' if ns.section == 'tune-c4' else 'make tune'
+        measurement.write(ns.results_page, ns.section, title,
+                          f'`{" ".join(ns.controllers)}`: {runs} runs of {ns.duration} s in '
+                          f'{wall:.0f} s on '
+                          + (f'{ns.workers} workers' if ns.scheduler is None else ns.scheduler)
+                          + '; trials.csv and summary.json in the output folder.\n\n'
+                          + 'tuned.yaml:\n\n```yaml\n' + tuned_yaml(best, ns).strip('\n')
+                          + '\n```\n\n### Table 1 against tuned gains on fresh draws '
+                          '(never seen by the tuner)\n\n' + table)
     print(f'tune: done in {wall:.0f} s; results in {ns.out}', file=sys.stderr)
     if lost:
         print(f'tune: {len(lost)} tasks failed on a worker (penalised):\n  '
