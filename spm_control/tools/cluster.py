@@ -66,6 +66,14 @@ def interrupt_on_sigterm() -> None:
     signal.signal(signal.SIGTERM, on_term)
 
 
+def add_cluster_options(ap) -> None:
+    """Add ``--workers`` and ``--scheduler`` (the cluster a tool runs on) to parser ``ap``."""
+    ap.add_argument('--workers', type=int, default=None,
+                    help='worker processes of the embedded cluster (default: CPU count)')
+    ap.add_argument('--scheduler', default=None,
+                    help='address of an existing Dask scheduler, e.g. tcp://host:8786')
+
+
 @contextlib.contextmanager
 def dask_client(scheduler: str | None, workers: int):
     """Yield a Client of the given scheduler, or of an embedded LocalCluster on 127.0.0.1.

@@ -20,7 +20,9 @@ import uuid
 from pathlib import Path
 
 from spm_control.controllers import C3, C4
+from spm_control.tools.cluster import add_cluster_options
 from spm_control.tools.study import SCHEDULER_RE, dask_client
+from spm_control.tools.plots import save_png
 from spm_sim import contact_map as core
 
 
@@ -30,10 +32,7 @@ def parse_args(argv=None):
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--quick', action='store_true', help='a coarse grid (5 x 3 x 2 + C3)')
     ap.add_argument('--out', type=Path, default=Path('contact_map'))
-    ap.add_argument('--scheduler', default=None,
-                    help='address of an existing Dask scheduler, e.g. tcp://host:8786')
-    ap.add_argument('--workers', type=int, default=None,
-                    help='workers of the embedded cluster (default: the CPU count)')
+    add_cluster_options(ap)
     ns = ap.parse_args(argv)
     if ns.scheduler is not None and not SCHEDULER_RE.match(ns.scheduler):
         ap.error(f'--scheduler must look like tcp://HOST:PORT, got {ns.scheduler!r}')
@@ -84,9 +83,7 @@ def plot_map(rows, path: Path) -> None:
         ax.set_title(f'C4, damping ratio {z:g} (circles: C3)')
     axes[0][0].set_ylabel('C4 stiffness K [N m/rad]')
     fig.suptitle('case C: stable (green) / unstable (red)')
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_png(fig, path)
 
 
 def main(argv=None) -> int:

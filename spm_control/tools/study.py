@@ -32,10 +32,11 @@ import time
 import uuid
 from pathlib import Path
 
-from spm_control.controllers import CONTROLLER_NAMES
+from spm_control.controllers import CONTROLLER_NAMES, PID_CONTROLLERS
 from spm_control.tools import results_page
-from spm_control.tools.cluster import (check_cluster, cluster_run, dask_client,
-                                       interrupt_on_sigterm)
+from spm_control.tools.cluster import (add_cluster_options, check_cluster, cluster_run,
+                                       dask_client, interrupt_on_sigterm)
+from spm_control.tools.plots import save_png
 from spm_sim import study as core
 
 QUICK = {'levels': '0,1', 'draws': 2}
@@ -63,13 +64,11 @@ def parse_args(argv=None):
     ap.add_argument('--draws', type=int, default=None,
                     help=f'random draws per level (default {FULL["draws"]})')
     ap.add_argument('--cases', default='A,B', help='comma list of A, B')
-    ap.add_argument('--controllers', default='C1,C2,C3', help='comma list of C1, C2, C3')
+    ap.add_argument('--controllers', default=','.join(PID_CONTROLLERS),
+                    help=f'comma list of {", ".join(PID_CONTROLLERS)}')
     ap.add_argument('--duration', type=float, default=4.0, help='simulated time per run [s]')
     ap.add_argument('--out', default='results/study', help='output folder')
-    ap.add_argument('--workers', type=int, default=None,
-                    help='worker processes of the embedded cluster (default: CPU count)')
-    ap.add_argument('--scheduler', default=None,
-                    help='address of an existing Dask scheduler, e.g. tcp://host:8786')
+    add_cluster_options(ap)
     ap.add_argument('--no-progress', action='store_true', help='no progress bar')
     results_page.add_option(ap)
     ns = ap.parse_args(argv)
@@ -335,9 +334,7 @@ def plot_factor(summary: dict, factor: str, path: Path) -> None:
         axes[0, j].set_yscale('log')
     fig.suptitle(f'{factor}: median, p5-p95 band over the draws; dashed: believed',
                  fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_png(fig, path)
 
 
 def plot_overview(summary: dict, path: Path) -> None:
@@ -364,9 +361,7 @@ def plot_overview(summary: dict, path: Path) -> None:
         ax.set_title(f'case {case}: each factor at full scale, against the nominal run')
         ax.grid(True, axis='y', alpha=0.3)
         ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_png(fig, path)
 
 
 def provenance(physics) -> dict:

@@ -5,6 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
+from spm_control.tools.plots import save_png
+
 from .bag import BagSignals
 
 
@@ -14,12 +16,8 @@ def _interp(t, ts, values):
 
 def _save(fig, ax, path: Path, **legend) -> Path:
     """Legend, layout, save as PNG, close; returns the path."""
-    import matplotlib.pyplot as plt
     ax.legend(**({'fontsize': 8} | legend))
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_png(fig, path)
 
 
 def plot_run(sig: BagSignals, out: Path, title: str = '') -> list[Path]:
@@ -84,10 +82,7 @@ def plot_contact(sig: BagSignals, path: Path, f_d: float | None, max_contact_for
     ax2.set_ylabel('orientation [deg]')
     ax2.set_xlabel('sim time [s]')
     ax2.legend(loc='upper left', fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save_png(fig, path, dpi=100)
 
 
 def plot_comparison(runs: dict, out: Path) -> list[Path]:
@@ -117,7 +112,4 @@ def _panels(runs: dict, signal, ylabels, title: str, path: Path) -> Path:
         axes[i].legend(fontsize=8)
     axes[0].set_title(title)
     axes[-1].set_xlabel('time [s]')
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_png(fig, path)

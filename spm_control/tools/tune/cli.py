@@ -41,8 +41,8 @@ import time
 
 from spm_control.controllers import PID_CONTROLLERS
 from spm_control.tools import results_page
-from spm_control.tools.cluster import (check_cluster, cluster_run, dask_client,
-                                       interrupt_on_sigterm)
+from spm_control.tools.cluster import (add_cluster_options, check_cluster, cluster_run,
+                                       dask_client, interrupt_on_sigterm)
 from spm_control.tools.study import _csv_list, check_cluster_and_out, provenance
 from spm_sim import study as core
 from spm_sim import tune as tcore
@@ -83,10 +83,7 @@ def parse_args(argv=None):
     ap.add_argument('--duration', type=float, default=4.0, help='simulated time per run [s]')
     ap.add_argument('--seed', type=int, default=0, help='seed of the sampler and the draws')
     ap.add_argument('--out', default='results/tune', help='output folder')
-    ap.add_argument('--workers', type=int, default=None,
-                    help='worker processes of the embedded cluster (default: CPU count)')
-    ap.add_argument('--scheduler', default=None,
-                    help='address of an existing Dask scheduler, e.g. tcp://host:8786')
+    add_cluster_options(ap)
     results_page.add_option(ap)
     ns = ap.parse_args(argv)
     preset = QUICK if ns.quick else FULL

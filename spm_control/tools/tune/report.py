@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from spm_control.tools import study as study_tool
+from spm_control.tools.plots import save_png
 from spm_sim import tune as tcore
 
 from .runner import cases_of, n_draws
@@ -121,9 +122,7 @@ def plot_history(records, path: Path) -> None:
     ax.set_ylabel(f'robust cost: p{tcore.ROBUST_PERCENTILE:.0f} over draws [s]')
     ax.grid(True, which='both', alpha=0.3)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_png(fig, path)
 
 
 def plot_tradeoff(records, path: Path) -> None:
@@ -159,6 +158,4 @@ def plot_tradeoff(records, path: Path) -> None:
     axes[0].set_ylabel('settling time, p50 over draws [s]')
     axes[1].legend(fontsize=7)
     fig.suptitle('every trial (x: some draw infeasible)', fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_png(fig, path)
