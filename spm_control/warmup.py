@@ -48,5 +48,14 @@ def warm_up() -> bool:
     return True
 
 
+def warm_up_tools() -> None:
+    """Run the kernels only the tools use (identify's regressor: eq. (13) batched) once."""
+    from .identification import regressor
+    if ENABLED:
+        zeros = np.zeros((1, 3))
+        regressor(zeros, zeros, zeros)
+
+
 if __name__ == '__main__':
     print('numba kernels compiled' if warm_up() else 'numba off: plain Python kernels')
+    warm_up_tools()

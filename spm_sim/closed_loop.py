@@ -334,4 +334,8 @@ def main(argv=None) -> int:
 
 
 if __name__ == '__main__':
-    raise SystemExit(main())
+    # run as the imported module: the loop kernel's named-tuple arguments are then
+    # spm_sim.closed_loop's, the types its cache holds (as __main__'s, numba recompiled the
+    # loop at every `python -m spm_sim.closed_loop`, 15 s)
+    from spm_sim import closed_loop
+    raise SystemExit(closed_loop.main())
