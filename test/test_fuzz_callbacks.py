@@ -5,6 +5,7 @@ the thrust limit.
 """
 import itertools
 import math
+import re
 
 import numpy as np
 import pytest
@@ -100,19 +101,41 @@ def test_controller_joint_states(nodes, names, pos, vel, sec, nsec):
     _check_force(sent['controller'], fresh, nsec)
 
 
+#: bytes of a good state up to its velocities: what the controller reads of it (the empty
+#: effort's count, the last 4 bytes, may be missing)
+READ_PART = len(_good_state(0)) - 4
+
+
+def _refused_once(ctrl, before: dict, invalid: int) -> str:
+    """The one reason (its kind) by which the controller refused one message since ``before``."""
+    grown = {k: n - before.get(k, 0) for k, n in ctrl._problems.counts.items()
+             if n != before.get(k, 0)}
+    assert ctrl.invalid == invalid + 1 and list(grown.values()) == [1], (ctrl.invalid, grown)
+    (kind,) = grown
+    assert re.search('[A-Za-z]{3}', kind), kind         # a reason in words, not a number
+    return kind
+
+
 @SETTINGS
 @given(data=st.binary(max_size=200), cut=st.integers(0, 120))
 def test_controller_joint_states_bytes(nodes, data, cut):
     """Garbage, and good states cut short: refused with a reason, never a crash."""
     made, sent = nodes
     ctrl = made['controller']
-
-    def refusals():
-        return ctrl.invalid, sum(ctrl._problems.counts.values())   # counted, by reason
-    before = refusals()
+    before, invalid = dict(ctrl._problems.counts), ctrl.invalid
     ctrl.on_joint_states(data)
-    assert refusals() == (before[0] + 1, before[1] + 1)
-    ctrl.on_joint_states(_good_state(next(FRESH))[:cut])   # refused, or whole: never a crash
+    _refused_once(ctrl, before, invalid)
+    short = next(FRESH)
+    before, invalid = dict(ctrl._problems.counts), ctrl.invalid
+    ctrl.on_tool_wrench(_reading(short))
+    ctrl.on_joint_states(_good_state(short)[:cut])
+    answered = [parse_command_label(deserialize_message(m, Float64MultiArray))[0]
+                for m in sent['controller']]
+    if cut < READ_PART:                               # cut short: refused, not answered
+        _refused_once(ctrl, before, invalid)
+        assert short * 1_000_000_000 not in answered, (cut, answered)
+    else:                                             # all it reads is there: answered
+        assert ctrl.invalid == invalid and short * 1_000_000_000 in answered, (cut, answered)
     fresh = next(FRESH)
     _state_and_reading(made['controller'], fresh)
     _check_force(sent['controller'], fresh)
@@ -180,8 +203,13 @@ def test_plant_force_command_bytes(nodes, data, cut):
     """Garbage, and a good command cut short: refused, the last good thrust kept."""
     made, sent = nodes
     plant = made['plant']
+    kept, refused = plant.command.copy(), plant.stats['refused']
     plant.on_force_command(data)
-    plant.on_force_command(serialize_message(Float64MultiArray(data=[1.0, 2.0, 3.0]))[:cut])
+    good = serialize_message(Float64MultiArray(data=[1.0, 2.0, 3.0]))
+    plant.on_force_command(good[:cut])
+    assert plant.stats['refused'] == refused + 1 + (cut < len(good)), (cut, plant.stats)
+    if cut < len(good):
+        np.testing.assert_array_equal(plant.command, kept)     # the last good thrust kept
     plant._advance(1)
     plant.publish_state()
     _check_plant(plant, sent['plant'])
