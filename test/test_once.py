@@ -135,3 +135,17 @@ def test_one_finite_vector_check():
                 if 'as_vector3(' not in src and path.name != 'kinematics.py':
                     bad.append(f'{path.relative_to(ROOT)}:{node.lineno}: {node.name}')
     assert not bad, bad
+
+
+def test_the_controller_node_clips_with_the_core_s_saturation():
+    """The node's last clip (a limit lowered meanwhile) is the core's saturation_of, no other."""
+    path = ROOT / 'spm_control' / 'nodes' / 'controller_node.py'
+    tree = ast.parse(path.read_text())
+    clips = [n.lineno for n in ast.walk(tree) if isinstance(n, ast.Call)
+             and getattr(n.func, 'id', '') in ('min', 'max')
+             and any(isinstance(a, ast.Call) and getattr(a.func, 'id', '') in ('min', 'max')
+                     for a in n.args)]
+    assert not clips, f'{path.name}: a clip of its own at lines {clips}'
+    imported = {a.name for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)
+                and n.module == 'spm_control.controllers' for a in n.names}
+    assert 'saturation_of' in imported

@@ -31,7 +31,7 @@ from spm_control import kinematics as kin
 from spm_control.config import default_robot, robot_from_file
 from spm_control.controllers import (C4, CONTROLLER_NAMES, PID_CONTROLLERS, RobotState,
                                      controller_from_params, impedance_config_from_params,
-                                     pid_config_from_params)
+                                     pid_config_from_params, saturation_of)
 from spm_control.dynamics import RigidBodyModel
 from spm_control.nodes.command_label import command_label
 from spm_control.nodes.qos import publisher, subscription
@@ -467,12 +467,16 @@ class ControllerNode(Node):
         if arr.shape != (3,) or not all(map(math.isfinite, values)):
             self._problems.warn('nan', f'non-finite thrust {thrust}: holding the last one')
             values = self.last_thrust.tolist()
-        limit = self.params.values['force_limit']
-        return np.array([min(max(f, -limit), limit) for f in values])
+        return self._saturated(values)
+
+    def _saturated(self, thrust) -> np.ndarray:
+        """Return the thrust [N] through the actuator model at the force_limit in force now."""
+        return saturation_of(np.array(thrust, dtype=float),
+                             float(self.params.values['force_limit']))
 
     def _publish_force(self, thrust, stamp_ns: int | None) -> None:
-        limit = self.params.values['force_limit']             # a limit lowered meanwhile
-        self._pub_force.publish(command_bytes([min(max(f, -limit), limit) for f in thrust],
+        # a limit lowered meanwhile applies to a re-sent or held thrust too
+        self._pub_force.publish(command_bytes(self._saturated(thrust),
                                               command_label(stamp_ns, self.id)))
 
     def publish_status(self) -> None:
