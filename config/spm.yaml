@@ -118,8 +118,6 @@ spm_visualizer:
 spm_recorder:
   ros__parameters:
     output: ''                  # bag directory; '' = spm_bag_YYYY_MM_DD-HH_MM_SS (now)
-    topics: [joint_states, force_command, controller_state, reference, setpoint,
-             joint_setpoint, orientation, commander_status, controller_status, plant_status,
-             kinematics_status, robot_markers, tool_wrench, contact_force_setpoint, /clock,
-             /tf, /tf_static, robot_description]
+    # topics: the rows of spm_control/interface.py TOPICS marked recorded (ros2 param get
+    # /spm_recorder topics shows them); a params file or -p topics:=[...] records others
     stats_file: ''              # write the message counts (JSON) here at exit

@@ -65,6 +65,7 @@ class Topic:
     read: Qos | None = None            # the loop's readers, when not the writer's profile
     pub: str = ''                      # a user's input: the `ros2 topic pub` line that works
     lockstep_read: Qos | None = None   # the loop's readers in a lockstep graph, when not `qos`
+    recorded: bool = True              # in the recorder's default `topics` (spm_recorder)
 
 
 LOOP_READ = 'the loop reads best effort, depth 1 (newest wins)'
@@ -133,17 +134,18 @@ TOPICS: tuple[Topic, ...] = (
     Topic('ipk_request', 'geometry_msgs/msg/Vector3', USER, ('spm_kinematics',), RELIABLE,
           'any', 'phi [rad]; answered on `ipk_response`',
           pub='ros2 topic pub --once -w 1 /ipk_request geometry_msgs/msg/Vector3 '
-          '"{x: -0.2618, y: -0.2618, z: -0.2618}"'),
+          '"{x: -0.2618, y: -0.2618, z: -0.2618}"', recorded=False),
     Topic('ipk_response', 'std_msgs/msg/Float64MultiArray', 'spm_kinematics', (USER,),
           RELIABLE, 'one per request', 'strokes [m]; empty `data` when unreachable (the '
-          'reason on `kinematics_status`)'),
+          'reason on `kinematics_status`)', recorded=False),
     Topic('dpk_request', 'std_msgs/msg/Float64MultiArray', USER, ('spm_kinematics',),
           RELIABLE, 'any', 'strokes a1, a2, a3 [m]; answered on `dpk_response`',
           pub='ros2 topic pub --once -w 1 /dpk_request std_msgs/msg/Float64MultiArray '
-          '"{data: [0.5164, 0.4306, 0.4456]}"'),
+          '"{data: [0.5164, 0.4306, 0.4456]}"', recorded=False),
     Topic('dpk_response', 'std_msgs/msg/Float64MultiArray', 'spm_kinematics', (USER,),
           RELIABLE, 'one per request', 'every real solution, k x 3 (layout dims `[k, 3]`, '
-          'dim 0 labelled `solutions(<n> feasible)`), feasible first; empty when none'),
+          'dim 0 labelled `solutions(<n> feasible)`), feasible first; empty when none',
+          recorded=False),
     Topic('kinematics_status', 'std_msgs/msg/String', 'spm_kinematics', ('all',), STATUS,
           'per refused request', 'JSON: `refused` (a count), `topic`, `reason` of the last '
           'refused request'),
@@ -181,7 +183,8 @@ TOPICS: tuple[Topic, ...] = (
     Topic('recorder_status', 'std_msgs/msg/String', 'spm_recorder', ('all',), STATUS,
           '5 Hz of wall time', 'JSON: `bag` (its directory), `counts` (messages written per '
           'topic so far: what `case_study` waits for before it stops the recorder), '
-          '`refused` (topics not recorded, with the reason: a type it cannot load)'),
+          '`refused` (topics not recorded, with the reason: a type it cannot load)',
+          recorded=False),
 )
 
 
@@ -191,8 +194,13 @@ MODE_TOPICS: tuple[Topic, ...] = (
     Topic('tf_joint_states', 'sensor_msgs/msg/JointState', 'spm_kinematics',
           ('robot_state_publisher',), RELIABLE, 'with `orientation`',
           "`tf_publish:=joint_states`: the URDF's moving joints, for a robot_state_publisher "
-          'remapped to read it'),
+          'remapped to read it', recorded=False),
 )
+
+
+def recorded_topics() -> list[str]:
+    """Return the topics the recorder records unless told otherwise (its ``topics``)."""
+    return [t.name for t in TOPICS + MODE_TOPICS if t.recorded]
 
 
 def topic(name: str) -> Topic:

@@ -33,6 +33,23 @@ def test_physical_values_come_from_robot_yaml_only():
     assert defaults('spm_plant')['initial_strokes'] == [robot.geometry.c] * 3
 
 
+def test_the_recorder_records_the_rows_marked_recorded(monkeypatch):
+    """A new row of interface.TOPICS is recorded by default; spm.yaml writes no list of its own."""
+    import dataclasses
+    from spm_control import interface
+    from spm_control.config import node_parameters
+    assert 'topics' not in node_parameters('spm_recorder')
+    rows = interface.TOPICS
+    assert defaults('spm_recorder')['topics'] == [t.name for t in rows if t.recorded]
+    assert 'joint_states' in defaults('spm_recorder')['topics']
+    assert 'recorder_status' not in defaults('spm_recorder')['topics']    # not its own status
+    new = dataclasses.replace(rows[0], name='new_topic')
+    monkeypatch.setattr(interface, 'TOPICS', rows + (new,))
+    assert defaults('spm_recorder')['topics'][-1] == 'new_topic'
+    monkeypatch.setattr(interface, 'TOPICS', rows + (dataclasses.replace(new, recorded=False),))
+    assert 'new_topic' not in defaults('spm_recorder')['topics']
+
+
 @pytest.mark.parametrize('param, value, reason', [
     (Param('x', 'double', '', 0.0, 1.0), 2.0, 'x: value must be in [0.0, 1.0], got 2.0'),
     (Param('x', 'double', ''), math.nan, 'x: value must not be NaN'),

@@ -5,8 +5,9 @@ declares its parameters, checks a new value when it is set (on-set callback) and
 after (post-set callback), and the README's parameter tables are generated
 (``python -m spm_control.nodes.parameters`` prints them; a test keeps the README equal).
 
-Defaults are not written here: they come from ``config/spm.yaml`` (the nodes' settings) or,
-for physical values, from ``config/robot.yaml`` (``default`` names the robot field).  This
+Defaults are not written here: they come from ``config/spm.yaml`` (the nodes' settings), for
+physical values from ``config/robot.yaml`` (``default`` names the robot field), and for the
+recorder's topics from the rows of ``spm_control/interface.py`` TOPICS.  This
 module imports no ROS: the tables can be read, checked and documented without rclpy.
 """
 from __future__ import annotations
@@ -40,7 +41,9 @@ class Param:
     hi: float | None = None
     choices: tuple = ()
     read_only: bool = False
-    default: str | None = None        # 'robot:<section>.<field>' or 'robot:home_strokes'
+    #: 'robot:<section>.<field>', 'robot:home_strokes' (robot.yaml) or 'interface:recorded'
+    #: (the rows of spm_control/interface.py TOPICS the recorder records)
+    default: str | None = None
 
 
 #: the environment the plant's tool touches (spm_sim.contact.Environment, robot.yaml
@@ -259,11 +262,25 @@ TABLES: dict[str, list[Param]] = {
         Param('output', 'string', "bag directory; '' = spm_bag_YYYY_MM_DD-HH_MM_SS (now)",
               read_only=True),
         Param('topics', 'string[]', 'topics to record (relative names follow the namespace)',
-              read_only=True),
+              read_only=True, default='interface:recorded'),
         Param('stats_file', 'string', "write the message counts (JSON) here at exit; '' = "
               'none', read_only=True),
     ],
 }
+
+
+#: where a default that is not in spm.yaml comes from, as the docs' tables say it
+DEFAULT_SOURCES = {'robot': 'robot.yaml', 'interface': 'interface.py TOPICS'}
+
+
+def _default(spec: str):
+    source, key = spec.split(':', 1)
+    if source == 'interface' and key == 'recorded':
+        from spm_control.interface import recorded_topics
+        return recorded_topics()
+    if source == 'robot':
+        return _robot_default(key)
+    raise ValueError(f'unknown default {spec!r}: robot:<field> or interface:recorded')
 
 
 def _robot_default(key: str):
@@ -289,15 +306,16 @@ def _flatten(values: dict, prefix: str = '') -> dict:
 
 
 def defaults(node: str) -> dict:
-    """Return the default of every parameter of ``node`` (spm.yaml, or robot.yaml where named)."""
+    """Return the default of every parameter of ``node`` (spm.yaml, or the source named)."""
     yaml_values = _flatten(node_parameters(node))
     out = {}
     for p in TABLES[node]:
         if p.default is not None:
             if p.name in yaml_values:
-                raise ValueError(f'{node}.{p.name} is a physical value: set it in robot.yaml, '
+                where = DEFAULT_SOURCES[p.default.split(':', 1)[0]]
+                raise ValueError(f'{node}.{p.name} comes from {where}: set it there, '
                                  'not in spm.yaml')
-            out[p.name] = _robot_default(p.default.split(':', 1)[1])
+            out[p.name] = _default(p.default)
         elif p.name in yaml_values:
             out[p.name] = coerce(p, yaml_values[p.name])
         else:
@@ -367,7 +385,7 @@ def markdown_table(node: str) -> str:
     for p in TABLES[node]:
         rng = ' \\| '.join(p.choices) if p.choices else (
             f'[{_cell(p.lo)}, {_cell(p.hi)}]' if p.lo is not None else '')
-        src = ' (robot.yaml)' if p.default else ''
+        src = f' ({DEFAULT_SOURCES[p.default.split(":", 1)[0]]})' if p.default else ''
         lines.append(f'| `{p.name}` | {p.kind} | `{_cell(values[p.name])}`{src} | {rng} | '
                      f'{"no" if p.read_only else "yes"} | {p.description.replace("|", "/")} |')
     return '\n'.join(lines) + '\n'
