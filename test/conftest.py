@@ -93,13 +93,12 @@ def wait_interpreters_started(nodes, cpu: float = 0.4, timeout: float = 60.0) ->
         time.sleep(0.02)
 
 
-@pytest.fixture
-def start_node(tmp_path):
-    """Factory: ``start_node('kinematics', ['--ros-args', ...])``; all stopped at teardown."""
+def _node_starter(log_dir: Path):
+    """Factory of :class:`NodeProcess` logging to ``log_dir``; all stopped after."""
     started: list[NodeProcess] = []
 
     def _start(exe, args=(), env=None, prefix=()):
-        node = NodeProcess(exe, args, tmp_path, env, prefix)
+        node = NodeProcess(exe, args, log_dir, env, prefix)
         started.append(node)
         return node
 
@@ -109,13 +108,36 @@ def start_node(tmp_path):
 
 
 @pytest.fixture
+def start_node(tmp_path):
+    """Factory: ``start_node('kinematics', ['--ros-args', ...])``; all stopped at teardown."""
+    yield from _node_starter(tmp_path)
+
+
+@pytest.fixture(scope='class')
+def class_start_node(tmp_path_factory):
+    """:func:`start_node` for the nodes that the tests of one class share (stopped after the
+    class: its tests run one after the other, no other test's node of that name beside)."""
+    yield from _node_starter(tmp_path_factory.mktemp('nodes'))
+
+
+@pytest.fixture
 def ros_node():
     """An rclpy node in this process, with a helper to spin until a condition holds."""
+    yield from _rclpy_node()
+
+
+@pytest.fixture(scope='class')
+def class_ros_node():
+    """:func:`ros_node` for the tests of one class that share their nodes."""
+    yield from _rclpy_node('test_class_client')
+
+
+def _rclpy_node(name: str = 'test_client'):
     rclpy = pytest.importorskip('rclpy')
     from rclpy.executors import SingleThreadedExecutor
     context = rclpy.Context()
     rclpy.init(context=context)
-    node = rclpy.create_node(f'test_client_{os.getpid()}', context=context)
+    node = rclpy.create_node(f'{name}_{os.getpid()}', context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
 
@@ -213,6 +235,75 @@ class GraphIo:
 def graph_io(ros_node):
     """A :class:`GraphIo` on the test's rclpy node."""
     return GraphIo(ros_node)
+
+
+#: lockstep ``case_study`` runs that several files assert on (:class:`CaseStudies`)
+CASE_B = ('--case', 'B', '--controller', 'C3', '--duration', '1.0')
+CASE_C = ('--case', 'C', '--controller', 'C4', '--mode', 'lockstep', '--env-stiffness', '1e4')
+
+
+class CaseStudies:
+    """The ``case_study`` runs of a test session, each command line run once.
+
+    Several files assert on the same run (its metrics, its bag, figures of it): the first
+    test that asks runs it, the others read its directory (read-only).
+    """
+
+    def __init__(self, root: Path):
+        self.root = root
+        self._runs: dict[tuple, Path | BaseException] = {}
+
+    def run(self, *args: str) -> Path:
+        """Directory ``case<case>_<controller>`` of ``case_study *args`` (run once).
+
+        A run that failed fails every test that asks for it, with its first error: it is
+        never run again (that would be a retry).
+        """
+        if args not in self._runs:
+            try:
+                self._runs[args] = self.run_in(self.root / f'run{len(self._runs)}', *args)
+            except BaseException as exc:
+                self._runs[args] = exc
+                raise
+        got = self._runs[args]
+        if isinstance(got, BaseException):
+            pytest.fail(f'the shared run case_study {" ".join(args)} failed before: {got}')
+        return got
+
+    @staticmethod
+    def digest(run: Path, wall=('wall_time', 'wall_per_sim_s', 'bag_counts',
+                                'recorder_counts')) -> dict:
+        """Metrics of a run but for the wall-clock ones ``wall``, and ``bag``: its digest."""
+        import json
+        from spm_control.tools.case_study import bag_digest
+        m = json.loads((run / 'metrics.json').read_text())
+        for key in wall:
+            m.pop(key, None)
+        m['bag'] = bag_digest(run / 'bag')
+        return m
+
+    @staticmethod
+    def command(out: Path, *args: str) -> tuple[list, Path]:
+        """The ``case_study`` command line of a run into ``out``, and the run's directory."""
+        exe = EXE_DIR / 'case_study'
+        if not exe.exists():
+            (pytest.fail if REQUIRE_ROS else pytest.skip)(f'{exe} not built: make setup')
+        case, controller = (args[args.index(k) + 1] for k in ('--case', '--controller'))
+        return [str(exe), *args, '--out', str(out)], out / f'case{case}_{controller}'
+
+    @classmethod
+    def run_in(cls, out: Path, *args: str) -> Path:
+        """A run of its own into ``out`` (not shared); returns its ``case*_*`` directory."""
+        cmd, run = cls.command(out, *args)
+        res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+        assert res.returncode == 0, (cmd, res.stdout[-2000:] + res.stderr[-2000:])
+        return run
+
+
+@pytest.fixture(scope='session')
+def case_studies(tmp_path_factory):
+    """:class:`CaseStudies` of this session (each run once, shared by the files that read it)."""
+    return CaseStudies(tmp_path_factory.mktemp('case_studies'))
 
 
 @pytest.fixture

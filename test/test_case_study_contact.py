@@ -6,7 +6,7 @@ import sys
 import pytest
 
 pytest.importorskip('rclpy')
-from conftest import EXE_DIR  # noqa: E402
+from conftest import CASE_C, EXE_DIR  # noqa: E402
 from spm_sim.contact_case import run_contact_case  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -17,12 +17,9 @@ TARGETS = {'contact_force_overshoot': 0.10, 'contact_settling_time': 0.3,
 
 
 @pytest.mark.skipif(not (EXE_DIR / 'case_study').exists(), reason='not built')
-def test_lockstep_case_c_meets_the_targets_and_matches_the_ros_free_loop(tmp_path):
-    res = subprocess.run([str(EXE_DIR / 'case_study'), '--case', 'C', '--controller', 'C4',
-                          '--mode', 'lockstep', '--env-stiffness', '1e4', '--out',
-                          str(tmp_path)], capture_output=True, text=True, timeout=600)
-    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
-    m = json.loads((tmp_path / 'caseC_C4' / 'metrics.json').read_text())
+def test_lockstep_case_c_meets_the_targets_and_matches_the_ros_free_loop(tmp_path, case_studies):
+    run = case_studies.run(*CASE_C)           # lockstep, env stiffness 1e4 N/m
+    m = json.loads((run / 'metrics.json').read_text())
     for key, bound in TARGETS.items():
         assert m[key] <= bound, (key, m)
     assert m['contact_losses'] == 0 and m['peak_contact_force'] <= m['max_contact_force'], m
@@ -37,7 +34,7 @@ def test_lockstep_case_c_meets_the_targets_and_matches_the_ros_free_loop(tmp_pat
     # answered with it, 1 ms at most after the plan's press_time)
     out = tmp_path / 'plots'
     res = subprocess.run([sys.executable, '-m', 'spm_control.tools.bagplot',
-                          str(tmp_path / 'caseC_C4' / 'bag'), '--out', str(out), '--labels',
+                          str(run / 'bag'), '--out', str(out), '--labels',
                           'C4'], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert '| C4 press 1 |' in res.stdout, res.stdout

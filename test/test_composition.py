@@ -12,7 +12,7 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa:
 from rcl_interfaces.srv import SetParameters  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from conftest import EXE_DIR, wait_interpreters_started  # noqa: E402
+from conftest import CASE_B, EXE_DIR, wait_interpreters_started  # noqa: E402
 from spm_control.tools.case_study import bag_digest  # noqa: E402
 
 pytestmark = pytest.mark.ros   # every test here starts ROS node processes
@@ -96,16 +96,11 @@ def test_unknown_node_is_refused_with_a_clear_error():
 
 
 @pytest.mark.slow     # two case studies
-def test_composed_lockstep_case_study_is_the_processes_one(tmp_path):
+def test_composed_lockstep_case_study_is_the_processes_one(case_studies):
     """The same case study, composed and one process per node: the same bag, bit for bit."""
     out = {}
-    for layout in ('composed', 'processes'):
-        cmd = [str(EXE_DIR / 'case_study'), '--case', 'A', '--controller', 'C3',
-               '--duration', '1.0', '--out', str(tmp_path / layout)]
-        res = subprocess.run(cmd + (['--processes'] if layout == 'processes' else []),
-                             capture_output=True, text=True, timeout=300)
-        assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
-        run = tmp_path / layout / 'caseA_C3'
+    for layout, extra in (('composed', ()), ('processes', ('--processes',))):
+        run = case_studies.run(*CASE_B, *extra)
         out[layout] = (bag_digest(run / 'bag'), json.loads((run / 'metrics.json').read_text()))
     (d_c, m_c), (d_p, m_p) = out['composed'], out['processes']
     assert d_c == d_p

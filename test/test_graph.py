@@ -15,9 +15,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
-from conftest import EXE_DIR  # noqa: E402
+from conftest import CASE_B, EXE_DIR  # noqa: E402
 from spm_control.tools import bagplot  # noqa: E402
-from spm_control.tools.case_study import bag_digest  # noqa: E402
 from spm_control import kinematics as kin  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]   # graphs, recording, case studies
@@ -114,49 +113,36 @@ def test_recorder_loses_no_message_at_the_plant_rate(start_node, ros_node, tmp_p
     assert sig.counts['/joint_states'] >= final['published'] - 1, (sig.counts, final)
 
 
-def _case_study(out, duration=1.0):
-    res = subprocess.run([str(EXE_DIR / 'case_study'), '--case', 'B', '--controller', 'C3',
-                          '--duration', str(duration), '--out', str(out)], capture_output=True,
-                         text=True, timeout=300)
-    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
-    m = json.loads((out / 'caseB_C3' / 'metrics.json').read_text())
-    for key in ('wall_time', 'wall_per_sim_s', 'bag_counts', 'recorder_counts'):
-        m.pop(key, None)
-    m['bag'] = bag_digest(out / 'caseB_C3' / 'bag')
-    return m
-
-
-@pytest.mark.skipif(not (EXE_DIR / 'case_study').exists(), reason='not built')
-def test_lockstep_case_study_is_deterministic_on_a_busy_machine(tmp_path, busy_machine):
+def test_lockstep_case_study_is_deterministic_on_a_busy_machine(tmp_path, case_studies,
+                                                                busy_machine):
     """Identical metrics and bags, whatever the start-up timing (20 runs in make chaos)."""
-    first = _case_study(tmp_path / 'one')
+    ref = case_studies.run(*CASE_B)
+    first = case_studies.digest(ref)
     assert first['samples'] == 1001                  # t = 0, 1 ms, ..., 1.000 s
     assert first['bag']['/joint_states']['count'] == 1001
     assert first['bag']['/force_command']['count'] == 1001      # the answer to t = 1 s too
     assert first['bag']['/orientation']['count'] == 101
-    for k in range(2):
-        again = _case_study(tmp_path / f'again{k}')
+    for k in range(2):                               # on the busy machine
+        again = case_studies.digest(case_studies.run_in(tmp_path / f'again{k}', *CASE_B))
         bag, bag0 = again.pop('bag'), dict(first)['bag']
         assert again == {m: v for m, v in first.items() if m != 'bag'}
         assert bag == bag0, {t: (bag0.get(t), bag.get(t)) for t in set(bag) | set(bag0)
                              if bag.get(t) != bag0.get(t)}
     for png in ('task_trajectory.png', 'joint_errors.png', 'thrusts.png'):
-        assert (tmp_path / 'one' / 'caseB_C3' / png).stat().st_size > 10000
+        assert (ref / png).stat().st_size > 10000
 
 
-@pytest.mark.skipif(not (EXE_DIR / 'case_study').exists(), reason='not built')
-def test_plot_tool_on_a_bag(tmp_path):
+def test_plot_tool_on_a_bag(tmp_path, case_studies):
     """The plot executable draws the same figures from any bag given on the command line."""
-    out = tmp_path / 'cs'
-    _case_study(out)
+    run = case_studies.run(*CASE_B)
     res = subprocess.run([sys.executable, '-m', 'spm_control.tools.bagplot',
-                          str(out / 'caseB_C3' / 'bag'), '--out', str(tmp_path / 'plots'),
+                          str(run / 'bag'), '--out', str(tmp_path / 'plots'),
                           '--labels', 'C3'], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert '| C3 |' in res.stdout
     assert (tmp_path / 'plots' / 'C3' / 'thrusts.png').exists()
     m = json.loads((tmp_path / 'plots' / 'metrics.json').read_text())['C3']
-    ref = json.loads((out / 'caseB_C3' / 'metrics.json').read_text())
+    ref = json.loads((run / 'metrics.json').read_text())
     assert m['settling_time'] == ref['settling_time']
 
 
