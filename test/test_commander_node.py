@@ -13,15 +13,14 @@ from std_msgs.msg import Float64MultiArray, String  # noqa: E402
 from spm_control import kinematics as kin  # noqa: E402
 from spm_control.trajectory import Segment  # noqa: E402
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]   # a node process per test
+pytestmark = [pytest.mark.ros, pytest.mark.slow]   # node processes
 
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-@pytest.fixture
-def commander(start_node, ros_node):
+def _commander(start_node, ros_node):
     proc = start_node('commander', ['--ros-args', '-p', 'profile:=quintic'])
     io = {'ref': [], 'status': []}
     ros_node.create_subscription(Float64MultiArray, 'reference', io['ref'].append, LATCHED)
@@ -34,6 +33,17 @@ def commander(start_node, ros_node):
     assert ros_node.spin_until(lambda: io['status'], 10.0), proc.log()
     io['proc'] = proc
     return io
+
+
+@pytest.fixture
+def commander(start_node, ros_node):
+    return _commander(start_node, ros_node)
+
+
+@pytest.fixture(scope='class')
+def refusing_commander(class_start_node, class_ros_node):
+    """One commander for the refusals of a class: each checks what changed since it began."""
+    return _commander(class_start_node, class_ros_node)
 
 
 def _send(ros_node, io, pub, msg):
@@ -57,44 +67,52 @@ def test_valid_set_point_gives_a_smooth_segment(commander, ros_node):
     assert seg.t0 < 0                                       # "start on receipt"
 
 
-@pytest.mark.parametrize('vec, reason', [
-    ((math.nan, 0.0, 0.0), 'non-finite vector'),
-    ((math.inf, 0.0, 0.0), 'non-finite vector'),
-    ((1e6, 0.0, 0.0), 'phi_x = 1e+06 rad outside [-3.1416, 3.1416]'),
-    ((math.radians(50), math.radians(50), 0.0), 'stroke a2 = 663.08 mm outside'),
-    ((math.radians(-37.9), math.radians(-29.1), math.radians(-27.9)),
-     'too close to a singularity: cond(J_A) = 8.73 > 8.0'),
-])
-def test_bad_set_points_refused_with_reason(commander, ros_node, vec, reason):
-    def goal_of(msg):
-        return Segment.from_array(msg.data).goal
+class TestRefusals:
+    """Refused set points, one commander process for all of them."""
 
-    good, probe = np.radians([5.0, 0.0, 0.0]), np.radians([4.0, 0.0, 0.0])
-    _send(ros_node, commander, 'sp', Vector3(x=good[0], y=good[1], z=good[2]))
-    assert ros_node.spin_until(lambda: commander['ref'] and np.allclose(
-        goal_of(commander['ref'][-1]), good), 5.0)
-    n_ref = len(commander['ref'])
-    status = _send(ros_node, commander, 'sp', Vector3(x=vec[0], y=vec[1], z=vec[2]))
-    assert not status['last']['accepted'] and reason in status['last']['reason'], status
-    assert status['last']['topic'] == 'setpoint', status
-    # a good set point after it: once its reference is in, every reference since the good
-    # one is the probe's - the refused one published none
-    _send(ros_node, commander, 'sp', Vector3(x=probe[0], y=probe[1], z=probe[2]))
-    assert ros_node.spin_until(lambda: len(commander['ref']) > n_ref and np.allclose(
-        goal_of(commander['ref'][-1]), probe), 5.0)
-    for msg in commander['ref'][n_ref:]:
-        np.testing.assert_allclose(goal_of(msg), probe)
+    @pytest.mark.parametrize('vec, reason', [
+        ((math.nan, 0.0, 0.0), 'non-finite vector'),
+        ((math.inf, 0.0, 0.0), 'non-finite vector'),
+        ((1e6, 0.0, 0.0), 'phi_x = 1e+06 rad outside [-3.1416, 3.1416]'),
+        ((math.radians(50), math.radians(50), 0.0), 'stroke a2 = 663.08 mm outside'),
+        ((math.radians(-37.9), math.radians(-29.1), math.radians(-27.9)),
+         'too close to a singularity: cond(J_A) = 8.73 > 8.0'),
+    ])
+    def test_bad_set_points_refused_with_reason(self, refusing_commander, class_ros_node, vec,
+                                                reason):
+        commander, ros_node = refusing_commander, class_ros_node
 
+        def goal_of(msg):
+            return Segment.from_array(msg.data).goal
 
-@pytest.mark.parametrize('data, reason', [
-    ([0.5, 0.5], 'expected 3 values, got 2'),
-    ([0.5, math.nan, 0.5], 'non-finite values'),
-    ([0.2, 0.49, 0.49], 'stroke a1 = 200.00 mm outside'),
-])
-def test_bad_joint_set_points_refused(commander, ros_node, data, reason):
-    status = _send(ros_node, commander, 'jsp', Float64MultiArray(data=data))
-    assert not status['last']['accepted'] and reason in status['last']['reason'], status
-    assert status['last']['topic'] == 'joint_setpoint' and status['refused'] == 1, status
+        good, probe = np.radians([5.0, 0.0, 0.0]), np.radians([4.0, 0.0, 0.0])
+        _send(ros_node, commander, 'sp', Vector3(x=good[0], y=good[1], z=good[2]))
+        assert ros_node.spin_until(lambda: commander['ref'] and np.allclose(
+            goal_of(commander['ref'][-1]), good), 5.0)
+        n_ref = len(commander['ref'])
+        status = _send(ros_node, commander, 'sp', Vector3(x=vec[0], y=vec[1], z=vec[2]))
+        assert not status['last']['accepted'] and reason in status['last']['reason'], status
+        assert status['last']['topic'] == 'setpoint', status
+        # a good set point after it: once its reference is in, every reference since the good
+        # one is the probe's - the refused one published none
+        _send(ros_node, commander, 'sp', Vector3(x=probe[0], y=probe[1], z=probe[2]))
+        assert ros_node.spin_until(lambda: len(commander['ref']) > n_ref and np.allclose(
+            goal_of(commander['ref'][-1]), probe), 5.0)
+        for msg in commander['ref'][n_ref:]:
+            np.testing.assert_allclose(goal_of(msg), probe)
+
+    @pytest.mark.parametrize('data, reason', [
+        ([0.5, 0.5], 'expected 3 values, got 2'),
+        ([0.5, math.nan, 0.5], 'non-finite values'),
+        ([0.2, 0.49, 0.49], 'stroke a1 = 200.00 mm outside'),
+    ])
+    def test_bad_joint_set_points_refused(self, refusing_commander, class_ros_node, data, reason):
+        commander = refusing_commander
+        before = commander['status'][-1]
+        status = _send(class_ros_node, commander, 'jsp', Float64MultiArray(data=data))
+        assert not status['last']['accepted'] and reason in status['last']['reason'], status
+        assert status['last']['topic'] == 'joint_setpoint', status
+        assert (status['refused'], status['seq']) == (before['refused'] + 1, before['seq']), status
 
 
 def test_joint_set_point_accepted(commander, ros_node):

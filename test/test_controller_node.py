@@ -15,7 +15,7 @@ from spm_control import dynamics as dyn  # noqa: E402
 from spm_control import kinematics as kin  # noqa: E402
 from spm_control.nodes.command_label import parse_command_label  # noqa: E402
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]   # a node process per test
+pytestmark = [pytest.mark.ros, pytest.mark.slow]   # node processes
 
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -86,26 +86,37 @@ def graph(start_node, ros_node):
     return Graph(start_node, ros_node)
 
 
-@pytest.mark.parametrize('name, value, reason', [
-    ('C1__kp', [-1.0, 1.0, 1.0], 'C1.kp: element 0 must be in [0.0, 10000000.0], got -1.0'),
-    ('C2__ti', [math.nan, 1.0, 1.0], 'C2.ti: element 0 must not be NaN'),
-    ('C3__td', [0.1, 0.2], 'C3.td must be a list of 3 numbers'),
-    ('controller', 'C5', "controller must be one of ['C1', 'C2', 'C3', 'C4'], got 'C5'"),
-    ('C4__stiffness', [100.0, -1.0, 100.0], 'C4.stiffness: element 1 must be in [0.001'),
-    ('C4__contact_normal', [0.0, 0.0, 0.5, 1.0], 'C4.contact_normal must be a list of 3'),
-    ('C4__damping_ratio', math.nan, 'C4.damping_ratio: value must not be NaN'),
-    ('max_contact_force', -1.0, 'max_contact_force: value must be in [0.001'),
-    ('force_limit', 500.0, 'force_limit must be at most the motor limit 184.0 N, got 500.0'),
-    ('derivative_filter_n', -2.0, 'derivative_filter_n: value must be in [0.001'),
-    ('antiwindup', 'sometimes', 'antiwindup must be one of'),
-    ('C1__kp', 'high', 'C1.kp must be a list of 3 numbers'),
-])
-def test_invalid_parameters_refused_with_reason(graph, name, value, reason):
-    before = graph.get(name.replace('__', '.'))
-    res = graph.set(**{name: value})
-    assert not res.successful and reason in res.reason, res.reason
-    after = graph.get(name.replace('__', '.'))
-    assert after == before
+@pytest.fixture(scope='class')
+def refusing_graph(class_start_node, class_ros_node):
+    """One controller for every refusal of a class: a refused value changes nothing (checked)."""
+    return Graph(class_start_node, class_ros_node)
+
+
+class TestRefusals:
+    """Invalid values, one controller process for all of them."""
+
+    @pytest.mark.parametrize('name, value, reason', [
+        ('C1__kp', [-1.0, 1.0, 1.0], 'C1.kp: element 0 must be in [0.0, 10000000.0], got -1.0'),
+        ('C2__ti', [math.nan, 1.0, 1.0], 'C2.ti: element 0 must not be NaN'),
+        ('C3__td', [0.1, 0.2], 'C3.td must be a list of 3 numbers'),
+        ('controller', 'C5', "controller must be one of ['C1', 'C2', 'C3', 'C4'], got 'C5'"),
+        ('C4__stiffness', [100.0, -1.0, 100.0], 'C4.stiffness: element 1 must be in [0.001'),
+        ('C4__contact_normal', [0.0, 0.0, 0.5, 1.0], 'C4.contact_normal must be a list of 3'),
+        ('C4__damping_ratio', math.nan, 'C4.damping_ratio: value must not be NaN'),
+        ('max_contact_force', -1.0, 'max_contact_force: value must be in [0.001'),
+        ('force_limit', 500.0, 'force_limit must be at most the motor limit 184.0 N, got 500.0'),
+        ('derivative_filter_n', -2.0, 'derivative_filter_n: value must be in [0.001'),
+        ('antiwindup', 'sometimes', 'antiwindup must be one of'),
+        ('C1__kp', 'high', 'C1.kp must be a list of 3 numbers'),
+    ])
+    def test_invalid_parameters_refused_with_reason(self, refusing_graph, name, value, reason):
+        graph = refusing_graph
+        before = graph.get(name.replace('__', '.'))
+        res = graph.set(**{name: value})
+        assert not res.successful and reason in res.reason, res.reason
+        after = graph.get(name.replace('__', '.'))
+        assert after == before
+        assert graph.proc.alive(), graph.proc.log()
 
 
 def test_valid_parameters_accepted(graph):

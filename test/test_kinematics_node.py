@@ -12,13 +12,15 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from spm_control import kinematics as kin  # noqa: E402
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]   # a node process per test
+pytestmark = [pytest.mark.ros, pytest.mark.slow]   # node processes
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
-@pytest.fixture
-def kin_graph(start_node, ros_node):
+@pytest.fixture(scope='class')
+def kin_graph(class_start_node, class_ros_node):
+    """One kinematics node for the tests of a class: each waits for its own answers."""
+    start_node, ros_node = class_start_node, class_ros_node
     proc = start_node('kinematics')
     got = {'ipk': [], 'dpk': [], 'orientation': []}
     ros_node.create_subscription(Float64MultiArray, 'ipk_response',
@@ -44,50 +46,55 @@ def _request(ros_node, pub, msg, box, timeout=5.0):
     return box[-1]
 
 
-def test_ipk_and_dpk_requests(kin_graph, ros_node):
-    proc, pubs, got = kin_graph
-    phi = np.radians([-15.0, -15.0, -15.0])
-    resp = _request(ros_node, pubs['ipk'], Vector3(x=phi[0], y=phi[1], z=phi[2]), got['ipk'])
-    np.testing.assert_allclose(np.array(resp.data) * 1e3, [516.4, 430.6, 445.6], atol=0.1)
+class TestOneNode:
+    """IPK, DPK, refusals and orientation from one kinematics node."""
 
-    resp = _request(ros_node, pubs['dpk'], Float64MultiArray(data=list(resp.data)), got['dpk'])
-    dims = [(d.label, d.size) for d in resp.layout.dim]
-    assert dims[1] == ('phi', 3) and dims[0][1] == 8, dims
-    assert dims[0][0] == 'solutions(1 feasible)'
-    sols = np.array(resp.data).reshape(-1, 3)
-    np.testing.assert_allclose(sols[0], phi, atol=1e-9)
+    def test_ipk_and_dpk_requests(self, kin_graph, class_ros_node):
+        ros_node = class_ros_node
+        proc, pubs, got = kin_graph
+        phi = np.radians([-15.0, -15.0, -15.0])
+        resp = _request(ros_node, pubs['ipk'], Vector3(x=phi[0], y=phi[1], z=phi[2]), got['ipk'])
+        np.testing.assert_allclose(np.array(resp.data) * 1e3, [516.4, 430.6, 445.6], atol=0.1)
 
+        resp = _request(ros_node, pubs['dpk'], Float64MultiArray(data=list(resp.data)), got['dpk'])
+        dims = [(d.label, d.size) for d in resp.layout.dim]
+        assert dims[1] == ('phi', 3) and dims[0][1] == 8, dims
+        assert dims[0][0] == 'solutions(1 feasible)'
+        sols = np.array(resp.data).reshape(-1, 3)
+        np.testing.assert_allclose(sols[0], phi, atol=1e-9)
 
-def test_bad_requests_get_empty_response_and_node_survives(kin_graph, ros_node):
-    proc, pubs, got = kin_graph
-    resp = _request(ros_node, pubs['ipk'], Vector3(x=math.nan, y=0.0, z=0.0), got['ipk'])
-    assert list(resp.data) == []
-    resp = _request(ros_node, pubs['ipk'], Vector3(x=math.radians(50), y=math.radians(50), z=0.0),
-                    got['ipk'])
-    assert list(resp.data) == []
-    resp = _request(ros_node, pubs['dpk'], Float64MultiArray(data=[0.49, 0.49]), got['dpk'])
-    assert list(resp.data) == []
-    assert proc.alive()
-    log = proc.log()
-    assert 'finite' in log and 'stroke a2 = 663.08 mm' in log and 'expected 3 values' in log, log
-    # still answers good requests
-    resp = _request(ros_node, pubs['ipk'], Vector3(), got['ipk'])
-    np.testing.assert_allclose(resp.data, [0.49, 0.49, 0.49], atol=1e-12)
+    def test_bad_requests_get_empty_response_and_node_survives(self, kin_graph, class_ros_node):
+        ros_node = class_ros_node
+        proc, pubs, got = kin_graph
+        resp = _request(ros_node, pubs['ipk'], Vector3(x=math.nan, y=0.0, z=0.0), got['ipk'])
+        assert list(resp.data) == []
+        resp = _request(ros_node, pubs['ipk'],
+                        Vector3(x=math.radians(50), y=math.radians(50), z=0.0), got['ipk'])
+        assert list(resp.data) == []
+        resp = _request(ros_node, pubs['dpk'], Float64MultiArray(data=[0.49, 0.49]), got['dpk'])
+        assert list(resp.data) == []
+        assert proc.alive()
+        log = proc.log()
+        assert 'finite' in log and 'stroke a2 = 663.08 mm' in log \
+            and 'expected 3 values' in log, log
+        # still answers good requests
+        resp = _request(ros_node, pubs['ipk'], Vector3(), got['ipk'])
+        np.testing.assert_allclose(resp.data, [0.49, 0.49, 0.49], atol=1e-12)
 
-
-def test_orientation_tracks_joint_states(kin_graph, ros_node):
-    proc, pubs, got = kin_graph
-    phi = np.radians([10.0, -5.0, 3.0])
-    a = kin.ipk(phi)
-    assert ros_node.spin_until(lambda: pubs['js'].get_subscription_count() > 0, 10.0)
-    for i in range(40):
-        msg = JointState(name=['a3', 'a1', 'a2'], position=[a[2], a[0], a[1]],
-                         velocity=[0.0, 0.0, 0.0])
-        msg.header.stamp.sec = i
-        pubs['js'].publish(msg)
-        ros_node.spin_until(lambda: False, 0.02)
-        if got['orientation']:
-            break
-    assert ros_node.spin_until(lambda: len(got['orientation']) > 0, 5.0), proc.log()
-    o = got['orientation'][-1]
-    np.testing.assert_allclose([o.x, o.y, o.z], phi, atol=1e-9)
+    def test_orientation_tracks_joint_states(self, kin_graph, class_ros_node):
+        ros_node = class_ros_node
+        proc, pubs, got = kin_graph
+        phi = np.radians([10.0, -5.0, 3.0])
+        a = kin.ipk(phi)
+        assert ros_node.spin_until(lambda: pubs['js'].get_subscription_count() > 0, 10.0)
+        for i in range(40):
+            msg = JointState(name=['a3', 'a1', 'a2'], position=[a[2], a[0], a[1]],
+                             velocity=[0.0, 0.0, 0.0])
+            msg.header.stamp.sec = i
+            pubs['js'].publish(msg)
+            ros_node.spin_until(lambda: False, 0.02)
+            if got['orientation']:
+                break
+        assert ros_node.spin_until(lambda: len(got['orientation']) > 0, 5.0), proc.log()
+        o = got['orientation'][-1]
+        np.testing.assert_allclose([o.x, o.y, o.z], phi, atol=1e-9)
