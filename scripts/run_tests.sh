@@ -8,13 +8,19 @@ export SPM_REQUIRE_ROS=1        # the ROS tests must run: a missing rclpy fails,
 # kinematics, dynamics, PID, plant, metrics, impedance, the contact law and the controllers.
 # The closed-loop case studies of test_controllers.py (the `runs` of 3 s each, a minute as
 # plain Python) run compiled only (NO_JIT_SKIP); their Python path (compiled=False) is
-# compared with the kernel there.  Only the whole suite (no arguments) has this second pass.
+# compared with the kernel there.  So do the plant's long runs into an end stop and onto a
+# plane (1.5 to 9 s of sim each, over a minute as plain Python): test_contact.py's
+# test_pure_python_path_equals_the_compiled_one compares their Python path with the compiled
+# one step by step (a stiff plane, an end stop).  Only the whole suite (no arguments) has
+# this second pass.
 CORE_TESTS=(test/test_kinematics.py test/test_dynamics.py test/test_pid.py
             test/test_plant.py test/test_metrics.py test/test_impedance.py
             test/test_contact.py test/test_controllers.py test/test_doctests.py)
 NO_JIT_SKIP='not reach_the_set_point and not rests_where and not exceeds_the_limit
   and not saturates_the_actuators and not trends_reported and not carries_true_pose
-  and not compiled_loop_equals and not one_kernel_call'
+  and not compiled_loop_equals and not one_kernel_call and not stay_finite_and_bounded
+  and not end_stops_cannot_be_passed and not falls_and_rests_on_its_stops
+  and not resting_tool_gives'
 NO_JIT_SKIP=$(echo $NO_JIT_SKIP)
 run() {
   "$@"

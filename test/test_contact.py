@@ -279,31 +279,44 @@ def test_invalid_sensors_are_refused(sensor, match):
         sensor.validate()
 
 
+#: three plant runs, each row phi, contact force, limit values: a tip thrown on a plane
+#: (k = 1e5), pressed on a stiff one (1e6, 150 N) and a stroke pushed into its end stop
 _SCRIPT = """
 import json, numpy as np
-from spm_sim.contact import Environment
+from spm_sim.contact import Environment, tip_jacobian
 from spm_sim.plant import SpmPlant
-from spm_control import dynamics as dyn
-plant = SpmPlant(damping=0.0, environment=Environment.plane(stiffness=1e5))
-plant.reset_orientation(np.zeros(3), [1.0, 0.0, 0.0])
+from spm_control import dynamics as dyn, kinematics as kin
 fg = dyn.gravity_forces(np.zeros(3))
+stiff = Environment.plane(stiffness=1e6)
+press = fg + np.linalg.solve(kin.analytic_jacobian(np.zeros(3)).T, tip_jacobian(np.zeros(3)).T
+                             @ (-np.asarray(stiff.normal) * 150.0))
+stop = fg + np.array([1e6, 0.0, 0.0])
 out = []
-for _ in range(250):
-    plant.step(fg, 1e-3)
-    out.append(list(plant.phi) + list(plant.contact_force))
+for plant, force, steps in ((SpmPlant(damping=0.0, environment=Environment.plane(stiffness=1e5)),
+                             fg, 250), (SpmPlant(environment=stiff), press, 300),
+                            (SpmPlant(), stop, 400)):
+    plant.reset_orientation(np.zeros(3), [1.0, 0.0, 0.0]) if steps == 250 else plant.reset()
+    for _ in range(steps):
+        plant.step(force, 1e-3)
+        out.append(list(plant.phi) + list(plant.contact_force) + list(plant.limit_values()))
 print(json.dumps(out))
 """
 
 
 @pytest.mark.slow
 def test_pure_python_path_equals_the_compiled_one():
+    """The plant's Python path is the compiled one, step by step: thrown and pressed contact,
+    a stiff plane and an end stop (the no-JIT pass of make test leaves their long runs out)."""
     runs = []
     for jit_off in ('0', '1'):
         env = dict(os.environ, NUMBA_DISABLE_JIT=jit_off)
         res = subprocess.run([sys.executable, '-c', _SCRIPT], env=env, capture_output=True,
                              text=True, timeout=600, check=True)
         runs.append(np.array(json.loads(res.stdout)))
-    assert np.abs(runs[0][:, 3:]).max() > 10.0, 'no contact in the run'
+    thrown, pressed, stopped = runs[0][:250], runs[0][250:550], runs[0][550:]
+    assert np.abs(thrown[:, 3:6]).max() > 10.0, 'no contact in the run'
+    assert np.abs(pressed[:, 3:6]).max() > 50.0, 'the stiff plane was not pressed'
+    assert stopped[-1, 6:].max() > -1e-6, 'the stroke did not reach its stop'
     np.testing.assert_allclose(runs[1], runs[0], rtol=1e-9, atol=1e-9)
 
 
