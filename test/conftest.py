@@ -120,6 +120,23 @@ def class_start_node(tmp_path_factory):
     yield from _node_starter(tmp_path_factory.mktemp('nodes'))
 
 
+@pytest.fixture(scope='class')
+def class_nodes(class_start_node, class_ros_node):
+    """``class_nodes(make)``: ``make(start_node, ros_node)`` made once for a class's tests.
+
+    The nodes it starts are shared by the tests of the class (each test checks what changed
+    since it began); ``class_nodes.ros_node`` is the rclpy node they are seen from.
+    """
+    made = {}
+
+    def get(make):
+        if make not in made:
+            made[make] = make(class_start_node, class_ros_node)
+        return made[make]
+    get.ros_node = class_ros_node
+    return get
+
+
 @pytest.fixture
 def ros_node():
     """An rclpy node in this process, with a helper to spin until a condition holds."""

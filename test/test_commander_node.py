@@ -21,6 +21,7 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 
 
 def _commander(start_node, ros_node):
+    """The commander (quintic), what it publishes collected, publishers of set points."""
     proc = start_node('commander', ['--ros-args', '-p', 'profile:=quintic'])
     io = {'ref': [], 'status': []}
     ros_node.create_subscription(Float64MultiArray, 'reference', io['ref'].append, LATCHED)
@@ -38,12 +39,6 @@ def _commander(start_node, ros_node):
 @pytest.fixture
 def commander(start_node, ros_node):
     return _commander(start_node, ros_node)
-
-
-@pytest.fixture(scope='class')
-def refusing_commander(class_start_node, class_ros_node):
-    """One commander for the refusals of a class: each checks what changed since it began."""
-    return _commander(class_start_node, class_ros_node)
 
 
 def _send(ros_node, io, pub, msg):
@@ -78,9 +73,8 @@ class TestRefusals:
         ((math.radians(-37.9), math.radians(-29.1), math.radians(-27.9)),
          'too close to a singularity: cond(J_A) = 8.73 > 8.0'),
     ])
-    def test_bad_set_points_refused_with_reason(self, refusing_commander, class_ros_node, vec,
-                                                reason):
-        commander, ros_node = refusing_commander, class_ros_node
+    def test_bad_set_points_refused_with_reason(self, class_nodes, vec, reason):
+        commander, ros_node = class_nodes(_commander), class_nodes.ros_node
 
         def goal_of(msg):
             return Segment.from_array(msg.data).goal
@@ -106,10 +100,10 @@ class TestRefusals:
         ([0.5, math.nan, 0.5], 'non-finite values'),
         ([0.2, 0.49, 0.49], 'stroke a1 = 200.00 mm outside'),
     ])
-    def test_bad_joint_set_points_refused(self, refusing_commander, class_ros_node, data, reason):
-        commander = refusing_commander
+    def test_bad_joint_set_points_refused(self, class_nodes, data, reason):
+        commander = class_nodes(_commander)
         before = commander['status'][-1]
-        status = _send(class_ros_node, commander, 'jsp', Float64MultiArray(data=data))
+        status = _send(class_nodes.ros_node, commander, 'jsp', Float64MultiArray(data=data))
         assert not status['last']['accepted'] and reason in status['last']['reason'], status
         assert status['last']['topic'] == 'joint_setpoint', status
         assert (status['refused'], status['seq']) == (before['refused'] + 1, before['seq']), status

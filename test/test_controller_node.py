@@ -86,12 +86,6 @@ def graph(start_node, ros_node):
     return Graph(start_node, ros_node)
 
 
-@pytest.fixture(scope='class')
-def refusing_graph(class_start_node, class_ros_node):
-    """One controller for every refusal of a class: a refused value changes nothing (checked)."""
-    return Graph(class_start_node, class_ros_node)
-
-
 class TestRefusals:
     """Invalid values, one controller process for all of them."""
 
@@ -109,8 +103,8 @@ class TestRefusals:
         ('antiwindup', 'sometimes', 'antiwindup must be one of'),
         ('C1__kp', 'high', 'C1.kp must be a list of 3 numbers'),
     ])
-    def test_invalid_parameters_refused_with_reason(self, refusing_graph, name, value, reason):
-        graph = refusing_graph
+    def test_invalid_parameters_refused_with_reason(self, class_nodes, name, value, reason):
+        graph = class_nodes(Graph)                # a refused value changes nothing (checked)
         before = graph.get(name.replace('__', '.'))
         res = graph.set(**{name: value})
         assert not res.successful and reason in res.reason, res.reason

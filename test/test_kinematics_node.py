@@ -17,10 +17,8 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]   # node processes
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
-@pytest.fixture(scope='class')
-def kin_graph(class_start_node, class_ros_node):
-    """One kinematics node for the tests of a class: each waits for its own answers."""
-    start_node, ros_node = class_start_node, class_ros_node
+def _kin_graph(start_node, ros_node):
+    """The kinematics node, its answers collected, publishers of requests and states."""
     proc = start_node('kinematics')
     got = {'ipk': [], 'dpk': [], 'orientation': []}
     ros_node.create_subscription(Float64MultiArray, 'ipk_response',
@@ -49,9 +47,9 @@ def _request(ros_node, pub, msg, box, timeout=5.0):
 class TestOneNode:
     """IPK, DPK, refusals and orientation from one kinematics node."""
 
-    def test_ipk_and_dpk_requests(self, kin_graph, class_ros_node):
-        ros_node = class_ros_node
-        proc, pubs, got = kin_graph
+    def test_ipk_and_dpk_requests(self, class_nodes):
+        ros_node = class_nodes.ros_node
+        proc, pubs, got = class_nodes(_kin_graph)
         phi = np.radians([-15.0, -15.0, -15.0])
         resp = _request(ros_node, pubs['ipk'], Vector3(x=phi[0], y=phi[1], z=phi[2]), got['ipk'])
         np.testing.assert_allclose(np.array(resp.data) * 1e3, [516.4, 430.6, 445.6], atol=0.1)
@@ -63,9 +61,9 @@ class TestOneNode:
         sols = np.array(resp.data).reshape(-1, 3)
         np.testing.assert_allclose(sols[0], phi, atol=1e-9)
 
-    def test_bad_requests_get_empty_response_and_node_survives(self, kin_graph, class_ros_node):
-        ros_node = class_ros_node
-        proc, pubs, got = kin_graph
+    def test_bad_requests_get_empty_response_and_node_survives(self, class_nodes):
+        ros_node = class_nodes.ros_node
+        proc, pubs, got = class_nodes(_kin_graph)
         resp = _request(ros_node, pubs['ipk'], Vector3(x=math.nan, y=0.0, z=0.0), got['ipk'])
         assert list(resp.data) == []
         resp = _request(ros_node, pubs['ipk'],
@@ -81,9 +79,9 @@ class TestOneNode:
         resp = _request(ros_node, pubs['ipk'], Vector3(), got['ipk'])
         np.testing.assert_allclose(resp.data, [0.49, 0.49, 0.49], atol=1e-12)
 
-    def test_orientation_tracks_joint_states(self, kin_graph, class_ros_node):
-        ros_node = class_ros_node
-        proc, pubs, got = kin_graph
+    def test_orientation_tracks_joint_states(self, class_nodes):
+        ros_node = class_nodes.ros_node
+        proc, pubs, got = class_nodes(_kin_graph)
         phi = np.radians([10.0, -5.0, 3.0])
         a = kin.ipk(phi)
         assert ros_node.spin_until(lambda: pubs['js'].get_subscription_count() > 0, 10.0)
