@@ -49,6 +49,8 @@ from spm_control.controllers import (C3, C4, CONTACT_CONTROLLERS, CONTROLLER_NAM
 
 #: the recorder's counts standing still this long [s of wall time] end a run
 QUIET = 0.5
+#: and over this many reports of the recorder (recorder_status, 5 Hz)
+RECORDER_REPORTS = 3
 #: the types of the messages a lockstep plant re-sends (and the controller answers again); a
 #: set point is also re-sent, until the commander has it
 RESENT = ('sensor_msgs/msg/JointState', 'std_msgs/msg/Float64MultiArray',
@@ -232,8 +234,13 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
               'plant_status': {}}
     clock = {'t': -1.0}
 
+    arrivals = dict.fromkeys(status, 0)      # status messages received, per topic
+
     def on_status(topic):
-        return lambda m: status.__setitem__(topic, json.loads(m.data))
+        def keep(m):
+            status[topic] = json.loads(m.data)
+            arrivals[topic] += 1
+        return keep
 
     # the status topics are latched (their rows' profile); the plant's sim time on its status
     # too: /clock alone is not enough - on a busy machine our reader can match the plant's
@@ -346,16 +353,25 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
         print(f'\r  case {case} {controller}: sim {duration:.2f} s in {wall:.1f} s wall'
               + ' ' * 20, flush=True)
         # the plant is frozen: wait until what it caused (the last answer, orientation,
-        # controller state) has reached the bag - the recorder's counts stand still
-        quiet = {'counts': None, 'since': time.monotonic()}
+        # controller state) has reached the bag.  Lockstep: the recorder holds every state
+        # the plant says it published (a plant status from after the freeze); then, in any
+        # mode, its counts stand still over QUIET s and RECORDER_REPORTS of its own reports
+        # (a starved recorder sends none, so its silence is no quiet)
+        quiet = {'counts': None, 'since': time.monotonic(), 'reports': 0}
 
         def recorded_all():
             counts = {k: v for k, v in status.get('recorder_status', {}).get('counts', {}).items()
                       if bagplot.bag.topic_row(k) not in STATUS_TOPICS   # not: wall-clock holds
                       and bagplot.bag.topic_row(k) is not itf.topic('force_command')}
-            if counts != quiet['counts']:
-                quiet.update(counts=counts, since=time.monotonic())
-            return bool(counts) and time.monotonic() - quiet['since'] > QUIET
+            plant = status['plant_status']
+            behind = lockstep and (plant.get('sim_time', -1.0) < duration - 1e-9
+                                   or counts.get('/joint_states', 0) < plant.get('published', 0))
+            if behind or counts != quiet['counts']:
+                quiet.update(counts=None if behind else counts, since=time.monotonic(),
+                             reports=arrivals['recorder_status'])
+                return False
+            return (bool(counts) and time.monotonic() - quiet['since'] > QUIET
+                    and arrivals['recorder_status'] - quiet['reports'] >= RECORDER_REPORTS)
         spin_until(recorded_all, 30.0, 'the recorder to catch up')
     finally:
         for exe in ('plant', 'graph', 'commander', 'controller', 'kinematics', 'record'):
