@@ -640,12 +640,12 @@ def stroke_violations(a, geom: Geometry | None = None) -> list[str]:
     out = []
     for i, ai in enumerate(a):
         if not g.a_min <= ai <= g.a_max:
-            out.append(f'stroke a{i + 1} = {ai * 1e3:.2f} mm outside '
+            out.append(f'stroke a{i + 1} = {float(ai) * 1e3:.2f} mm outside '
                        f'[{g.a_min * 1e3:.1f}, {g.a_max * 1e3:.1f}] mm')
     b = prismatic_strokes(a, g)
     for i, bi in enumerate(b):
         if not g.b_min <= bi <= g.b_max + 1e-12:
-            out.append(f'prismatic stroke b{i + 1} = {bi * 1e3:.2f} mm outside '
+            out.append(f'prismatic stroke b{i + 1} = {float(bi) * 1e3:.2f} mm outside '
                        f'[{g.b_min * 1e3:.1f}, {g.b_max * 1e3:.1f}] mm')
     return out
 
