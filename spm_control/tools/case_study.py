@@ -59,6 +59,8 @@ RESENT = ('sensor_msgs/msg/JointState', 'std_msgs/msg/Float64MultiArray',
 STATUS_TOPICS = frozenset(itf.topic(n) for n in (
     'plant_status', 'commander_status', 'kinematics_status', 'controller_status',
     'recorder_status'))
+#: what a frozen plant's graph still sends on the wall clock: the status and the watchdog holds
+WALL_HELD = STATUS_TOPICS | {itf.topic('force_command')}
 #: the set points: a user input re-sent until matched, the same message each time
 SETPOINT_TOPICS = frozenset(itf.topic(n) for n in (
     'contact_force_setpoint', 'setpoint', 'joint_setpoint'))
@@ -361,8 +363,7 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
 
         def recorded_all():
             counts = {k: v for k, v in status.get('recorder_status', {}).get('counts', {}).items()
-                      if bagplot.bag.topic_row(k) not in STATUS_TOPICS   # not: wall-clock holds
-                      and bagplot.bag.topic_row(k) is not itf.topic('force_command')}
+                      if bagplot.bag.topic_row(k) not in WALL_HELD}
             plant = status['plant_status']
             behind = lockstep and (plant.get('sim_time', -1.0) < duration - 1e-9
                                    or counts.get('/joint_states', 0) < plant.get('published', 0))

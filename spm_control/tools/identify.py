@@ -35,6 +35,11 @@ class BagError(ValueError):
     """A bag that cannot be read, or without the topics the identification needs."""
 
 
+#: the exit code of each refusal, the most particular first
+EXIT_CODES = ((BagError, EXIT_NO_TOPIC), (idn.RankDeficient, EXIT_RANK),
+              (idn.NotFinite, EXIT_NAN), (idn.IdentificationError, EXIT_INCONSISTENT))
+
+
 def read_signals(bag) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t [s], strokes a (n, 3) [m], thrust (n, 3) [N]) of a bag's joint_states."""
     from spm_control.tools.bagplot import read_bag
@@ -200,20 +205,12 @@ def main(argv=None) -> int:
     out = Path(ns.out)
     try:
         data = identify(ns.bags, out)
-    except BagError as exc:
+    except (BagError, idn.IdentificationError) as exc:
+        if isinstance(exc, idn.RankDeficient):      # the report names what cannot be seen
+            out.mkdir(parents=True, exist_ok=True)
+            (out / 'report.md').write_text(f'# Identification report\n\n{exc}\n')
         print(f'identify: {exc}', file=sys.stderr)
-        return EXIT_NO_TOPIC
-    except idn.RankDeficient as exc:
-        out.mkdir(parents=True, exist_ok=True)
-        (out / 'report.md').write_text(f'# Identification report\n\n{exc}\n')
-        print(f'identify: {exc}', file=sys.stderr)
-        return EXIT_RANK
-    except idn.NotFinite as exc:
-        print(f'identify: {exc}', file=sys.stderr)
-        return EXIT_NAN
-    except idn.IdentificationError as exc:
-        print(f'identify: {exc}', file=sys.stderr)
-        return EXIT_INCONSISTENT
+        return next(code for kind, code in EXIT_CODES if isinstance(exc, kind))
     print(f'identify: {len(data["value"])} base parameters, condition '
           f'{data["condition"]:.4g}, residual RMS {data["residual_rms"]:.4g} N -> '
           f'{out / "identified.yaml"}')
