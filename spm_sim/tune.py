@@ -2,7 +2,8 @@
 
 No ROS, no Dask, no optimiser here: ``spm_control.tools.tune`` asks Optuna for gains, sends
 :func:`evaluate` to Dask and tells Optuna the :func:`robust_cost`.  A trial is a set of gains
-for one controller (K_P, T_I, T_D, the same on every axis, as in Table 1), evaluated on the
+for one controller (K_P, T_I, T_D, the same on every axis, as in Table 1; C5's natural
+frequency and damping ratio, the same on every axis), evaluated on the
 same Monte Carlo draws as every other trial (common random numbers): each draw perturbs the
 plant's robot by every factor of :data:`TUNE_FACTORS` at once, with the draw machinery of
 ``spm_sim.study`` (:func:`spm_sim.study.combined_perturbation`, seeds by
@@ -12,7 +13,7 @@ C4 (impedance with a force loop) is tuned on case C (``spm_sim.contact_case``): 
 add the environment's stiffness, log-uniform in :data:`ENV_STIFFNESS_RANGE`, to the factors
 of :data:`CONTACT_FACTORS`; the cost of one run is :func:`contact_run_cost`.
 
-Cost of one run [s] (C1-C3): ``settling_time + W_ERROR * believed_error_deg + W_OVERSHOOT *
+Cost of one run [s] (C1-C3, C5): ``settling_time + W_ERROR * believed_error_deg + W_OVERSHOOT *
 overshoot``, or :data:`PENALTY` plus the violation when a constraint fails (not stable, a
 hard stop touched, the thrust saturated longer than :data:`MAX_SATURATED_FRACTION` of the
 time after the step, or the run failed).  Robust cost of a trial: the
@@ -24,7 +25,7 @@ import math
 
 import numpy as np
 
-from spm_control.controllers import C1, C2, C3, C4, CONTACT_CONTROLLERS  # noqa: F401 (tune's)
+from spm_control.controllers import C1, C2, C3, C4, C5, CONTACT_CONTROLLERS  # noqa: F401 (tune's)
 from spm_sim import study
 
 #: the search space of each controller: gain -> (low, high), sampled log-uniformly; the
@@ -38,10 +39,11 @@ SEARCH_SPACES = {
     # damping_ratio [1], force_bandwidth [rad/s], force_ti [s]
     C4: {'stiffness': (100.0, 2000.0), 'damping_ratio': (0.5, 2.0),
          'force_bandwidth': (15.0, 200.0), 'force_ti': (0.03, 3.0)},
+    # C5 (spm.yaml C5:): natural frequency omega_n [rad/s] and damping ratio zeta [1] of the
+    # error dynamics with the exact model, one value on all three axes
+    C5: {'natural_frequency': (8.0, 160.0), 'damping_ratio': (0.4, 2.5)},
 }
 #: CONTACT_CONTROLLERS (spm_control.controllers) are evaluated on case C, not on A and B
-#: parameters that the controller node reads as a list of three (one per axis)
-PER_AXIS = ('kp', 'ti', 'td', 'stiffness')
 
 #: factors of a draw (each at its full scale, spm_sim.study.FACTORS): the errors that gains
 #: can act on.  encoder_offset, geometry and axes are left out: they move the final pose by
@@ -76,12 +78,28 @@ def round_gain(x: float) -> float:
     return float(f'{float(x):.{SIGNIFICANT - 1}e}')
 
 
+def per_axis(controller: str, key: str, physics: study.Physics) -> bool:
+    """Tell whether the controller node reads ``controller.key`` as a list of three.
+
+    It does when the parameter's value in ``physics`` (spm.yaml's schema) is a list: C1-C3's
+    kp, ti, td, C4's stiffness, C5's natural_frequency and damping_ratio (C4's
+    damping_ratio is one number).
+    """
+    return isinstance(physics.params[controller][key], (list, tuple))
+
+
+def node_gains(controller: str, gains: dict, physics: study.Physics) -> dict:
+    """Return a trial's scalar gains as the controller node takes them (lists of three)."""
+    return {k: [float(v)] * 3 if per_axis(controller, k, physics) else float(v)
+            for k, v in gains.items()}
+
+
 def table1_gains(controller: str, physics: study.Physics) -> dict:
-    """Return the controller's nominal gains (spm.yaml: Table 1, C4:) as scalars."""
+    """Return the controller's nominal gains (spm.yaml: Table 1, C4:, C5:) as scalars."""
     nominal = physics.params[controller]
     out = {}
     for k in SEARCH_SPACES[controller]:
-        if k not in PER_AXIS:
+        if not per_axis(controller, k, physics):
             out[k] = float(nominal[k])
             continue
         values = [float(v) for v in nominal[k]]
@@ -166,7 +184,7 @@ def robust_cost(costs) -> float:
 
 def evaluate(controller: str, gains: dict, case: str, draws, physics: study.Physics,
              duration: float, expect: dict | None = None) -> list[dict]:
-    """Run ``controller`` with ``gains`` ({kp, ti, td} scalars) on each draw of ``draws``.
+    """Run ``controller`` with ``gains`` (SEARCH_SPACES[controller] scalars) on each draw.
 
     A draw index of None is the nominal robot.  Returns one row per draw, in order: the
     study's measured columns plus ``draw``, ``cost`` and ``feasible``.  expect: the client's
@@ -175,7 +193,7 @@ def evaluate(controller: str, gains: dict, case: str, draws, physics: study.Phys
     study.check_environment(expect)
     if controller in CONTACT_CONTROLLERS:
         return evaluate_contact(controller, gains, draws, physics)
-    phys = physics.with_gains(controller, {k: [float(v)] * 3 for k, v in gains.items()})
+    phys = physics.with_gains(controller, node_gains(controller, gains, physics))
     rows = []
     for index in draws:
         row = {'case': case, 'controller': controller, 'draw': index, 'reason': ''}
@@ -221,7 +239,7 @@ def evaluate_contact(controller: str, gains: dict, draws, physics: study.Physics
     :func:`evaluate`'s, with contact_metrics' columns.
     """
     own = dict(physics.params[controller])
-    own.update({k: [float(v)] * 3 if k in PER_AXIS else float(v) for k, v in gains.items()})
+    own.update(node_gains(controller, gains, physics))
     params = {**physics.params, controller: own}
     rows = []
     for index in draws:

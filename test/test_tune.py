@@ -1,4 +1,5 @@
 """tune: the cost and its constraints, the draws, tuned.yaml, determinism, the node reads it."""
+import json
 import math
 import subprocess
 import sys
@@ -37,7 +38,7 @@ def test_robust_cost_is_the_95th_percentile():
 def test_search_spaces_hold_table_1_and_every_controller():
     from spm_control.controllers import PID_CONTROLLERS
     physics = study.physics_from_config()
-    assert set(tune.SEARCH_SPACES) == set(PID_CONTROLLERS) | {'C4'}
+    assert set(tune.SEARCH_SPACES) == set(PID_CONTROLLERS) | {'C4', 'C5'}
     assert set(PID_CONTROLLERS) == {'C1', 'C2', 'C3'}
     assert tool.parse_args(['--out', '/tmp/x']).controllers == ['C1', 'C2', 'C3']
     for c, space in tune.SEARCH_SPACES.items():
@@ -66,6 +67,22 @@ def test_evaluate_is_the_study_measure_on_the_combined_draw():
     assert rows[0]['settling_time'] == nominal['settling_time'], (rows[0], nominal)
     assert rows[1]['settling_time'] != rows[0]['settling_time']
     assert all(r['feasible'] for r in rows), rows
+
+
+def test_evaluate_c5_runs_its_natural_frequency_and_damping_on_the_draws():
+    physics = study.physics_from_config()
+    gains = tune.table1_gains('C5', physics)
+    assert gains == {'natural_frequency': 40.0, 'damping_ratio': 1.0}, gains
+    rows = tune.evaluate('C5', gains, 'A', [None, 5], physics, 2.5)
+    nominal = study.run_one(study.RunSpec('A', 'C5', 'mass', 0.0, 0, duration=2.5), physics)
+    assert rows[0]['settling_time'] == nominal['settling_time'], (rows[0], nominal)
+    assert rows[1]['settling_time'] != rows[0]['settling_time']
+    assert all(r['feasible'] for r in rows), rows
+    # the trial's gains reach the law: a slower omega_n settles later on the nominal robot
+    slow = tune.evaluate('C5', {**gains, 'natural_frequency': 10.0}, 'A', [None], physics, 2.5)
+    assert slow[0]['settling_time'] > rows[0]['settling_time'] + 0.1, (slow, rows)
+    with pytest.raises(ValueError, match='C5 has no gains'):
+        physics.with_gains('C5', {'kp': [1.0] * 3})
 
 
 CONTACT_GOOD = {'contact_settling_time': 0.2, 'contact_force_error': 0.01,
@@ -125,6 +142,7 @@ def test_gains_are_rounded_and_written_as_doubles():
 def _tuned_yaml(tmp_path, gains):
     class NS:
         seed, trials, batch, draws, case_names, controllers = 0, 1, 1, 1, ['A'], list(gains)
+        physics = study.physics_from_config()
     path = tmp_path / 'tuned.yaml'
     path.write_text(tool.tuned_yaml(gains, NS))
     return path
@@ -147,6 +165,18 @@ def test_tuned_yaml_writes_c4_stiffness_per_axis_and_the_rest_as_doubles(tmp_pat
         'stiffness': [1474.0] * 3, 'damping_ratio': 0.6669, 'force_bandwidth': 189.2,
         'force_ti': 1.0}
     assert isinstance(data['spm_controller']['ros__parameters']['C4']['force_ti'], float)
+
+
+def test_tuned_yaml_writes_c5_gains_per_axis_as_its_schema_reads_them(tmp_path):
+    import yaml
+
+    from spm_control.controllers import inverse_dynamics_config_from_params
+    gains = {'C5': {'natural_frequency': 61.5, 'damping_ratio': 0.85}}
+    data = yaml.safe_load(_tuned_yaml(tmp_path, gains).read_text())
+    c5 = data['spm_controller']['ros__parameters']['C5']
+    assert c5 == {'natural_frequency': [61.5] * 3, 'damping_ratio': [0.85] * 3}, c5
+    cfg = inverse_dynamics_config_from_params({'C5': c5})
+    assert cfg.natural_frequency == (61.5,) * 3 and cfg.damping_ratio == (0.85,) * 3
 
 
 @pytest.mark.ros
@@ -214,6 +244,26 @@ def test_quick_tune_is_the_same_on_1_and_2_workers(tmp_path):
         assert (tmp_path / 'two' / name).stat().st_size > 0, name
     trials = (tmp_path / 'two' / 'trials.csv').read_text().splitlines()
     assert len(trials) == 1 + 6 and trials[1].startswith('C2,0,15000.0,100.0,0.2,True'), trials
+
+
+@pytest.mark.slow     # a Dask cluster, 20 closed-loop runs
+def test_quick_tune_of_c5_tunes_its_natural_frequency_and_damping(tmp_path):
+    import yaml
+    res = _tune(tmp_path / 'c5', 1, 'C5')
+    trials = (tmp_path / 'c5' / 'trials.csv').read_text().splitlines()
+    assert trials[0].startswith('controller,trial,natural_frequency,damping_ratio,'), trials
+    assert len(trials) == 1 + 6 and trials[1].startswith('C5,0,40.0,1.0,True'), trials
+    c5 = yaml.safe_load((tmp_path / 'c5' / 'tuned.yaml').read_text())[
+        'spm_controller']['ros__parameters']['C5']
+    assert set(c5) == {'natural_frequency', 'damping_ratio'}, c5
+    lo, hi = tune.SEARCH_SPACES['C5']['natural_frequency']
+    assert len(set(c5['natural_frequency'])) == 1 and lo <= c5['natural_frequency'][0] <= hi
+    summary = json.loads((tmp_path / 'c5' / 'summary.json').read_text())
+    val = summary['validation']['C5']
+    assert set(val) == {'Table 1', 'tuned'} and set(val['tuned']['cases']) == {'A'}, val
+    assert val['tuned']['robust_cost'] < tune.PENALTY, val     # feasible on fresh draws
+    assert '| C5 | default: natural_frequency 40, damping_ratio 1 | A |' in res.stdout, \
+        res.stdout
 
 
 @pytest.mark.slow

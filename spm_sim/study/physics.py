@@ -32,10 +32,20 @@ class Physics:
         return np.radians(np.asarray(self.cases[case], dtype=float))
 
     def with_gains(self, controller: str, gains: dict) -> 'Physics':
-        """Return a copy whose ``controller`` has the gains {kp, ti, td: (3,)} instead."""
-        params = dict(self.params)
-        params[controller] = {k: [float(x) for x in gains[k]] for k in ('kp', 'ti', 'td')}
-        return dataclasses.replace(self, params=params)
+        """Return a copy whose ``controller`` has ``gains`` instead (its other parameters kept).
+
+        ``gains``: {name: value} as the controller node reads them, e.g. C1-C3's {kp, ti, td:
+        (3,)}, C5's {natural_frequency, damping_ratio: (3,)}; a name the controller does not
+        have is a ValueError.
+        """
+        own = dict(self.params[controller])
+        unknown = sorted(set(gains) - set(own))
+        if unknown:
+            raise ValueError(f'{controller} has no gains {unknown}; its parameters: {sorted(own)}')
+        for k, v in gains.items():
+            own[k] = ([float(x) for x in v] if isinstance(v, (list, tuple, np.ndarray))
+                      else float(v))
+        return dataclasses.replace(self, params={**self.params, controller: own})
 
     def as_plain(self) -> dict:
         """Return everything as JSON-ready lists, numbers and strings (the hashed content)."""

@@ -1,4 +1,4 @@
-"""tune: robust gains for C1, C2, C3 and C4, searched by Optuna, evaluated on the study engine.
+"""tune: robust gains for C1-C5, searched by Optuna, evaluated on the study engine.
 
 One module per job (docs/architecture.md, "Rooms of one job"): ``cli`` (the ``tune``
 executable: options, the run, the files; its ``--help`` says what it writes), ``runner``

@@ -1,11 +1,12 @@
-"""tune: robust gains for C1, C2, C3 and C4, searched by Optuna, evaluated on the study engine.
+"""tune: robust gains for C1-C5, searched by Optuna, evaluated on the study engine.
 
-Each trial is one set of gains (K_P, T_I, T_D, the same on every axis) for one controller,
+Each trial is one set of gains (K_P, T_I, T_D, the same on every axis; C5's natural_frequency
+and damping_ratio, the same on every axis) for one controller,
 evaluated as a small Monte Carlo over the study's perturbations (``spm_sim.tune``: the cost,
 the constraints, the draws, the search ranges).  C4's trial is its impedance and force
 loop (stiffness, damping_ratio, force_bandwidth, force_ti), evaluated on case C
 (``spm_sim.contact_case``) over draws of the environment's stiffness and the perturbations;
-``--cases`` applies to C1-C3 only.  Optuna's TPE sampler (seeded) asks for a
+``--cases`` applies to C1-C3 and C5.  Optuna's TPE sampler (seeded) asks for a
 batch of trials; the batch runs on dask.distributed (an embedded ``LocalCluster`` on
 127.0.0.1, or ``--scheduler tcp://HOST:PORT``, every worker checked first); the results are
 gathered in submission order and told in that order, so the trials, ``tuned.yaml`` and
@@ -24,6 +25,7 @@ validated on fresh draws the tuner never saw.  Writes into ``--out``:
     tune --controller C1 --quick --out /tmp/tune      # a short one (about a minute)
     tune --out results/tune                           # C1, C2, C3 in full (make tune)
     tune --controller C4 --out results/tune-c4        # C4 on case C
+    tune --controller C3,C5 --quick --out /tmp/tune   # C5 beside C3
 
 Exit codes: 0 done; 1 scheduler unreachable; 2 bad option or a worker that fails the check
 (nothing written); 3 a task failed on a worker (penalised; results written).  A run that

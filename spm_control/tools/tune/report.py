@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from spm_control.controllers import PID_CONTROLLERS
 from spm_control.tools import study as study_tool
 from spm_control.tools.plots import save_png
 from spm_sim import tune as tcore
@@ -39,7 +40,7 @@ def tuned_yaml(best, ns) -> str:
         lines.append(f'    {c}:')
         for k in tcore.SEARCH_SPACES[c]:
             v = _yaml_float(best[c][k])
-            lines.append(f'      {k}: [{v}, {v}, {v}]' if k in tcore.PER_AXIS
+            lines.append(f'      {k}: [{v}, {v}, {v}]' if tcore.per_axis(c, k, ns.physics)
                          else f'      {k}: {v}')
     return '\n'.join(lines) + '\n'
 
@@ -69,10 +70,14 @@ def _f(x, digits=2, scale=1.0):
 
 def validation_table(val, table1, best) -> str:
     """Markdown: Table 1 against tuned on fresh draws, per controller and case."""
+    named = any(c not in PID_CONTROLLERS for c in val)      # gains other than K_P, T_I, T_D
     if any(c in tcore.CONTACT_CONTROLLERS for c in val):
         head = ('| controller | gains | case | nominal settling [s] / error [deg; C: fraction '
                 'of F_d] / overshoot [%] | settling p50 / p95 [s] | error p95 [deg; C: '
                 'fraction] |')
+    elif named:
+        head = ('| controller | gains | case | nominal settling [s] / error '
+                '[deg] / overshoot [%] | settling p50 / p95 [s] | error p95 [deg] |')
     else:
         head = ('| controller | gains (K_P, T_I, T_D) | case | nominal settling [s] / error '
                 '[deg] / overshoot [%] | settling p50 / p95 [s] | error p95 [deg] |')
@@ -81,9 +86,9 @@ def validation_table(val, table1, best) -> str:
         for label, entry in by_label.items():
             g = table1[c] if label == 'Table 1' else best[c]
             space = tcore.SEARCH_SPACES[c]
-            if label == 'Table 1' and c in tcore.CONTACT_CONTROLLERS:
+            if label == 'Table 1' and c not in PID_CONTROLLERS:      # C4, C5: not the paper's
                 label = 'default'
-            if c in tcore.CONTACT_CONTROLLERS:
+            if named:
                 gains = f'{label}: ' + ', '.join(f'{k} {g[k]:.4g}' for k in space)
             else:
                 gains = f'{label}: ' + ', '.join(f'{g[k]:.4g}' for k in space)
