@@ -169,3 +169,27 @@ def test_tiny_study_on_dask_is_deterministic(tmp_path):
             assert float(r['true_error_deg']) < 0.2, r
         else:
             assert float(r['true_error_deg']) > float(r['believed_error_deg']) + 0.1, r
+
+
+@pytest.mark.slow     # a Dask cluster, 10 closed-loop runs
+def test_study_runs_c5_beside_c3_on_dask(tmp_path):
+    """C5 in the study as the PIDs: its rows, its column, the gains factor on its gains."""
+    cmd = [sys.executable, '-m', 'spm_control.tools.study', '--factors', 'mass,gains',
+           '--levels', '0,1', '--draws', '2', '--cases', 'A', '--controllers', 'C3,C5',
+           '--duration', '2.5', '--workers', '1', '--no-progress', '--out', str(tmp_path)]
+    res = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert 'C5 shift p50 / p95 [deg]' in res.stdout, res.stdout
+    with open(tmp_path / 'runs.csv', newline='') as f:
+        rows = [r for r in csv.DictReader(f) if r['controller'] == 'C5']
+    assert len(rows) == 1 + 1 + 2 + 2, rows            # the nominal row once per factor
+    assert all(r['stable'] == 'True' for r in rows), rows
+    nominal = run_case('A', 'C5', duration=2.5).metrics()
+    by = {(r['factor'], float(r['level']) > 0): r for r in rows}
+    assert float(by[('mass', False)]['settling_time']) == pytest.approx(
+        nominal['settling_time'], abs=1e-12)
+    # a mass error is a model error of C5's: a steady error from the wrong gravity term; a
+    # gain error changes its error dynamics only (at rest: none)
+    assert float(by[('mass', True)]['true_error_deg']) > 1e-3, by[('mass', True)]
+    assert float(by[('gains', True)]['true_error_deg']) < 1e-4, by[('gains', True)]
+    assert by[('gains', True)]['settling_time'] != by[('gains', False)]['settling_time']

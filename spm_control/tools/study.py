@@ -1,4 +1,4 @@
-"""study: the Monte Carlo sensitivity study of C1, C2, C3 to calibration and model errors.
+"""study: the Monte Carlo sensitivity study of C1, C2, C3 and C5 to calibration and model errors.
 
 Every run is the ROS-free closed loop (``spm_sim.closed_loop.run_case``, the controller
 classes the nodes run): the controller on the nominal robot, the plant on a perturbed one

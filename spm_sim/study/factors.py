@@ -149,7 +149,8 @@ FACTORS = {f.name: f for f in (
     Factor('friction', 'log2', 1.0, (1.0, 'log2 ratio'), True,
            'viscous damping and Coulomb friction scaled by 2**(+-level)', _friction),
     Factor('gains', '1', 0.2, (100.0, '%'), True,
-           'each Table 1 gain (K_P, T_I, T_D per axis) scaled by 1 +- level', _gains),
+           'each gain of the controller per axis (Table 1 K_P, T_I, T_D; C5 omega_n, zeta) '
+           'scaled by 1 +- level', _gains),
     Factor('encoder_noise', 'm', 10e-6, (1e6, 'um'), True,
            'white noise of standard deviation level on the measured strokes', _noise),
     Factor('quantisation', 'm', 10e-6, (1e6, 'um'), False,
