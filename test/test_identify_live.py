@@ -56,11 +56,20 @@ def _sim_now(io) -> float:
 
 
 def _send(io, goal) -> float:
-    """Send ``goal`` [rad] (the commander: quintic in FAST_MOVE_TIME), watch it WATCH s; its t0."""
-    seq = io.status['controller_status'].get('reference_seq', 0)
-    io.send_set_point(goal)
-    io.wait(lambda: io.status['controller_status'].get('reference_seq', 0) != seq, 20.0,
-            lambda: f'the controller did not take the set point: {io.status}')
+    """Send ``goal`` [rad] once (the commander: quintic in FAST_MOVE_TIME), watch it WATCH s.
+
+    Once, not until acknowledged: a second copy would be a second segment, started mid-move.
+    Returns the t0 [s] the controller follows it from.
+    """
+    from geometry_msgs.msg import Vector3
+    io.wait(lambda: io.sp.get_subscription_count() > 0, 30.0, 'the commander reads no setpoint')
+    seq = io.status['commander_status'].get('seq', 0)
+    io.sp.publish(Vector3(x=float(goal[0]), y=float(goal[1]), z=float(goal[2])))
+    io.wait(lambda: io.status['commander_status'].get('seq', 0) > seq
+            and io.status['controller_status'].get('reference_seq')
+            == io.status['commander_status']['seq'], 30.0,
+            lambda: f'the set point was not taken: {io.status}')
+    assert io.status['commander_status']['seq'] == seq + 1, io.status['commander_status']
     t0 = io.status['controller_status']['reference_t0']
     io.wait(lambda: _sim_now(io) >= t0 + WATCH, 60.0,
             lambda: f'sim time stuck at {_sim_now(io)} s (move from {t0} s)')
