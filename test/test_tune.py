@@ -208,12 +208,13 @@ def test_the_controller_node_starts_with_tuned_yaml(start_node, ros_node, tmp_pa
     pytest.importorskip('rclpy')
     from rcl_interfaces.srv import GetParameters
     gains = {'C1': {'kp': 131100.0, 'ti': 0.3717, 'td': 0.04014},
-             'C3': {'kp': 2345.0, 'ti': 1e-05 * 1e5, 'td': 0.005}}
+             'C3': {'kp': 2345.0, 'ti': 1e-05 * 1e5, 'td': 0.005},
+             'C5': {'natural_frequency': 61.5, 'damping_ratio': 0.85}}
     path = _tuned_yaml(tmp_path, gains)
     proc = start_node('controller', ['--ros-args', '--params-file', str(path)])
     cli = ros_node.create_client(GetParameters, 'spm_controller/get_parameters')
     assert cli.wait_for_service(timeout_sec=30.0), proc.log()
-    names = [f'{c}.{k}' for c in gains for k in ('kp', 'ti', 'td')]
+    names = [f'{c}.{k}' for c in gains for k in gains[c]]
     fut = cli.call_async(GetParameters.Request(names=names))
     assert ros_node.spin_until(fut.done, 20.0), proc.log()
     got = {n: list(v.double_array_value) for n, v in zip(names, fut.result().values)}
