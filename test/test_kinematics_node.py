@@ -1,6 +1,7 @@
 """spm_kinematics over DDS: the IPK / DPK services, refusals, orientation from joint_states."""
 import math
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -127,12 +128,12 @@ class TestOneNode:
                                        kin.dpk([0.5164, 0.4306, 0.4456]), atol=1e-12)
 
     def test_three_callers_at_once_each_get_their_own_answers(self, class_nodes):
-        """3 clients (own nodes, own threads) x 200 calls: every answer is its request's."""
-        resends = 3
+        """3 clients (own nodes, own threads) x 200 calls: every answer comes, its request's."""
+        wait = 60.0                # s for one answer: a bound on a loaded machine, not a re-send
         class_nodes(_kin_graph)
         rng = np.random.default_rng(35)
         phis = np.radians(rng.uniform(-12.0, 12.0, size=(3, 200, 3)))
-        wrong, errors, lost = [], [], []
+        wrong, errors, unanswered, latency = [], [], [], []
 
         def caller(k):
             try:
@@ -146,15 +147,15 @@ class TestOneNode:
                 for i, phi in enumerate(phis[k]):
                     request = message_class(IPK.type).Request(
                         phi=Vector3(x=phi[0], y=phi[1], z=phi[2]))
-                    for _ in range(resends + 1):       # a lost answer: the caller re-sends
-                        future = client.call_async(request)
-                        executor.spin_until_future_complete(future, timeout_sec=2.0)
-                        if future.done():
-                            break
-                        lost.append((k, i))
-                    resp = future.result() if future.done() else None
-                    if resp is None or not np.allclose(resp.strokes, kin.ipk(phi), atol=1e-12):
-                        wrong.append((k, i, resp))
+                    t0 = time.monotonic()
+                    future = client.call_async(request)
+                    executor.spin_until_future_complete(future, timeout_sec=wait)
+                    latency.append(time.monotonic() - t0)
+                    if not future.done():
+                        unanswered.append((k, i))
+                        continue
+                    if not np.allclose(future.result().strokes, kin.ipk(phi), atol=1e-12):
+                        wrong.append((k, i, future.result()))
                 executor.shutdown()
                 node.destroy_node()
                 rclpy.shutdown(context=context)
@@ -164,13 +165,13 @@ class TestOneNode:
         for t in threads:
             t.start()
         for t in threads:
-            t.join(180.0)
+            t.join(600.0)
         assert not any(t.is_alive() for t in threads), 'a caller hung'
-        # every request its own answer; answers lost on the way (rclpy 7.1 / Fast DDS: a few
-        # in 600 with three callers at once, docs/kinematics.md) are re-sent by the caller
-        assert not errors and not wrong, (errors, wrong[:5], len(wrong))
-        assert len(lost) <= 12, f'{len(lost)} of 600 answers lost: {lost[:10]}'
-        print(f'three callers x 200: {len(lost)} answers lost and re-sent')
+        # every request answered, each with its own answer: none lost, none crossed
+        assert not errors and not unanswered and not wrong, \
+            (errors, unanswered[:10], len(unanswered), wrong[:5], len(wrong))
+        print(f'three callers x 200: every answer came; latency median '
+              f'{np.median(latency) * 1e3:.2f} ms, max {max(latency):.3f} s')
 
     def test_orientation_tracks_joint_states(self, class_nodes):
         ros_node = class_nodes.ros_node
