@@ -33,6 +33,8 @@ from .config import Geometry, RobotModel, default_robot
 BASE, PLATFORM, TOOL, TIP = 'spm_base', 'spm_platform', 'spm_tool', 'spm_tool_tip'
 #: REP 199's flange frame (ROS-Industrial's tool0): the flange, z out of it along the tool
 TOOL0 = 'tool0'
+#: the environment's frame (child of spm_base): origin the plane's point, z its normal
+ENVIRONMENT = 'spm_environment'
 VIRTUAL_JOINTS = ('spm_phi_x', 'spm_phi_y', 'spm_phi_z')
 VIRTUAL_LINKS = ('spm_virtual_x', 'spm_virtual_xy')
 LEGS = (1, 2, 3)

@@ -76,8 +76,9 @@ TOPICS: tuple[Topic, ...] = (
     Topic('joint_states', 'sensor_msgs/msg/JointState', 'spm_plant',
           ('spm_controller', 'spm_kinematics', 'spm_visualizer', 'all'), STREAM,
           '`rate_hz` (1 kHz)', 'names `a1 a2 a3`; position = measured strokes [m], velocity '
-          '[m/s], effort = applied thrust [N]; stamp = sim time; `header.frame_id` = '
-          '`run:<id>`, the plant run (new at every start and reset)', LOCKSTEP, SENSOR,
+          '[m/s], effort = applied thrust [N]; stamp = sim time (0 at a run\'s start); '
+          '`header.frame_id` empty: the run is `plant_status.run_id` ([runs](#plant-runs))',
+          LOCKSTEP, SENSOR,
           lockstep_read=LOCKSTEP_READ),
     Topic('force_command', 'std_msgs/msg/Float64MultiArray', 'spm_controller', ('spm_plant',),
           STREAM, 'one per `joint_states`', '3 thrusts [N], never beyond `force_limit`, never '
@@ -88,7 +89,7 @@ TOPICS: tuple[Topic, ...] = (
           '`clock_rate_hz` (100 Hz of sim time)', 'sim time (`publish_clock`); always the '
           'last one at `stop_time`', LOCKSTEP),
     Topic('plant_status', 'spm_interfaces/msg/PlantStatus', 'spm_plant', ('spm_visualizer',
-          'all'), STATUS,
+          'spm_controller', 'spm_kinematics', 'all'), STATUS,
           '`status_rate_hz` (1 Hz of wall time), on reset', '`steps`, `fresh_steps` '
           '(steps that had a command answering their state), `braked_steps`, '
           '`missed_fraction` (of the unbraked steps), `brake`, `sim_time` [s] (what '
@@ -158,16 +159,18 @@ TOPICS: tuple[Topic, ...] = (
           'happened last, in words)'),
     Topic('robot_markers', 'visualization_msgs/msg/MarkerArray', 'spm_visualizer',
           ('RViz2', 'Foxglove'), RELIABLE, '`rate_hz` (30 Hz)', 'the robot in 3D, frame '
-          '`spm_base`; the platform marker (`ns: platform`) has the platform rotation as its '
-          'pose orientation ([namespaces](#robot_markers))'),
+          '`spm_base` (the plane: `spm_environment`); the platform marker (`ns: platform`) '
+          'has the platform rotation as its pose orientation ([namespaces](#robot_markers))'),
     Topic('/tf', 'tf2_msgs/msg/TFMessage', 'spm_kinematics', ('RViz2', 'Foxglove', 'all'), TF,
           'with `orientation` (100 Hz of sim time)', 'every moving joint of the URDF: the '
           'platform\'s virtual chain, each leg\'s slider, link 1, link 2; stamped as the '
           '`joint_states` they come from ([frames](frames.md))', LOCKSTEP),
     Topic('/tf_static', 'tf2_msgs/msg/TFMessage', 'spm_kinematics', ('RViz2', 'Foxglove',
-          'all'), TF_STATIC, 'once, latched', 'the fixed frames: `spm_tool` (the F/T sensor '
-          'of `tool_wrench`) on `spm_platform`, `spm_tool_tip` and `tool0` (REP 199\'s '
-          'flange) on `spm_tool`'),
+          'all'), TF_STATIC, 'once, latched; again when the plane changes', 'the fixed '
+          'frames: `spm_tool` (the F/T sensor of `tool_wrench`) on `spm_platform`, '
+          '`spm_tool_tip` and `tool0` (REP 199\'s flange) on `spm_tool`; `spm_environment` '
+          'on `spm_base`: the plane of `plant_status` (origin `plane_point`, z `plane_normal`; '
+          '[frames](frames.md#the-environments-frame)), in the same message'),
     Topic('robot_description', 'std_msgs/msg/String', 'spm_kinematics', ('RViz2', 'Foxglove',
           'all'), TF_STATIC, 'once, latched', 'the URDF (`share/spm_control/urdf/spm.urdf`), '
           "as robot_state_publisher offers it"),

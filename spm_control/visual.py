@@ -279,27 +279,44 @@ def tool_parts(pose: RobotPose, tool: Tool | None = None, contact_force=None,
     ]
 
 
+def plane_frame(point, normal, geom: Geometry | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Return (R, p) of the plane's frame in ``spm_base``: origin its point, z its normal.
+
+    ``point`` [m] and ``normal`` (unit) in the base frame O, as the plant's ``plane_point``,
+    ``plane_normal``; x is spm_base's x projected on the plane (its y when x is within 25 deg
+    of the normal), y = z x x: one pose for one plane.
+    """
+    w = view_frame(geom)
+    z = w.T @ np.asarray(normal, float)
+    z = z / np.linalg.norm(z)
+    ref = np.eye(3)[0] if abs(z[0]) < 0.9 else np.eye(3)[1]
+    x = ref - (ref @ z) * z
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z]), w.T @ np.asarray(point, float)
+
+
 def environment_parts(environment, tool: Tool | None = None,
-                      geom: Geometry | None = None) -> list[Part]:
+                      geom: Geometry | None = None, in_plane_frame: bool = False) -> list[Part]:
     """Draw the plane of ``environment`` (spm_sim.contact.Environment or None), a square.
 
-    Centred where the tool tip at home projects onto the plane, PLANE_SIZE on a side; an
-    environment that is none (or None) draws nothing.
+    Centred where the tool tip at home projects onto the plane, PLANE_SIZE on a side, its
+    sides along the plane frame's x and y (:func:`plane_frame`); the points in ``spm_base``,
+    or (``in_plane_frame``) in the plane's frame, where they have z = 0.  An environment that
+    is none (or None) draws nothing.
     """
     if environment is None or environment.kind != 'plane':
         return []
     q = (default_geometry() if geom is None else geom).user_frame
-    w = view_frame(geom)
-    n, p = np.asarray(environment.normal, float), np.asarray(environment.point, float)
+    rot, origin = plane_frame(environment.point, environment.normal, geom)
     tool = _tool(tool)
-    tip = np.zeros(3) if tool is None else tool.tip_home(q)
-    centre = tip - (n @ (tip - p)) * n
-    u = np.cross(n, q[:, 0] if abs(n @ q[:, 0]) < 0.9 else q[:, 1])
-    u /= np.linalg.norm(u)
-    v = np.cross(n, u)
+    tip = np.zeros(3) if tool is None else view_frame(geom).T @ tool.tip_home(q)
+    centre = rot.T @ (tip - origin)
+    centre[2] = 0.0
     c = 0.5 * PLANE_SIZE
-    corners = np.array([centre + c * (su * u + sv * v)
-                        for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1))]) @ w
+    corners = np.array([centre + (su * c, sv * c, 0.0)
+                        for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+    if not in_plane_frame:
+        corners = corners @ rot.T + origin
     tri = corners[[0, 1, 2, 0, 2, 3]]
     return [Part('environment', 'triangles', tri, _colours(COLOURS['environment'], 6), 1.0)]
 

@@ -211,8 +211,11 @@ class GraphIo:
         raise AssertionError(f'the commander never accepted the set point: {self.status}')
 
     def plant_states(self):
-        """The plant's states seen (a test's own joint_states, e.g. garbage, left out)."""
-        return [s for s in self.states if s.header.frame_id.startswith('run:')]
+        """The plant's states seen (a test's own joint_states, e.g. garbage, left out).
+
+        The plant's carry the applied thrusts (three efforts); a test's own carry none.
+        """
+        return [s for s in self.states if len(s.effort) == 3]
 
     def a(self):
         """Latest strokes [m] the plant measured."""

@@ -288,28 +288,44 @@ def test_kinematics_keeps_no_stamp_of_bytes_it_could_not_read(nodes):
         del kinematics._pub_orientation.publish
 
 
+def _plant_step(ctrl, sec, force):
+    """The sensor's reading, then the state of stamp ``sec`` [s] (frame_id empty: the plant's)."""
+    ctrl.on_tool_wrench(_reading(sec, 0, (0.0, 0.0, force)))
+    msg = JointState(name=['a1', 'a2', 'a3'], position=[0.49, 0.5, 0.48], velocity=[0.0] * 3)
+    msg.header.stamp.sec = sec
+    ctrl.on_joint_states(serialize_message(msg))
+
+
 def test_a_new_plant_run_leaves_no_guard_hold_of_the_run_before(nodes):
     """A reset (a new run) while the guard holds: the new run's 0 N reading holds nothing."""
-    import time
-    made, _ = nodes
-    ctrl = made['controller']
-
-    def step(run, sec, force):
-        ctrl.on_tool_wrench(_reading(sec, 0, (0.0, 0.0, force)))
-        msg = JointState(name=['a1', 'a2', 'a3'], position=[0.49, 0.5, 0.48],
-                         velocity=[0.0] * 3)
-        msg.header.stamp.sec, msg.header.frame_id = sec, run
-        ctrl.on_joint_states(serialize_message(msg))
-
+    from spm_interfaces.msg import PlantStatus
+    ctrl = nodes[0]['controller']
+    ctrl.on_plant_status(PlantStatus(run_id='guard-a', sim_time=0.0))
     for _ in range(3):
-        step('run:guard-a', next(FRESH), 100.0)          # 100 N > 0.8 x 40 N: tripped
+        _plant_step(ctrl, next(FRESH), 100.0)             # 100 N > 0.8 x 40 N: tripped
     assert ctrl._guard_shown and 'contact guard' in ctrl._event, ctrl._event
-    step('run:guard-b', 1, 0.0)                          # the reset: time went back
-    assert ctrl.run == 'run:guard-b'
+    ctrl.on_plant_status(PlantStatus(run_id='guard-b', sim_time=0.0))   # the reset's status
+    _plant_step(ctrl, 1, 0.0)                             # its first state: time went back
+    assert ctrl.run == 'guard-b'
     assert not ctrl._guard_shown, ctrl._event
-    time.sleep(1.5 * ctrl.params.values['watchdog_timeout'])     # the old run goes silent
-    step('', next(FRESH), 0.0)                           # the run the other tests use
-    assert ctrl.run == ''
+    _plant_step(ctrl, next(FRESH), 0.0)                   # the run the other tests use
+    assert ctrl.run == 'guard-b'
+
+
+def test_a_reset_state_before_its_status_starts_the_run_at_the_next_state(nodes):
+    """The two topics are not ordered: the state first is ignored, the next one starts it."""
+    from spm_interfaces.msg import PlantStatus
+    ctrl = nodes[0]['controller']
+    _plant_step(ctrl, next(FRESH), 0.0)
+    run, invalid = ctrl.run, ctrl.invalid
+    _plant_step(ctrl, 0, 0.0)                             # the new run's state 0, no status yet
+    assert ctrl.run == run and ctrl.invalid == invalid + 1
+    ctrl.on_plant_status(PlantStatus(run_id=f'{run}-next', sim_time=0.0))
+    _plant_step(ctrl, 0, 0.0)                             # re-sent (lockstep): the run starts
+    assert ctrl.run == f'{run}-next' and ctrl.invalid == invalid + 1
+    assert ctrl.last_stamp == 0.0 and f'following plant run {run + "-next"!r}' in ctrl._event
+    _plant_step(ctrl, next(FRESH), 0.0)                   # the run the other tests use
+    assert ctrl.run == f'{run}-next'
 
 
 def test_a_latched_set_force_counts_until_the_first_live_one(nodes):

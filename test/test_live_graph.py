@@ -64,9 +64,11 @@ def test_start_order_does_not_matter(start_node, graph_io, first, second):
 
 
 class FakePlant:
-    """The test plays the plant: joint_states of a named run, from any first stamp."""
+    """The test plays the plant: a run named by plant_status, joint_states from any stamp."""
 
     def __init__(self, start_node, ros_node):
+        from spm_interfaces.msg import PlantStatus
+        from spm_control.nodes.qos import profile
         self.node = ros_node
         self.proc = start_node('controller', ['--ros-args', '-p', 'feedback_reliable:=true',
                                               '-p', 'controller:=C2'])
@@ -74,12 +76,19 @@ class FakePlant:
         ros_node.create_subscription(Float64MultiArray, 'force_command', self.cmds.append,
                                      RELIABLE)
         self.pub = ros_node.create_publisher(JointState, 'joint_states', RELIABLE)
-        assert ros_node.spin_until(lambda: self.pub.get_subscription_count() > 0, 20.0)
+        self.status = ros_node.create_publisher(PlantStatus, 'plant_status',
+                                                profile(itf.STATUS))
+        self.status_class = PlantStatus
+        assert ros_node.spin_until(lambda: self.pub.get_subscription_count() > 0 and
+                                   self.status.get_subscription_count() > 0, 20.0)
         self.a = kin.ipk(np.radians([2.0, 1.0, -1.0]))
 
-    def send(self, run, t, wait=True):
+    def announce(self, run, t):
+        """plant_status of run ``run`` at sim time ``t`` [s]."""
+        self.status.publish(self.status_class(run_id=run, sim_time=t))
+
+    def send(self, t, wait=True):
         msg = JointState(name=['a1', 'a2', 'a3'], position=list(self.a), velocity=[0.0] * 3)
-        msg.header.frame_id = f'run:{run}'
         ns = int(round(t * 1e9))
         msg.header.stamp.sec, msg.header.stamp.nanosec = ns // 10**9, ns % 10**9
         self.pub.publish(msg)
@@ -91,31 +100,35 @@ class FakePlant:
         return any(parse_command_label(c)[0] == ns for c in self.cmds)
 
 
-def test_a_new_plant_run_is_followed_whatever_its_first_stamp(start_node, ros_node):
+def test_a_new_plant_run_is_followed_whatever_the_order_of_its_status(start_node, ros_node):
     fake = FakePlant(start_node, ros_node)
+    fake.announce('A', 0.0)
     for _ in range(100):                       # until both ends have matched
-        if fake.send('A', 1.0):
+        if fake.send(1.0):
             break
     for k in range(1, 50):
-        assert fake.send('A', 1.0 + 0.001 * k)
-    # a reset whose first state the controller sees at 14 ms, a restart seen at 0.817 s
-    assert fake.send('B', 0.014), 'the reset plant was ignored'
-    assert fake.send('B', 0.015)
-    assert fake.send('C', 0.817), 'the restarted plant was ignored'
-    assert fake.send('C', 0.818)
-    # within a run, a stale or reordered message is dropped; a late message of a superseded
-    # run is dropped while the new run lives
-    fake.send('C', 0.5, wait=False)
-    fake.send('A', 1.2, wait=False)
-    assert fake.send('C', 0.819)
+        assert fake.send(1.0 + 0.001 * k)
+    # a reset whose status comes first: its first state (seen at 14 ms) starts it
+    fake.announce('B', 0.0)
+    ros_node.spin_until(lambda: False, 0.05)
+    assert fake.send(0.014), 'the reset plant was ignored'
+    assert fake.send(0.015)
+    # a restart whose first state comes before its status: ignored once, then followed
+    fake.send(0.010, wait=False)
     ros_node.spin_until(lambda: False, 0.1)
-    assert not fake.answered(500_000_000) and not fake.answered(1_200_000_000)
+    assert not fake.answered(10_000_000), 'a state going back without a new run was taken'
+    fake.announce('C', 0.0)
+    ros_node.spin_until(lambda: False, 0.05)
+    assert fake.send(0.011), 'the restarted plant was ignored'
+    assert fake.send(0.012)
+    # within a run, a stale or reordered message is dropped
+    fake.send(0.005, wait=False)
+    assert fake.send(0.013)
+    ros_node.spin_until(lambda: False, 0.1)
+    assert not fake.answered(5_000_000)
     log = fake.proc.log()
     assert log.count('replaces') == 2, log
-    assert 'older than the last one' in log and 'superseded' in log, log
-    # and the run followed is silent: a live superseded run is taken again (< 50 ms)
-    ros_node.spin_until(lambda: False, 0.2)
-    assert fake.send('A', 1.3), 'a live plant was ignored after the followed one went silent'
+    assert "plant run 'C'" in log and 'older than the last one' in log, log
 
 
 def test_a_second_controller_is_refused_until_the_first_goes_silent(start_node, graph_io):

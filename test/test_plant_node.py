@@ -122,15 +122,30 @@ def test_bad_commands_refused_last_good_kept_then_timeout(start_node, ros_node, 
 
 
 def _reset(ros_node, states):
-    """Call the plant's reset service; return the first state of the new run."""
+    """Call the plant's reset service; return the first state of the new run.
+
+    The new run is named in plant_status (latched, before its first state), not in the
+    states: their frame_id is empty, and the run's first state is the one whose stamp goes
+    back (sim time 0).
+    """
+    from spm_interfaces.msg import PlantStatus
+    from spm_control.interface import STATUS
+    from spm_control.nodes.qos import profile
+    runs = []
+    ros_node.create_subscription(PlantStatus, 'plant_status', lambda m: runs.append(m.run_id),
+                                 profile(STATUS))
+    assert ros_node.spin_until(lambda: runs, 10.0)
     client = ros_node.create_client(Trigger, 'reset')
     assert client.wait_for_service(timeout_sec=10.0)
-    run = states[-1].header.frame_id
+    run, n = runs[-1], len(states)
     fut = client.call_async(Trigger.Request())
     assert ros_node.spin_until(fut.done, 10.0) and fut.result().success
-    assert ros_node.spin_until(lambda: states[-1].header.frame_id != run, 5.0)
-    first = next(m for m in states if m.header.frame_id == states[-1].header.frame_id)
-    assert first.header.frame_id.startswith('run:') and first.header.frame_id != run
+    assert run not in fut.result().message
+    assert ros_node.spin_until(lambda: runs[-1] != run and any(
+        _stamp(m) < _stamp(states[n - 1]) for m in states[n:]), 5.0)
+    assert runs[-1] in fut.result().message
+    first = next(m for m in states[n:] if _stamp(m) < _stamp(states[n - 1]))
+    assert {m.header.frame_id for m in states} == {''}, 'joint_states name no run'
     return first
 
 

@@ -3,7 +3,9 @@
 Two composed graphs in one domain, ``/left`` (C3, free space) and ``/right`` (C4 pressing on
 the plane), one recorder recording both: each reaches its own goal, no message of one
 reaches the other (every endpoint of a robot's nodes is under its namespace, or one of the
-shared absolute topics), ``/tf`` carries both trees apart (``left_*``, ``right_*``).
+shared absolute topics; each controller follows its own plant's run), ``/tf`` carries both
+trees apart (``left_*``, ``right_*``) and ``/tf_static`` each robot's plane frame; ``plot``
+gives each robot its own metrics from the one bag.
 """
 import json
 import math
@@ -74,8 +76,13 @@ def test_two_robots_keep_apart_reach_their_goals_and_one_recorder_records_both(
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
     ros_node.create_subscription(
-        TFMessage, '/tf', lambda m: frames.update(t.child_frame_id for t in m.transforms),
+        TFMessage, '/tf', lambda m: frames.update(
+            f for t in m.transforms for f in (t.header.frame_id, t.child_frame_id)),
         best_effort)
+    static = {}                # /tf_static: each robot's latched message, by its root
+    ros_node.create_subscription(
+        TFMessage, '/tf_static', lambda m: static.update(
+            {t.child_frame_id: t for t in m.transforms}), latched)
     ros_node.create_subscription(WrenchStamped, '/right/tool_wrench', wrench.append,
                                  best_effort)
     for ns, proc in (('left', left), ('right', right)):
@@ -125,6 +132,22 @@ def test_two_robots_keep_apart_reach_their_goals_and_one_recorder_records_both(
     assert any(f.startswith('left_') for f in frames), frames
     assert any(f.startswith('right_') for f in frames), frames
     assert all(f.startswith(('left_', 'right_')) for f in frames), frames
+    # each robot's plane in its own frame: the right one's is the plane it presses on
+    from spm_control import visual
+    for ns in ('left', 'right'):
+        plant = io[ns].status['plant_status']
+        io[ns].wait(lambda ns=ns: f'{ns}_spm_environment' in static, 10.0, lambda: sorted(static))
+        t = static[f'{ns}_spm_environment']
+        assert t.header.frame_id == f'{ns}_spm_base'
+        xyz = [t.transform.translation.x, t.transform.translation.y, t.transform.translation.z]
+        np.testing.assert_allclose(visual.view_frame() @ xyz, plant['plane_point'], atol=1e-12)
+    assert io['right'].status['plant_status']['environment'] == 'plane'
+    assert io['left'].status['plant_status']['environment'] == 'none'
+    # each controller follows its own plant's run (plant_status names it: none crossed over)
+    runs = {ns: io[ns].status['plant_status']['run_id'] for ns in ('left', 'right')}
+    assert runs['left'] != runs['right'], runs
+    for ns in ('left', 'right'):
+        assert io[ns].status['controller_status']['run_id'] == runs[ns], (ns, runs)
     io['left'].commands_ok()
     io['right'].commands_ok()
     io['left'].wait(recorded(wanted), 30.0, lambda: f'the recorder missed a topic: {written}')

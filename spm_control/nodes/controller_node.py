@@ -7,10 +7,11 @@ reading older than ``wrench_timeout`` (sim time), missing or frozen is a sensor 
 (:class:`spm_control.wrench_monitor.WrenchMonitor`): the controllers act without it and
 ``controller_status`` says why (``sensor_fault``).
 
-The node follows one plant run at a time (``header.frame_id`` of joint_states, ``run:<id>``):
-a reset, a restart or a new plant is recognised at its first message, whatever its stamp,
-and the controller starts afresh there (no integral, no derivative kick; the plant is braked
-at rest, so there is no thrust to blend from).  A switch of controller starts the new one
+The node follows one plant run at a time (:class:`spm_control.runs.RunFollower`: the latched
+``plant_status.run_id`` announces a run, the joint_states stamps place its first state): a
+reset, a restart or a new plant is recognised at its first state after its status, and the
+controller starts afresh there (no integral, no derivative kick; the plant is braked at rest,
+so there is no thrust to blend from).  A switch of controller starts the new one
 fresh and blends its output in from the last thrust over ``transfer_time``: no thrust jump,
 and afterwards the new controller behaves as if it had run from the start.  The end of a
 watchdog hold blends the same controller (integrators frozen during the hold) back in.
@@ -42,12 +43,13 @@ from spm_control.nodes.command_label import command_label
 from spm_control.nodes.diagnostics import Diagnostics
 from spm_control.nodes.qos import publisher, subscription
 from spm_control.nodes.latency import LowLatency
-from spm_control.nodes.messages import (RUN_PREFIX, MessageError, command_bytes,
+from spm_control.nodes.messages import (MessageError, command_bytes,
                                         controller_state_bytes, filled, read_joint_state,
                                         read_wrench, segment_of)
 from spm_control.nodes.parameter_binding import NodeParameters
 from spm_control.nodes.process import run_node
 from spm_control.nodes.throttle import ReasonThrottle, problem_kind
+from spm_control.runs import NEW, RESEND, STALE, RunFollower
 from spm_control.trajectory import ReferenceSampler
 from spm_control.warmup import warm_up
 from spm_control.wrench_monitor import WrenchMonitor
@@ -57,8 +59,6 @@ NO_WRENCH = np.full(6, math.nan)
 
 #: measured strokes beyond the travel by more than this [m] are not a measurement
 STROKE_MARGIN = 0.05
-#: runs remembered as superseded (their late messages are dropped)
-OLD_RUNS = 16
 #: the watchdog looks this many times per watchdog_timeout (and re-sends a hold as often)
 WATCHDOG_CHECKS = 5
 
@@ -91,8 +91,7 @@ class ControllerNode(Node):
         warm_up()               # the compiled kernels now, not at the first update (no stall)
         self.sampler = ReferenceSampler()
         self.sampler.hold(np.zeros(3))
-        self.run = None                 # the plant run followed (joint_states frame_id)
-        self._old_runs: list[str] = []
+        self.runs = RunFollower()       # the plant run followed (plant_status, stamps)
         self.last_stamp = None          # sim time of the last joint_states [s]
         self.last_wall = None           # wall time of the last joint_states [s]
         self.last_state: RobotState | None = None
@@ -129,6 +128,7 @@ class ControllerNode(Node):
         # message to and from Python costs more than the DDS write itself
         subscription(self, 'joint_states', self.on_joint_states, lockstep=lockstep, raw=True)
         subscription(self, 'reference', self.on_reference)
+        subscription(self, 'plant_status', self.on_plant_status)
         self._sub_wrench = subscription(self, 'tool_wrench', self.on_tool_wrench,
                                         lockstep=lockstep, raw=True)
         # a user's input, read volatile: it matches any writer (`ros2 topic pub` is volatile);
@@ -332,9 +332,9 @@ class ControllerNode(Node):
         self._control(state)
 
     def _control(self, state: tuple) -> None:
-        """Control one step on a JointState as read: (stamp [ns], run, strokes, rates)."""
+        """Control one step on a JointState as read: (stamp [ns], frame_id, strokes, rates)."""
         wall = time.monotonic()
-        stamp_ns, run, a, v = state
+        stamp_ns, _, a, v = state               # joint_states' frame_id: not the run
         lo, hi = self._a_lo, self._a_hi
         if not (lo <= a[0] <= hi and lo <= a[1] <= hi and lo <= a[2] <= hi):
             g = self.model.robot.geometry
@@ -343,17 +343,15 @@ class ControllerNode(Node):
             return
         t = stamp_ns // 1_000_000_000 + (stamp_ns % 1_000_000_000) * 1e-9
         dt = self.nominal_dt
-        if run != self.run:
-            if run in self._old_runs and not self._silent(wall):
-                self._ignore('superseded', f'joint_states of the superseded plant run {run!r} '
-                             f'ignored: following {self.run!r}')
-                return
-            self._start_run(run, RobotState(a, v, t))
-        elif t < self.last_stamp:
+        seen = self.runs.on_state(stamp_ns)
+        if seen == NEW:
+            self._start_run(self.runs.run, RobotState(a, v, t))
+        elif seen == STALE:
             self._ignore('stamp', f'joint_states ignored: stamp {t:.4f} s is older than the '
-                         f'last one, {self.last_stamp:.4f} s, of the same run')
+                         f'last one, {self.last_stamp:.4f} s, and no plant_status names a new '
+                         f'run (following {self.run!r})')
             return
-        elif t == self.last_stamp and not self.in_watchdog:
+        elif seen == RESEND and not self.in_watchdog:
             self._publish_force(self.last_answer, stamp_ns)    # a re-sent state
             return
         elif self.in_watchdog:
@@ -430,20 +428,24 @@ class ControllerNode(Node):
         self._publish_force(self.last_thrust, None)
 
     # ------------------------------------------------------------------ helpers
-    def _silent(self, wall: float) -> bool:
-        """Return True when the run followed has sent nothing for the watchdog timeout."""
-        return self.last_wall is None or \
-            wall - self.last_wall > self.params.values['watchdog_timeout']
+    @property
+    def run(self) -> str | None:
+        """The plant run followed (plant_status.run_id; '' unnamed; None before a state)."""
+        return self.runs.run
+
+    def on_plant_status(self, msg) -> None:
+        """Take a plant_status: a run it names is announced (or names the run followed)."""
+        if self.runs.on_status(msg.run_id, msg.sim_time):
+            self._event = f'following plant run {self.run!r}'
+            self.publish_status()
 
     def _start_run(self, run: str, state: RobotState) -> None:
         """Start afresh on a plant run not seen before (start, reset, restart, a new plant)."""
-        first = self.run is None
+        first = self.last_stamp is None
         if not first:
-            self._old_runs = (self._old_runs + [self.run])[-OLD_RUNS:]
             self.get_logger().warning(
-                f'plant run {run!r} (sim time {state.t:.4f} s) replaces {self.run!r} '
+                f'plant run {run!r} (sim time {state.t:.4f} s) replaces {self.runs.old[-1]!r} '
                 f'(last at {self.last_stamp:.4f} s): controller restarted, no kick')
-        self.run = run
         self.wrench_monitor.reset()
         self.sampler.hold(self._pose(state.a))         # from where the robot is: no jump
         seg = self._pending_segment or self._segment
@@ -516,7 +518,7 @@ class ControllerNode(Node):
             ControllerStatus(), controller=self.controller.name, id=self.id,
             reference_seq=self.reference_seq, reference_t0=self.reference_t0,
             goal=[] if seg is None else seg.goal,
-            run_id=(self.run or '').removeprefix(RUN_PREFIX), watchdog=self.in_watchdog,
+            run_id=self.run or '', watchdog=self.in_watchdog,
             invalid_messages=self.invalid, silences=self.silences,
             contact_guard=self._guard_shown, contact_force_setpoint=self.force_setpoint,
             max_contact_force=self.params.values['max_contact_force'],

@@ -52,6 +52,9 @@ class KinematicsNode(Node):
         # feedback: every state, with the stream's second of history
         subscription(self, 'joint_states', self.on_joint_states, raw=True,
                      qos=itf.STREAM if reliable else None)
+        # the plane's parameters (the plant's, in frame O) as the frame spm_environment
+        subscription(self, 'plant_status', lambda m: self._tf.set_plane(
+            tuple(m.plane_point), tuple(m.plane_normal)))
         self.diagnostics = Diagnostics(self, self.diagnostic_statuses)
         # IPK / DPK: services, each request answered to its caller (rcl pairs them)
         service(self, '~/ipk', self.on_ipk)

@@ -17,8 +17,6 @@ from spm_control.nodes import wire
 from spm_control.nodes.command_label import parse_label
 
 JOINT_NAMES = ('a1', 'a2', 'a3')
-#: joint_states ``header.frame_id`` of a plant run: 'run:<id>', new at every start and reset
-RUN_PREFIX = 'run:'
 
 
 class MessageError(ValueError):

@@ -10,6 +10,7 @@ publisher only ever owns a frame.
 """
 from __future__ import annotations
 
+import numpy as np
 from geometry_msgs.msg import TransformStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -60,16 +61,37 @@ class TfPublisher:
         self._poses = frames.MovingPoses(self.tree)
         self._moving = [px + n for n in self._poses.names]
         self._edges = [(px + j.parent, px + j.child) for j in self._poses.joints]
+        #: /tf_static's transforms: the URDF's fixed joints (mode tf), the plane's frame
+        self._static = [] if mode != 'tf' else [
+            transform_msg(px + parent, px + child, *pose)
+            for parent, child, *pose in frames.static_transforms(self.tree)]
+        self._plane = None
+        self._pub_static = None if mode == 'none' else publisher(node, '/tf_static')
         if mode == 'tf':
             self._pub = publisher(node, '/tf', lockstep=lockstep)
-            self._pub_static = publisher(node, '/tf_static')
             self._pub_urdf = publisher(node, 'robot_description')
-            self._pub_static.publish(TFMessage(transforms=[
-                transform_msg(px + parent, px + child, *pose)
-                for parent, child, *pose in frames.static_transforms(self.tree)]))
+            self._pub_static.publish(TFMessage(transforms=self._static))
             self._pub_urdf.publish(String(data=urdf.urdf_text(robot, prefix=px)))
         elif mode == 'joint_states':
             self._pub = publisher(node, 'tf_joint_states')
+
+    def set_plane(self, point, normal) -> bool:
+        """Publish the plane's frame (``spm_environment``) of ``point`` [m], ``normal`` in O.
+
+        On /tf_static with the fixed joints, in one message: the topic is latched with depth
+        1, so that message is what a late listener gets.  Return True when it changed.
+        """
+        n = np.asarray(normal, dtype=float)
+        if self._pub_static is None or (point, normal) == self._plane or n.shape != (3,) or \
+                not np.all(np.isfinite(np.asarray(point, dtype=float))) or \
+                not abs(float(n @ n) - 1.0) < 1e-6:       # not a plane the plant would take
+            return False
+        self._plane = (point, normal)
+        geom = None if self.robot is None else self.robot.geometry
+        plane = transform_msg(self.prefix + frames.BASE, self.prefix + frames.ENVIRONMENT,
+                              *visual.plane_frame(point, normal, geom))
+        self._pub_static.publish(TFMessage(transforms=self._static + [plane]))
+        return True
 
     def publish(self, stamp_ns: int, phi) -> None:
         """Publish the frames at the user-frame angles ``phi`` [rad], stamped ``stamp_ns`` [ns]."""

@@ -113,6 +113,9 @@ class VisualizerNode(Node):
         #: the markers' frame, after frame_prefix (two robots in one TF tree)
         self.frame_id = frames.check_frame_prefix(self.params.values['frame_prefix']) \
             + self.params.values['frame_id']
+        #: the plane's marker's frame (spm_environment, after frame_prefix)
+        self.plane_frame_id = frames.check_frame_prefix(self.params.values['frame_prefix']) \
+            + frames.ENVIRONMENT
         #: the robot drawn: the robot_file's (validated: ConfigError, the node cannot start)
         self.robot = robot_from_file(self.params.values['robot_file'])
         self.geom = self.robot.geometry
@@ -178,7 +181,8 @@ class VisualizerNode(Node):
             return
         self._environment = env
         parts = visual.environment_parts(types.SimpleNamespace(kind=env[0], point=env[1],
-                                                               normal=env[2]))
+                                                               normal=env[2]),
+                                         geom=self.geom, in_plane_frame=True)
         if parts:
             self._environment_markers = [part_marker(p, Marker().header) for p in parts]
         else:                            # none: remove the plane drawn before
@@ -254,8 +258,10 @@ class VisualizerNode(Node):
             self.get_logger().warning(f'no markers: {exc}', throttle_duration_sec=1.0)
             return
         env = self._environment_markers
-        for m in self._base_markers + self._ghost_markers + env:
+        for m in self._base_markers + self._ghost_markers:
             m.header = header
+        for m in env:                   # the plane, in its frame (the kinematics' /tf_static)
+            m.header.frame_id, m.header.stamp = self.plane_frame_id, self._stamp
         self._pub.publish(MarkerArray(markers=self._base_markers + moving
                                       + self._ghost_markers + env))
         if env and env[0].action == Marker.DELETE:

@@ -10,7 +10,7 @@ uint32 reference_seq
 float64 reference_t0
 # the goal of that segment (strokes [m] or orientation [rad]); empty before the first
 float64[] goal
-# the plant run followed (joint_states header.frame_id without its prefix); empty before one
+# the plant run followed (plant_status.run_id); empty before one is named
 string run_id
 # the watchdog holds (no joint_states for watchdog_timeout)
 bool watchdog

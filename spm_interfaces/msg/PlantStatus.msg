@@ -1,7 +1,7 @@
 # plant_status: the simulated robot's counters and contact, latched (status_rate_hz of wall
 # time, and on reset).
 
-# the plant run: new at every start and reset (joint_states header.frame_id is run:<run_id>)
+# the plant run: new at every start and reset (sim time 0), published before its first state
 string run_id
 # realtime or lockstep
 string mode

@@ -9,9 +9,10 @@ no reading, ``frozen`` repeats the last reading with new stamps.
 Brakes: engaged from start until the first valid command, and again when the controller
 goes silent for ``command_timeout`` (``on_command_loss: brake``; ``free`` lets the robot fall).
 One controller drives: commands of a second one are refused until the first has been silent
-for ``command_timeout``.  Every start and every reset is a new run, named in the
-``header.frame_id`` of joint_states (``run:<id>``), so that the controller recognises it
-whatever its first stamp.
+for ``command_timeout``.  Every start and every reset is a new run at sim time 0, named in
+the latched ``plant_status.run_id``, published before the run's first state
+(:mod:`spm_control.runs` says how a reader places it); joint_states' ``header.frame_id`` is
+empty.
 """
 from __future__ import annotations
 
@@ -36,7 +37,7 @@ from spm_control.controllers import at_limit_of
 from spm_control.nodes.qos import publisher, subscription
 from spm_control.nodes.diagnostics import Diagnostics
 from spm_control.nodes.latency import LowLatency
-from spm_control.nodes.messages import (RUN_PREFIX, MessageError, filled, joint_state_bytes,
+from spm_control.nodes.messages import (MessageError, filled, joint_state_bytes,
                                         read_command, wrench_stamped_bytes)
 from spm_control.nodes.parameter_binding import NodeParameters
 from spm_control.nodes.process import run_node
@@ -152,8 +153,8 @@ class PlantNode(Node):
         self._window = (0, 0, 0)                 # steps, fresh, braked at the last report
         self._missed_window = math.nan           # the missed share over the last report's
         self.diagnostics = Diagnostics(self, self.diagnostic_statuses, self._new_window)
+        self.publish_status()                    # the run's name before its first state
         self.publish_state()
-        self.publish_status()
 
     # ------------------------------------------------------------------ parameters
     @staticmethod
@@ -345,8 +346,8 @@ class PlantNode(Node):
         self._steps_at_wall0 = self.stats['steps']
         self.get_logger().info(f'reset to strokes {strokes} m, sim time 0, run {self.run_id}, '
                                'brakes on until the next command')
+        self.publish_status()                    # the run's name before its first state
         self.publish_state()
-        self.publish_status()
         response.success, response.message = True, f'reset to {strokes} m, run {self.run_id}'
         return response
 
@@ -411,7 +412,7 @@ class PlantNode(Node):
         if fault != 'silent':                      # fault injection (sensor_fault)
             force, torque = self._frozen_wrench or (force.tolist(), torque.tolist())
             self._pub_wrench.publish(wrench_stamped_bytes(stamp, self._tool_frame, force, torque))
-        self._pub_state.publish(joint_state_bytes(stamp, RUN_PREFIX + self.run_id, a.tolist(),
+        self._pub_state.publish(joint_state_bytes(stamp, '', a.tolist(),
                                                   v.tolist(), self.plant.applied_force.tolist()))
         slot = self.stats['published'] % SENT_WINDOW
         self._sent_stamp[slot], self._sent_wall[slot] = self._state_stamp_ns, time.monotonic()
