@@ -170,7 +170,7 @@ TOPICS: tuple[Topic, ...] = (
           'frames: `spm_tool` (the F/T sensor of `tool_wrench`) on `spm_platform`, '
           '`spm_tool_tip` and `tool0` (REP 199\'s flange) on `spm_tool`; `spm_environment` '
           'on `spm_base`: the plane of `plant_status` (origin `plane_point`, z `plane_normal`; '
-          '[frames](frames.md#the-environments-frame)), in the same message'),
+          '[frames](frames.md#the-environments-frame)), by a writer of its own'),
     Topic('robot_description', 'std_msgs/msg/String', 'spm_kinematics', ('RViz2', 'Foxglove',
           'all'), TF_STATIC, 'once, latched', 'the URDF (`share/spm_control/urdf/spm.urdf`), '
           "as robot_state_publisher offers it"),

@@ -56,37 +56,46 @@ def _transform(msg):
     return np.array([t.x, t.y, t.z]), _quat_rot([q.x, q.y, q.z, q.w])
 
 
-def test_the_tf_publisher_latches_the_plane_frame_with_the_fixed_joints():
+def test_the_tf_publisher_latches_the_plane_frame_beside_the_fixed_joints():
     pytest.importorskip('rclpy')
     from test_frame_prefix import _Node
     from spm_control.nodes.tf_publisher import TfPublisher
-    node = _Node()
+
+    class _Writers(_Node):
+        """Every publisher its own (two writers of /tf_static are two)."""
+
+        def create_publisher(self, msg_class, topic, qos):
+            pub = super().create_publisher(msg_class, f'{topic}#{len(self.pubs)}', qos)
+            return pub
+    node = _Writers()
     tf = TfPublisher(node, 'tf', prefix='left_')
-    static = node.pubs['/tf_static'].sent
-    fixed = {m.child_frame_id for m in static[0].transforms}
+    static = [p.sent for t, p in node.pubs.items() if t.startswith('/tf_static')]
+    assert len(static) == 1 and len(static[0]) == 1            # the fixed frames, once
+    fixed = static[0][0]
     (point, normal), other = PLANES[1], PLANES[0]
     assert tf.set_plane(point, normal) and not tf.set_plane(point, normal)   # once
     assert not tf.set_plane(point, (0.0, 0.0, 0.0)) and not tf.set_plane(
         (np.nan, 0.0, 0.0), normal)                       # no plane: nothing published
-    assert len(static) == 2
-    # one message: the latched topic's depth 1 keeps it whole for a late listener
-    last = {m.child_frame_id: m for m in static[-1].transforms}
-    assert set(last) == fixed | {'left_' + frames.ENVIRONMENT}
-    plane = last['left_' + frames.ENVIRONMENT]
-    assert plane.header.frame_id == 'left_' + frames.BASE
+    static = [p.sent for t, p in node.pubs.items() if t.startswith('/tf_static')]
+    assert len(static) == 2 and static[0] == [fixed] and len(static[1]) == 1
+    plane, = static[1][0].transforms
+    assert (plane.header.frame_id, plane.child_frame_id) == \
+        ('left_' + frames.BASE, 'left_' + frames.ENVIRONMENT)
     xyz, rot = _transform(plane)
     w = visual.view_frame()
     np.testing.assert_allclose(w @ xyz, point, atol=1e-15)
     np.testing.assert_allclose(w @ rot[:, 2], normal, atol=1e-12)
-    assert tf.set_plane(*other) and len(static) == 3     # a plane set live: the frame moves
-    xyz, rot = _transform({m.child_frame_id: m for m in static[-1].transforms}[
-        'left_' + frames.ENVIRONMENT])
+    assert tf.set_plane(*other) and len(static[1]) == 2   # a plane set live: the frame moves
+    xyz, _ = _transform(static[1][-1].transforms[0])
     np.testing.assert_allclose(w @ xyz, other[0], atol=1e-15)
+    assert static[0] == [fixed]                           # the fixed frames not again
     # robot_state_publisher owns the robot's frames (joint_states mode): the plane alone
     node = _Node()
     TfPublisher(node, 'joint_states').set_plane(point, normal)
     assert [m.child_frame_id for m in node.pubs['/tf_static'].sent[-1].transforms] == \
         [frames.ENVIRONMENT]
+    node = _Node()
+    assert not TfPublisher(node, 'none').set_plane(point, normal) and not node.pubs
 
 
 def test_the_visualizer_draws_the_plane_in_its_frame():

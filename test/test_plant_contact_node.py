@@ -142,7 +142,7 @@ def test_environment_parameters_refused_with_reasons_and_applied_live(
 def test_visualizer_draws_the_tool_the_plane_and_the_sensed_force(start_node, ros_node):
     from rclpy.qos import DurabilityPolicy
     from visualization_msgs.msg import Marker, MarkerArray
-    from spm_control import visual
+    from spm_control import frames, visual
     from spm_control.nodes.messages import joint_state_bytes, wrench_stamped_bytes
     from spm_sim.contact import tool_tip
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -176,9 +176,14 @@ def test_visualizer_draws_the_tool_the_plane_and_the_sensed_force(start_node, ro
     force = ms['contact_force'].points[1]
     want = visual.FORCE_SCALE * contact_force(phi, np.zeros(3), env) @ w
     np.testing.assert_allclose([force.x, force.y, force.z], want, rtol=1e-6, atol=1e-9)
+    # the plane is drawn in its own frame (spm_environment: the plane's parameters), at z = 0
+    assert ms['environment'].header.frame_id == frames.ENVIRONMENT
+    rot, origin = visual.plane_frame(env.point, env.normal)
     n = np.asarray(env.normal) @ w                # the plane's corners lie on the plane
     for p in ms['environment'].points:
-        assert abs(n @ (np.array([p.x, p.y, p.z]) - np.asarray(env.point) @ w)) < 1e-9
+        assert p.z == 0.0
+        base = rot @ [p.x, p.y, p.z] + origin
+        assert abs(n @ (base - np.asarray(env.point) @ w)) < 1e-9
     st.publish(PlantStatus(environment='none'))
     assert ros_node.spin_until(lambda: any(
         m.ns == 'environment' and m.action == Marker.DELETE for arr in got[-5:]

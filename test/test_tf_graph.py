@@ -126,7 +126,14 @@ def test_joint_states_mode_leaves_tf_to_a_robot_state_publisher(start_node, ros_
     values = frames.joint_values(kin.dpk(kin.ipk(PHI), hint=PHI))
     assert np.abs(np.array(got[-1].position) - [values[n] for n in moving]).max() < 1e-9
     assert not ros_node.get_publishers_info_by_topic('/tf')      # one owner of each frame
-    assert not ros_node.get_publishers_info_by_topic('/tf_static')
+    # /tf_static: the plane's frame alone (robot_state_publisher's URDF has no plane)
+    from spm_control.interface import TF_STATIC
+    from spm_control.nodes.qos import profile
+    from tf2_msgs.msg import TFMessage
+    static = []
+    ros_node.create_subscription(TFMessage, '/tf_static', static.append, profile(TF_STATIC))
+    ros_node.spin_until(lambda: static, 10.0)
+    assert {t.child_frame_id for m in static for t in m.transforms} <= {frames.ENVIRONMENT}
 
 
 def test_a_late_recorder_gets_the_latched_frames_and_plot_reads_the_bag(

@@ -61,16 +61,16 @@ class TfPublisher:
         self._poses = frames.MovingPoses(self.tree)
         self._moving = [px + n for n in self._poses.names]
         self._edges = [(px + j.parent, px + j.child) for j in self._poses.joints]
-        #: /tf_static's transforms: the URDF's fixed joints (mode tf), the plane's frame
-        self._static = [] if mode != 'tf' else [
-            transform_msg(px + parent, px + child, *pose)
-            for parent, child, *pose in frames.static_transforms(self.tree)]
-        self._plane = None
-        self._pub_static = None if mode == 'none' else publisher(node, '/tf_static')
+        self._node = node
+        self._plane = None             # (point, normal) of the plane frame published
+        self._pub_plane = None         # its own latched /tf_static writer (made at the first)
         if mode == 'tf':
             self._pub = publisher(node, '/tf', lockstep=lockstep)
+            self._pub_static = publisher(node, '/tf_static')
             self._pub_urdf = publisher(node, 'robot_description')
-            self._pub_static.publish(TFMessage(transforms=self._static))
+            self._pub_static.publish(TFMessage(transforms=[
+                transform_msg(px + parent, px + child, *pose)
+                for parent, child, *pose in frames.static_transforms(self.tree)]))
             self._pub_urdf.publish(String(data=urdf.urdf_text(robot, prefix=px)))
         elif mode == 'joint_states':
             self._pub = publisher(node, 'tf_joint_states')
@@ -78,19 +78,23 @@ class TfPublisher:
     def set_plane(self, point, normal) -> bool:
         """Publish the plane's frame (``spm_environment``) of ``point`` [m], ``normal`` in O.
 
-        On /tf_static with the fixed joints, in one message: the topic is latched with depth
-        1, so that message is what a late listener gets.  Return True when it changed.
+        On /tf_static by a writer of its own: the topic is latched with depth 1 per writer,
+        so the robot's fixed frames (published once) and the plane (again when it changes)
+        each reach a late listener, and a bag holds the fixed frames once whenever its
+        recorder matched.  Return True when it was published.
         """
         n = np.asarray(normal, dtype=float)
-        if self._pub_static is None or (point, normal) == self._plane or n.shape != (3,) or \
+        if self.mode == 'none' or (point, normal) == self._plane or n.shape != (3,) or \
                 not np.all(np.isfinite(np.asarray(point, dtype=float))) or \
                 not abs(float(n @ n) - 1.0) < 1e-6:       # not a plane the plant would take
             return False
         self._plane = (point, normal)
+        if self._pub_plane is None:
+            self._pub_plane = publisher(self._node, '/tf_static')
         geom = None if self.robot is None else self.robot.geometry
-        plane = transform_msg(self.prefix + frames.BASE, self.prefix + frames.ENVIRONMENT,
-                              *visual.plane_frame(point, normal, geom))
-        self._pub_static.publish(TFMessage(transforms=self._static + [plane]))
+        self._pub_plane.publish(TFMessage(transforms=[transform_msg(
+            self.prefix + frames.BASE, self.prefix + frames.ENVIRONMENT,
+            *visual.plane_frame(point, normal, geom))]))
         return True
 
     def publish(self, stamp_ns: int, phi) -> None:
