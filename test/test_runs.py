@@ -109,3 +109,19 @@ def test_a_pause_of_any_length_changes_no_decision():
         return out, f.run
     assert play(0.0) == play(0.05)
     assert play(0.0)[1] == 'p.1'
+
+
+def test_an_older_bag_whose_states_name_their_run_still_reads():
+    """Bags recorded when joint_states carried ``run:<id>`` in frame_id: read as any other."""
+    from pathlib import Path
+    pytest.importorskip('rosbags')
+    from rosbags.highlevel import AnyReader
+    from spm_control.tools.bagplot import read_bag
+    data = Path(__file__).parent / 'data' / 'caseA_C3_before_typed'
+    with AnyReader([data]) as reader:
+        conns = [c for c in reader.connections if c.topic == '/joint_states']
+        ids = {reader.deserialize(raw, c.msgtype).header.frame_id
+               for c, _, raw in reader.messages(connections=conns)}
+    assert len(ids) == 1 and next(iter(ids)).startswith('run:'), ids
+    sig = read_bag(data)
+    assert len(sig.a) > 100 and sig.step_times == [0.5]

@@ -156,12 +156,13 @@ def test_a_late_recorder_gets_the_latched_frames_and_plot_reads_the_bag(
         lambda m: counts.update(recorder_fields(m)['counts']),
         QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.TRANSIENT_LOCAL))
-    assert ros_node.spin_until(lambda: counts.get('/tf_static', 0) >= 1
+    assert ros_node.spin_until(lambda: counts.get('/tf_static', 0) >= 2
                                and counts.get('/robot_description', 0) >= 1
                                and counts.get('/tf', 0) >= 20
                                and counts.get('/joint_states', 0) >= 20, 60.0), \
         (counts, rec.log()[-1500:])
     assert rec.stop() == 0
     sig = bagplot.read_bag(bag)
-    assert sig.counts['/tf_static'] == 1 and sig.counts['/tf'] >= 20
+    # one latched message per writer: the fixed frames, the plane's frame (spm_environment)
+    assert sig.counts['/tf_static'] == 2 and sig.counts['/tf'] >= 20
     assert len(sig.a) >= 20
