@@ -16,17 +16,25 @@ def isolate(env_var: str, offset: int) -> None:
                                                  str(10 + (os.getpid() + offset) % 90))
 
 
-def stop_processes(procs, timeout: float = 10.0) -> None:
-    """SIGINT every process still running, wait ``timeout``, then SIGKILL what is left."""
-    import signal
-    import subprocess
-    procs = list(procs)
-    for p in procs:
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    for p in procs:
-        try:
-            p.wait(timeout)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait(5)
+def node_group(log_dir=None):
+    """A :class:`spm_control.tools.processes.ProcessGroup` for a benchmark's node processes.
+
+    Its logs go to ``log_dir`` (None: a new temporary directory); ``group.stop()`` stops
+    them by PID, newest first, with the project's one stop sequence (SIGINT, SIGTERM,
+    SIGKILL, each wait bounded).
+    """
+    import tempfile
+    if str(ROOT) not in sys.path:
+        sys.path.insert(0, str(ROOT))
+    from spm_control.tools.processes import ProcessGroup
+    return ProcessGroup(log_dir or tempfile.mkdtemp(prefix='spm_bench_'))
+
+
+def start_node(group, exe: str, *args: str, pre=(), exe_dir=None):
+    """Start the executable ``exe`` with spm.yaml and ``args`` after ``--ros-args``.
+
+    ``pre``: arguments before ``--ros-args``; ``exe_dir``: another build's executables.
+    Returns the :class:`~spm_control.tools.processes.ManagedProcess` (in ``group``).
+    """
+    return group.start([(exe_dir or EXE) / exe, *pre, '--ros-args', '--params-file', PARAMS,
+                        *args], name=exe)

@@ -21,7 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from _common import EXE, PARAMS, isolate, stop_processes
+from _common import EXE, isolate, node_group, start_node
 
 isolate('SPM_PROFILE_ROS_DOMAIN_ID', 71)
 
@@ -60,24 +60,17 @@ def profile(exe_dir: Path, seconds: float, rate: int = 2000, composed: bool = Fa
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         stats = tmp / 'plant.json'
-        procs = {
-            'controller': subprocess.Popen(
-                [str(exe_dir / 'controller'), '--ros-args', '--params-file', str(PARAMS),
-                 '-p', 'controller:=C3'], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT,
-                start_new_session=True),
-            'plant': subprocess.Popen(
-                [str(exe_dir / 'plant'), '--ros-args', '--params-file', str(PARAMS),
-                 '-p', f'stats_file:={stats}'], stdout=subprocess.DEVNULL,
-                stderr=subprocess.STDOUT, start_new_session=True)}
+        group = node_group(tmp)
         if composed:
-            for p in procs.values():
-                p.kill()
-                p.wait(10)
-            procs = {'graph': subprocess.Popen(
-                [str(exe_dir / 'graph'), '--nodes', 'plant,controller', '--ros-args',
-                 '--params-file', str(PARAMS), '-p', 'controller:=C3',
-                 '-p', f'stats_file:={stats}'], stdout=subprocess.DEVNULL,
-                stderr=subprocess.STDOUT, start_new_session=True)}
+            procs = {'graph': start_node(group, 'graph', '-p', 'controller:=C3',
+                                         '-p', f'stats_file:={stats}',
+                                         pre=['--nodes', 'plant,controller'],
+                                         exe_dir=exe_dir)}
+        else:
+            procs = {'controller': start_node(group, 'controller', '-p', 'controller:=C3',
+                                              exe_dir=exe_dir),
+                     'plant': start_node(group, 'plant', '-p', f'stats_file:={stats}',
+                                         exe_dir=exe_dir)}
         try:
             time.sleep(8.0)                       # start-up, compiled kernels, discovery
             spies = {n: subprocess.Popen([pyspy, 'record', '-p', str(p.pid), '-d',
@@ -89,7 +82,7 @@ def profile(exe_dir: Path, seconds: float, rate: int = 2000, composed: bool = Fa
             for s in spies.values():
                 s.wait(seconds + 30)
         finally:
-            stop_processes(procs.values())
+            group.stop()
         cycles = seconds * 1000.0
         for name in procs:
             counts = collections.Counter()

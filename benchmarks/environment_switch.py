@@ -10,16 +10,12 @@ environment (``source scripts/env.sh``, a ROS_DOMAIN_ID of your own).
 import argparse
 import json
 import os
-import signal
-import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-EXE = ROOT / 'install' / 'spm_control' / 'lib' / 'spm_control'
+from _common import EXE, node_group
 
 
 def one_run(node, executor) -> dict:
@@ -34,8 +30,8 @@ def one_run(node, executor) -> dict:
                                    QoSProfile(depth=1000,
                                               reliability=ReliabilityPolicy.BEST_EFFORT))
     client = node.create_client(SetParameters, 'spm_plant/set_parameters')
-    proc = subprocess.Popen([str(EXE / 'plant')], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
+    group = node_group()
+    group.start([EXE / 'plant'], name='plant')
     try:
         end = time.monotonic() + 60.0
         while len(arrivals) < 2000 and time.monotonic() < end:     # 2 s of the loop
@@ -59,12 +55,7 @@ def one_run(node, executor) -> dict:
                 'longest_gap_s': round(float(np.diff(around).max()), 4),
                 'median_gap_before_s': round(float(np.median(before)), 5)}
     finally:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(10.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(5.0)
+        group.stop(timeout=10.0)
         node.destroy_subscription(sub)
         node.destroy_client(client)
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import EXE, PARAMS, ROOT, isolate, stop_processes
+from _common import EXE, ROOT, isolate, node_group, start_node
 
 isolate('SPM_BENCH_ROS_DOMAIN_ID', 37)
 
@@ -203,13 +203,6 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def start(exe, *args, log=None, pre=(), exe_dir=None):
-    return subprocess.Popen([str((exe_dir or EXE) / exe), *pre, '--ros-args',
-                             '--params-file', str(PARAMS), *args],
-                            stdout=log or subprocess.DEVNULL, stderr=subprocess.STDOUT,
-                            start_new_session=True)
-
-
 class GraphProbe:
     """The benchmark's view of a running graph: plant_status kept, joint_states counted raw.
 
@@ -305,7 +298,9 @@ def _realtime_graph(seconds: float, load: bool = False, low_latency: bool | None
     extra = {'plant': loop, 'controller': ['-p', 'controller:=C3', *loop],
              'graph': ['-p', 'controller:=C3', *loop]}
     pre = {'graph': ['--nodes', nodes]} if nodes else {}
-    procs = [start(n, *extra.get(n, []), pre=pre.get(n, ()), exe_dir=exe_dir) for n in names]
+    group = node_group()
+    procs = [start_node(group, n, *extra.get(n, []), pre=pre.get(n, ()), exe_dir=exe_dir)
+             for n in names]
     probe = GraphProbe(states=False)
     hz_reader = None
     out = {}
@@ -334,7 +329,7 @@ def _realtime_graph(seconds: float, load: bool = False, low_latency: bool | None
         for p in (hz_reader, probe):
             if p is not None:
                 p.close()
-        stop_processes(procs[::-1])
+        group.stop()
         for p in busy:
             p.kill()
             p.wait(5)
@@ -432,11 +427,13 @@ def _lockstep_rate(seconds: float, composed: bool = True) -> float:
     """Plant (lockstep) and controller (C3): steps per second of wall time."""
     args = ['-p', 'feedback_reliable:=true', '-p', 'controller:=C3',
             '-p', 'watchdog_timeout:=10.0']
+    group = node_group()
     if composed:
-        procs = [start('graph', *args, '-p', 'mode:=lockstep',
-                       pre=['--nodes', 'plant,controller'])]
+        start_node(group, 'graph', *args, '-p', 'mode:=lockstep',
+                   pre=['--nodes', 'plant,controller'])
     else:
-        procs = [start('controller', *args), start('plant', '-p', 'mode:=lockstep')]
+        start_node(group, 'controller', *args)
+        start_node(group, 'plant', '-p', 'mode:=lockstep')
     probe = GraphProbe(states=False)
     try:
         probe.wait(lambda: probe.status.get('brake') is False, 60.0)
@@ -446,7 +443,7 @@ def _lockstep_rate(seconds: float, composed: bool = True) -> float:
         s1, t1 = probe.snapshot(), time.monotonic()
     finally:
         probe.close()
-        stop_processes(procs[::-1])
+        group.stop()
     return (s1['steps'] - s0['steps']) / (t1 - t0)
 
 

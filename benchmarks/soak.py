@@ -8,7 +8,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import subprocess
 import sys
 import tempfile
 import time
@@ -16,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import EXE, PARAMS, ROOT, isolate, stop_processes
+from _common import ROOT, isolate, node_group, start_node
 
 isolate('SPM_SOAK_ROS_DOMAIN_ID', 53)
 
@@ -44,10 +43,8 @@ def main(argv=None) -> int:
     stats = tmp / 'plant.json'
     names = ['plant', 'kinematics', 'controller', 'commander']
     extra = {'plant': ['-p', f'stats_file:={stats}'], 'controller': ['-p', 'controller:=C2']}
-    logs = {n: open(tmp / f'{n}.log', 'wb') for n in names}
-    procs = {n: subprocess.Popen([str(EXE / n), '--ros-args', '--params-file', str(PARAMS),
-                                  *extra.get(n, [])], stdout=logs[n], stderr=subprocess.STDOUT,
-                                 start_new_session=True) for n in names}
+    group = node_group(tmp)
+    procs = {n: start_node(group, n, *extra.get(n, [])) for n in names}
     print(f'  soak: {", ".join(names)} started (logs in {tmp}); {ns.seconds:.0f} s, '
           'a random set point every 2 s', file=sys.stderr, flush=True)
     rclpy.init()
@@ -75,12 +72,10 @@ def main(argv=None) -> int:
                       f'({max(ns.seconds - (now - t0), 0.0):.0f} s left), {sent} set points, RSS '
                       + ' '.join(f'{n} {samples[-1][n]:.0f}' for n in names) + ' MiB',
                       end='', file=sys.stderr, flush=True)
-            for n, p in procs.items():
-                if p.poll() is not None:
-                    raise RuntimeError(f'{n} died with {p.returncode}')
+            group.check_alive()
             rclpy.spin_once(node, timeout_sec=0.1)
     finally:
-        stop_processes(procs.values(), 15.0)
+        group.stop(timeout=15.0)
         node.destroy_node()
         rclpy.try_shutdown()
     print(file=sys.stderr)

@@ -89,3 +89,28 @@ def test_the_case_study_graph_closes_its_logs(tmp_path):
     assert p.alive() and (tmp_path / f'{Path(sys.executable).name}.log').exists()
     graph.stop()
     assert p._log.closed and not graph.procs
+
+
+def test_the_benchmarks_stop_their_nodes_with_the_runner(tmp_path):
+    sys.path.insert(0, str(ROOT / 'benchmarks'))
+    try:
+        import _common
+    finally:
+        sys.path.remove(str(ROOT / 'benchmarks'))
+    group = _common.node_group(tmp_path)
+    deaf = 'import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); time.sleep(600)'
+    p = _common.start_node(group, Path(sys.executable).name, pre=['-c', deaf],
+                           exe_dir=Path(sys.executable).parent)
+    assert isinstance(p, ManagedProcess) and group.procs == [p]
+    assert '--params-file' in p.proc.args and str(_common.PARAMS) in p.proc.args
+    time.sleep(0.5)                                  # its SIGINT handler in place
+    codes = group.stop(timeout=0.5, term=5.0)
+    assert codes == {Path(sys.executable).name: -signal.SIGTERM} and not group.procs
+    # one stop sequence in the project: no benchmark has its own (pauses.py pauses and
+    # continues a tree, and kills it only at its timeout)
+    for path in sorted((ROOT / 'benchmarks').glob('*.py')):
+        if path.name == 'pauses.py':
+            continue
+        text = path.read_text()
+        assert 'stop_processes' not in text and 'send_signal' not in text \
+            and 'signal.SIGKILL' not in text, path
