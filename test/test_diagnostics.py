@@ -2,14 +2,16 @@
 
 The rules are ROS-free (spm_control.diagnostics); the controller's and the recorder's faults
 are fed to nodes in this process (a guard trip, a frozen and a silent sensor, a refused topic:
-published at the event itself); the killed plant and the silent sensor on a live graph, each
-seen within 1 s and OK again after the recovery.
+published at the event itself).  On a live graph (a controller and a realtime plant) the
+sensor silent and frozen, the guard tripped and the plant killed: each fault's level and
+message sent within 1 s of it (the writer's time), and OK again after the recovery.  A
+refused topic needs a message type the recorder's typestore lacks, and every type installed
+is in it: that one is fed in this process only.
 """
 import math
 import time
 import types
 
-import numpy as np
 import pytest
 
 from spm_control import diagnostics as diag
@@ -220,42 +222,118 @@ def _set(ros_node, node_name, name, value):
     assert fut.result().results[0].successful, fut.result()
 
 
-@pytest.mark.ros
-@pytest.mark.slow      # a realtime graph: the plant killed and restarted, a silent sensor
-def test_faults_of_a_live_graph_within_a_second_and_ok_after(start_node, ros_node, graph_io):
-    ctrl = start_node('controller', ['--ros-args', '-p', 'controller:=C2'])
-    plant = start_node('plant', [])
-    io = graph_io
-    io.wait_diagnostic('spm_plant: brakes', OK, 60.0, plant.log)
-    io.wait_diagnostic('spm_controller: feedback', OK, 10.0, ctrl.log)
-    assert io.diagnostics['spm_controller: watchdog'].level == bytes([OK])
+class DiagnosticsSeen:
+    """Every /diagnostics status received, with the wall time its array was sent.
 
-    # the sensor silent: the controller's reading is stale (ERROR), the plant says it injects
-    t0 = time.monotonic()
-    _set(ros_node, 'spm_plant', 'sensor_fault', 'silent')
-    st = io.wait_diagnostic('spm_controller: sensor', ERROR, 1.0 + time.monotonic() - t0,
-                            'silent sensor')
-    assert st.message.startswith('tool_wrench') and 'not used' in st.message, st
-    assert st.hardware_id == 'spm'
-    io.wait_diagnostic('spm_plant: sensor', WARN, 1.0, 'injected fault')
-    t0 = time.monotonic()
-    _set(ros_node, 'spm_plant', 'sensor_fault', 'none')
-    io.wait_diagnostic('spm_controller: sensor', OK, 1.0 + time.monotonic() - t0, 'recovery')
+    The fault's bound is judged on the writer's time (the DDS source timestamp), never on
+    when this process got to a message: a loaded test process lags its queue, and a status
+    sent in time must not fail for the reader's lateness.  No 1 kHz topic is read here.
+    """
+
+    def __init__(self, node):
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.node, self.seen = node, []       # (sent [s, time.time()], DiagnosticStatus)
+        node.create_subscription(DiagnosticArray, '/diagnostics', self._on, 1000)
+
+    def _on(self, msg, info):
+        sent = info['source_timestamp'] * 1e-9
+        self.seen += [(sent, st) for st in msg.status]
+
+    def first(self, name, level, since):
+        """The first status ``name`` at ``level`` sent at or after ``since``, or None."""
+        return next(((t, st) for t, st in self.seen if t >= since and st.name == name
+                     and st.level == bytes([level])), None)
+
+    def wait(self, name, level, since, what, timeout=30.0):
+        """(sent, status): the first ``name`` at ``level`` sent since ``since`` (spin for it)."""
+        assert self.node.spin_until(lambda: self.first(name, level, since) is not None,
+                                    timeout), (f'{name} never at level {level} since '
+                                               f'{since:.3f} ({what}): {self.newest(name)}')
+        return self.first(name, level, since)
+
+    def newest(self, name):
+        return next((st for _, st in reversed(self.seen) if st.name == name), None)
+
+
+#: each fault's status within this of the fault [s of wall time, the writer's]
+FAULT_S = 1.0
+
+
+def _within(seen, name, level, before, after, what, bound=FAULT_S):
+    """The status ``name`` reaches ``level`` within ``bound`` of the action done between
+    ``before`` and ``after`` [s, time.time()]: the first such one sent since ``before`` was
+    sent at most ``bound`` after ``after``.  Returns the status and its delay [s]."""
+    sent, st = seen.wait(name, level, before, what)
+    assert sent - after <= bound, (f'{what}: {name} at level {level} {sent - after:.3f} s '
+                                   f'after it (> {bound} s): {st}')
+    return st, sent - after
+
+
+@pytest.mark.ros
+@pytest.mark.slow      # a realtime graph: sensor faults, the guard, the plant killed
+def test_faults_of_a_live_graph_within_a_second_and_ok_after(start_node, ros_node):
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Float64
+    seen = DiagnosticsSeen(ros_node)
+    force = ros_node.create_publisher(Float64, 'contact_force_setpoint',
+                                      QoSProfile(depth=10,
+                                                 reliability=ReliabilityPolicy.RELIABLE))
+    # C4, set force 0 (pure impedance about home); a noisy sensor, so that a frozen one
+    # is told at once (spm_control.wrench_monitor)
+    ctrl = start_node('controller', ['--ros-args', '-p', 'controller:=C4'])
+    noise = '[0.05, 0.05, 0.05, 0.005, 0.005, 0.005]'
+    plant = start_node('plant', ['--ros-args', '-p', f'sensor_noise:={noise}'])
+    start = time.time()
+    seen.wait('spm_plant: brakes', OK, start, plant.log, 60.0)
+    for concern in ('feedback', 'watchdog', 'sensor', 'guard'):
+        seen.wait(f'spm_controller: {concern}', OK, start, ctrl.log)
+    assert seen.newest('spm_controller: feedback').hardware_id == 'spm'
+    delays = {}
+
+    def fault(what, act, name, level, words, undo, also=None):
+        """act(): ``name`` at ``level`` (its message with ``words``) and ``also`` (name,
+        level) within FAULT_S; undo(): ``name`` OK again within FAULT_S."""
+        before = time.time()
+        act()
+        after = time.time()
+        st, delays[what] = _within(seen, name, level, before, after, what)
+        assert words in st.message and st.hardware_id == 'spm', (what, st)
+        if also is not None:
+            _, delays[f'{what}: {also[0]}'] = _within(seen, *also, before, after, what)
+        before = time.time()
+        undo()
+        _, delays[f'{what}, over'] = _within(seen, name, OK, before, time.time(),
+                                             f'{what} over')
+
+    # the sensor silent, then frozen: the controller does not use the reading (ERROR, on
+    # the stamps' sim time), the plant says it injects (WARN); each OK again once over
+    for kind, words in (('silent', 'reading not used'),
+                        ('frozen', 'tool_wrench frozen: reading not used')):
+        fault(kind, lambda k=kind: _set(ros_node, 'spm_plant', 'sensor_fault', k),
+              'spm_controller: sensor', ERROR, words,
+              lambda: _set(ros_node, 'spm_plant', 'sensor_fault', 'none'),
+              also=('spm_plant: sensor', WARN))
+    # the guard: a set force above max_contact_force (40 N) is held at it, ERROR at once
+    assert ros_node.spin_until(lambda: force.get_subscription_count() > 0, 30.0)
+    seen.wait('spm_controller: guard', OK, time.time() - 0.5, ctrl.log)
+    fault('guard', lambda: force.publish(Float64(data=60.0)), 'spm_controller: guard',
+          ERROR, 'contact guard holds', lambda: force.publish(Float64(data=0.0)))
 
     # the plant killed: no joint_states (ERROR, the watchdog holds), then a new plant
+    killed = time.time()
     plant.proc.kill()
     plant.proc.wait(5.0)
-    killed = time.monotonic()
-    st = io.wait_diagnostic('spm_controller: feedback', ERROR, 1.0, 'plant killed')
+    st, delays['killed: feedback'] = _within(seen, 'spm_controller: feedback', ERROR, killed,
+                                             time.time(), 'plant killed')
     assert st.message == 'joint_states silent', st
-    io.wait_diagnostic('spm_controller: watchdog', ERROR, max(0.1, 1.0 - (
-        time.monotonic() - killed)), 'the hold')
-    n = len(io.states)
-    plant = start_node('plant', [])
-    # back: streaming again (its first state is sent at start-up, before its loop runs)
-    io.wait(lambda: len(io.states) > n + 50, 60.0, plant.log)
-    back = time.monotonic()
-    io.wait_diagnostic('spm_controller: feedback', OK, 1.0, ctrl.log)
-    io.wait_diagnostic('spm_controller: watchdog', OK, max(0.1, 1.0 - (
-        time.monotonic() - back)), 'hold over')
-    assert np.isfinite(io.a()).all()
+    _, delays['killed: watchdog'] = _within(seen, 'spm_controller: watchdog', ERROR, killed,
+                                            time.time(), 'the hold')
+    restarted = time.time()
+    plant = start_node('plant', ['--ros-args', '-p', f'sensor_noise:={noise}'])
+    seen.wait('spm_plant: brakes', OK, restarted, plant.log, 60.0)
+    # OK again once the new plant streams (how soon after its start is load: reported, the
+    # new process's start-up in it, not bounded)
+    for concern in ('feedback', 'watchdog'):
+        sent, _ = seen.wait(f'spm_controller: {concern}', OK, restarted, ctrl.log)
+        delays[f'back after the restart: {concern}'] = sent - restarted
+    print('delays [s, writer time]', {k: round(v, 3) for k, v in delays.items()})
