@@ -133,6 +133,11 @@ class Observer:
                 deep if topic == 'plant_status' else latched)
         self.sp = self.node.create_publisher(
             Vector3, 'setpoint', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        # the controller's newest state (100 Hz): what it used, to tell a fault's cause
+        self.controller_state = {}
+        self.node.create_subscription(
+            message_class(itf.topic('controller_state').type), 'controller_state',
+            self._on_controller_state, QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
         self.reset_client = self.node.create_client(Trigger, 'reset')
         self._vector3, self._trigger = Vector3, Trigger
         from std_msgs.msg import Float64
@@ -154,6 +159,14 @@ class Observer:
             self.sensor_faults.add(next((k for k, w in (('frozen', 'frozen'), ('stale', 'old'),
                                                         ('missing', 'no tool_wrench'))
                                          if w in text), text))
+
+    def _on_controller_state(self, msg):
+        self.controller_state = {
+            'contact_force_N': msg.contact_force, 'force_demand_N': msg.force_demand,
+            'contact_force_setpoint_N': msg.contact_force_setpoint,
+            'sensor_fault': msg.sensor_fault, 'contact_guard': msg.contact_guard,
+            'watchdog': msg.watchdog, 'sim_time': msg.header.stamp.sec
+            + msg.header.stamp.nanosec * 1e-9}
 
     def press(self, force: float) -> None:
         """contact_force_setpoint [N] (latched: a restarted controller gets it too)."""
@@ -324,18 +337,38 @@ def _approach_pose() -> np.ndarray:
 PRESS_HOLD = 0.2
 
 
+def _press_window(obs: Observer, since: float) -> list:
+    """(sim time [s], |F| [N]) of the statuses sent since ``since`` [s, wall], newest run only.
+
+    The press is timed in the plant's sim time: the dynamics take sim time, and a loaded
+    plant's sim time can fall behind the wall clock (its lateness is not the controller's).
+    """
+    seen = [x for x in obs.forces[-200:] if x[0] >= since]
+    run = seen[-1][2] if seen else None
+    return [(x[3], x[1]) for x in seen if x[2] == run]
+
+
 def _pressing(obs: Observer, since: float) -> bool:
-    """The force on the tip within PRESS_TOL of PRESS_N over the last PRESS_HOLD since."""
-    seen = [(x[0], x[1]) for x in obs.forces[-100:] if x[0] >= since]
+    """The force on the tip within PRESS_TOL of PRESS_N over the last PRESS_HOLD [s of sim
+    time] of the statuses sent since ``since`` [s, wall]."""
+    seen = _press_window(obs, since)
     if not seen or seen[-1][0] - seen[0][0] < PRESS_HOLD:
         return False
     return all(abs(f - PRESS_N) < PRESS_TOL for t, f in seen if t >= seen[-1][0] - PRESS_HOLD)
 
 
 def _pressed_since(obs: Observer, since: float) -> float:
-    """Wall time [s] the status window that shows the press held (_pressing) starts."""
-    seen = [(x[0], x[1]) for x in obs.forces[-100:] if x[0] >= since]
+    """Sim time [s] the status window that shows the press held (_pressing) starts."""
+    seen = _press_window(obs, since)
     return next(t for t, _ in seen if t >= seen[-1][0] - PRESS_HOLD)
+
+
+def recovery_seconds(obs: Observer, t_whole: float, sim_whole: float) -> float:
+    """From the graph whole (its status sent at ``t_whole`` [s, wall], sim time ``sim_whole``)
+    to the start of the window that shows the press held [s of sim time]; inf: not pressing."""
+    if not _pressing(obs, t_whole):
+        return math.inf
+    return max(_pressed_since(obs, t_whole) - sim_whole, 0.0)
 
 
 def _over_guard_s(samples, limit: float) -> float:
@@ -439,7 +472,7 @@ def contact_round(obs: Observer, rng: random.Random, log_dir: Path,
         """Wait for a plant_status sent after ``since`` [s] that shows the graph whole.
 
         Brakes released, driven by the controller that says C4 (not the ``old`` run or
-        controller id); returns (whole, the wall time that status was sent).
+        controller id); returns (whole, the wall time that status was sent, its sim time).
         """
         def ok():
             plant, ctrl = obs.status['plant_status'], obs.status['controller_status']
@@ -447,7 +480,9 @@ def contact_round(obs: Observer, rng: random.Random, log_dir: Path,
                     and plant.get('brake') is False and obs.state is not None
                     and ctrl.get('controller') == 'C4' and plant.get('owner') == ctrl.get('id')
                     and not any(old and plant.get(k) == old.get(k) for k in ('run_id', 'owner')))
-        return (True, obs.stamps['plant_status']) if obs.spin(30.0, ok) else (False, math.inf)
+        if not obs.spin(30.0, ok):
+            return False, math.inf, math.nan
+        return True, obs.stamps['plant_status'], obs.status['plant_status'].get('sim_time')
 
     try:
         for exe in order:
@@ -499,12 +534,11 @@ def contact_round(obs: Observer, rng: random.Random, log_dir: Path,
                 obs.spin(rng.uniform(0.3, 1.0))
                 _set_parameter('spm_plant', 'sensor_fault', 'none')
                 obs.press(PRESS_N)
-            is_whole, t_whole = whole(time.time(), old)     # once the fault is over
+            is_whole, t_whole, sim_whole = whole(time.time(), old)  # once the fault is over
             bound = approach_s[fault] + APPROACH_MARGIN_S if fault in APPROACH_FAULTS \
                 else CONTACT_RECOVERY_S
             back = is_whole and obs.spin(bound + 4.0, lambda: _pressing(obs, t_whole))
-            # from whole to the start of the window that shows it pressing again
-            seconds = max(_pressed_since(obs, t_whole) - t_whole, 0.0) if back else math.inf
+            seconds = recovery_seconds(obs, t_whole, sim_whole) if back else math.inf
             seen = [x for x in obs.forces if x[0] >= t_fault]
             # regulated at the guard (a set force above it): within AT_GUARD of it is at it
             guard = limit * (1.0 + AT_GUARD) if fault == 'setpoint_over_limit' else limit
@@ -516,7 +550,14 @@ def contact_round(obs: Observer, rng: random.Random, log_dir: Path,
                                (x[4] for x in seen), default=math.nan),
                            'over_guard_s': over,
                            # the realtime plant's cycles missed since its start (the load)
-                           'missed_fraction': obs.status['plant_status'].get('missed_fraction')})
+                           'missed_fraction': obs.status['plant_status'].get('missed_fraction'),
+                           # what the graph showed at the end: the controller's last event,
+                           # how far the robot is from the approach pose [deg]
+                           'controller_event': obs.status['controller_status'].get('event'),
+                           'approach_error_deg': obs.error_deg(_approach_pose()),
+                           'controller_state': dict(obs.controller_state),
+                           'plant_contact': {k: obs.status['plant_status'].get(k) for k in (
+                               'in_contact', 'contact_depth', 'sensor_fault', 'run_id')}})
             if fault == 'stiffness_jump':
                 _set_parameter('spm_plant', 'env_stiffness', PRESS_K)
     finally:
