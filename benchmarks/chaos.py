@@ -266,10 +266,11 @@ def chaos_round(obs: Observer, rng: random.Random, log_dir: Path) -> dict:
     phases = {'C2': faults[:cut], 'C3': faults[cut:]}
     exits = []                          # (executable, exit code) of every instance stopped
     try:
+        t_start = time.time()
         for exe in order:
             nodes[exe] = Node(exe, log_dir, *args[exe])
             obs.spin(rng.uniform(0.0, 3.0))
-        obs.spin(30.0, lambda: obs.sp.get_subscription_count() > 0)
+        _started(obs, t_start)
         phi = new_set_point(f'start {"/".join(order)}, set point')
         for name in ('C2', 'C3'):
             current = name
@@ -295,6 +296,21 @@ def chaos_round(obs: Observer, rng: random.Random, log_dir: Path) -> dict:
     finally:
         exits += [(exe, n.stop()) for exe, n in nodes.items()]
     return {'order': order, 'events': events, 'exit_codes': exits}
+
+
+#: how long a node may take to start [s of wall time]: on a 2-core machine at load 20 a Python
+#: node's imports and compiled kernels take a minute of wall time
+START_S = 120.0
+
+
+def _started(obs: Observer, since: float, topics=('commander_status',)) -> float:
+    """Wait until each status topic in ``topics`` was sent since ``since`` [s, wall]: the
+    node is constructed and spinning (it publishes its status at the end of its start-up;
+    a reader of a set point exists before that).  Returns the seconds it took (inf: not)."""
+    if not obs.spin(START_S, lambda: all(obs.stamps.get(t, -math.inf) >= since
+                                         for t in topics)):
+        return math.inf
+    return max(obs.stamps[t] for t in topics) - since
 
 
 def _set_controller(name: str) -> None:
@@ -485,16 +501,17 @@ def contact_round(obs: Observer, rng: random.Random, log_dir: Path,
         return True, obs.stamps['plant_status'], obs.status['plant_status'].get('sim_time')
 
     try:
+        t_start = time.time()
         for exe in order:
             nodes[exe] = Node(exe, log_dir, *args[exe])
             obs.spin(rng.uniform(0.0, 2.0))
-        obs.spin(30.0, lambda: obs.sp.get_subscription_count() > 0)
+        started_s = _started(obs, t_start)
         obs.set_point(_approach_pose())
         obs.press(PRESS_N)
         t0 = time.time()
         ok = whole(t0)[0] and obs.spin(20.0, lambda: _pressing(obs, t0))
         events.append({'fault': f'start {"/".join(order)}, press {PRESS_N:g} N',
-                       'recovered': ok, 'seconds': time.time() - t0,
+                       'recovered': ok, 'seconds': time.time() - t0, 'started_s': started_s,
                        'worst_force_N': max((x[4] for x in obs.forces if x[0] >= t0),
                                             default=math.nan)})
         for fault in faults:

@@ -47,3 +47,24 @@ def test_the_press_is_held_for_its_hold_in_sim_time_and_in_the_newest_run():
     old = [(WALL0 + 0.001 * k, 20.0, 'r1', 50.0 + 0.01 * k, 20.0) for k in range(50)]
     obs = _observer(lambda sim: 0.0, until_sim=0.5, before=old)
     assert not chaos._pressing(obs, WALL0)
+
+
+class _Spinning:
+    """An observer whose statuses arrive as it spins: ``arrivals`` (topic, sent) in order."""
+
+    def __init__(self, arrivals):
+        self.arrivals, self.stamps = list(arrivals), {}
+
+    def spin(self, seconds, until):
+        while self.arrivals and not until():
+            topic, sent = self.arrivals.pop(0)
+            self.stamps[topic] = sent
+        return until()
+
+
+def test_a_round_starts_once_the_commander_says_it_is_up():
+    # a status of the commander of the round before does not count; this round's does
+    obs = _Spinning([('commander_status', WALL0 - 5.0), ('plant_status', WALL0 + 1.0),
+                     ('commander_status', WALL0 + 42.0)])
+    assert chaos._started(obs, WALL0) == 42.0
+    assert math.isinf(chaos._started(_Spinning([('commander_status', WALL0 - 5.0)]), WALL0))

@@ -31,6 +31,7 @@ class _Observer:
         self.status = {'commander_status': {}, 'controller_status': {},
                        'plant_status': {'brake': False}}
         self.state = object()
+        self.stamps = {'commander_status': 0.0}
         self.bad, self.commands, self.sensor_faults = [], 0, set()
         self.sp = type('Pub', (), {'get_subscription_count': lambda self: 1})()
 
