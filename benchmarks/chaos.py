@@ -298,8 +298,8 @@ def chaos_round(obs: Observer, rng: random.Random, log_dir: Path) -> dict:
     return {'order': order, 'events': events, 'exit_codes': exits}
 
 
-#: how long a node may take to start [s of wall time]: on a 2-core machine at load 20 a Python
-#: node's imports and compiled kernels take a minute of wall time
+#: how long a node may take to start [s of wall time]: a Python node's imports and compiled
+#: kernels on a loaded machine can take a minute (docs/results.md)
 START_S = 120.0
 
 
