@@ -62,7 +62,7 @@ def _nodes():
             stamp = self.n * 1_000_000
             self.pub_wrench.publish(wrench_stamped_bytes(stamp, 'spm_tool', [0.0] * 3,
                                                          [0.0] * 3))
-            self.pub_state.publish(joint_state_bytes(stamp, 'run:floor', [0.49, 0.5, 0.48],
+            self.pub_state.publish(joint_state_bytes(stamp, '', [0.49, 0.5, 0.48],
                                                      [0.0] * 3, [0.0] * 3))
 
     class FloorController(Node):
