@@ -431,6 +431,12 @@ def robot_with(robot: RobotModel, keys: dict) -> RobotModel:
     return dataclasses.replace(robot, masses=masses, friction=fr)
 
 
+#: a base parameter held fixed enters the overlay's fit as a residual of this relative size:
+#: tight enough to be an equality (1e-6 of its value), loose enough to leave the fit well
+#: conditioned (at 1e-9 the solver ends 6-8 std short on the first moments)
+HELD_TOLERANCE = 1e-6
+
+
 def fit_overlay(est: Estimate, nominal: RobotModel | None = None):
     """robot.yaml keys (:data:`FITTED`) whose base parameters are nearest the estimate.
 
@@ -448,7 +454,7 @@ def fit_overlay(est: Estimate, nominal: RobotModel | None = None):
     held = np.array(est.fixed, dtype=int)
     # r^T C^-1 r = |L^-1 r|^2 with C = L L^T: whitening by the covariance's Cholesky factor
     chol = np.linalg.cholesky(est.covariance[np.ix_(free, free)])
-    tight = 1.0 / (1e-9 * np.maximum(np.abs(est.value[held]), 1e-12))
+    tight = 1.0 / (HELD_TOLERANCE * np.maximum(np.abs(est.value[held]), 1e-12))
 
     def distance(x):
         r = k_mat @ standard_parameters(robot_with(nominal, dict(zip(FITTED, x)))) - est.value

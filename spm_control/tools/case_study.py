@@ -162,8 +162,8 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
             profile: str, node, rt_priority: int = 0, low_latency: bool | None = None,
             composed: bool = True, contact: dict | None = None,
             excitation: dict | None = None, plant_robot: str = '',
-            controller_robot: str = '') -> dict:
-    """Run one controller on one case; returns its metrics.
+            controller_robot: str = '', figures: bool = True) -> dict:
+    """Run one controller on one case; returns its metrics (figures too, if ``figures``).
 
     excitation: case E (:func:`excitation_plan`); plant_robot, controller_robot: robot files
     (a robot.yaml or an overlay; '' = robot.yaml) of the plant's true robot and of the
@@ -271,7 +271,7 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
             return (any(r.node_name == reader for r in readers)
                     and writer.get_subscription_count() >= len(readers))
         if excitation is not None:      # case E: the excitation segment, to the controller
-            spin_until(lambda: pub_ref.get_subscription_count() > 0
+            spin_until(lambda: matched(pub_ref, 'spm_controller')
                        and subs[0].get_publisher_count() > 0, 60.0, 'the controller')
             pub_ref.publish(segment_msg(Segment.from_array(excitation['segment'])))
         else:
@@ -402,6 +402,8 @@ def run_one(case: str, controller: str, duration: float, out: Path, mode: str,
         raise IncompleteRun(f'{bag}: the plant published {metrics["plant_published"]} states, '
                             f'the bag holds {recorded}: a lockstep run whose bag is incomplete '
                             'is not the deterministic result (metrics.json written, marked here)')
+    if not figures:
+        return metrics
     bagplot.plot_run(sig, out, f'case {case} {controller}')
     if contact is not None:
         bagplot.plot_contact(sig, out / 'contact_force.png', contact['force_setpoint'],
@@ -476,6 +478,8 @@ def main(argv=None) -> int:
                          "root; default: the nodes' low_latency, true in spm.yaml)")
     ap.add_argument('--processes', action='store_true',
                     help='every node in its own process (default: composed in one, `graph`)')
+    ap.add_argument('--no-figures', dest='figures', action='store_false',
+                    help="the bag and metrics.json only (no figures: make identify's bags)")
     ns = ap.parse_args(argv)
     contact = None
     if ns.case in contact_cases():
@@ -522,7 +526,8 @@ def main(argv=None) -> int:
                                     ns.low_latency, composed=not ns.processes,
                                     contact=contact, excitation=excitation,
                                     plant_robot=ns.plant_robot,
-                                    controller_robot=ns.controller_robot)
+                                    controller_robot=ns.controller_robot,
+                                    figures=ns.figures)
     except (KeyboardInterrupt, ExternalShutdownException):
         print('\ninterrupted: every node stopped', file=sys.stderr)
         return exit_codes.INTERRUPTED.code
