@@ -98,8 +98,7 @@ def feasibility(exc: Excitation, robot: RobotModel, thrust_fraction: float,
     gv = geometry_vector(robot.geometry)
     margins = max(float(stop_margins(p, gv).max()) for p in phi)
     conds = max(float(np.linalg.cond(strokes_and_jacobian(p, gv)[1])) for p in phi)
-    w = idn.regressor(phi, v, acc, robot)
-    f = w @ idn.standard_parameters(robot)
+    f = idn.model_thrust(phi, v, acc, robot)
     return margins, conds, float(np.abs(f).max())
 
 

@@ -70,3 +70,15 @@ def test_the_controller_table_meets_its_goals_on_the_secret_robot():
         1.1 * level0['A'][C3]['final_error_deg']
     # C2's case A at 3 s: level 0 is crossing zero there, and the table says so
     assert level0['A'][C2]['final_error_deg'] < 0.5 * level0['A'][C2]['settled_error_deg']
+
+
+def test_model_thrust_is_the_regressor_times_the_standard_parameters():
+    """What the excitation's design checks its thrust limit with (one kernel call per state
+    instead of one per standard parameter)."""
+    rng = np.random.default_rng(3)
+    phi, v, acc = (rng.uniform(-x, x, (50, 3)) for x in (0.25, 1.0, 8.0))
+    for robot in (default_robot(), __import__(
+            'spm_control.tools.identify_proof', fromlist=['x']).secret_robot(7)):
+        np.testing.assert_allclose(
+            idn.model_thrust(phi, v, acc, robot),
+            idn.regressor(phi, v, acc, robot) @ idn.standard_parameters(robot), atol=1e-9)

@@ -374,13 +374,14 @@ def main(argv=None) -> int:
     results_page.check_option(ap, ns, 'identify')
     measurement = results_page.Measurement(
         command=results_page.command_line(argv, 'identify_proof'))
+    started = time.monotonic()
     out = Path(ns.out)
     (out / 'secret').mkdir(parents=True, exist_ok=True)
     secret = secret_robot(ns.seed)
     secret_file = out / 'secret' / 'robot.yaml'
     secret_file.write_text(robot_yaml(secret))
     secret = robot_from_file(str(secret_file))
-    clock = [time.monotonic()]
+    clock = [started]
     timings = {}
 
     def lap(name):
@@ -506,6 +507,9 @@ def main(argv=None) -> int:
               for k, v in stated.items()]
     lines += ['', '## The controllers with the identified model'] \
         + controller_table_lines(result['controllers'])
+    lines += ['', f'wall time of this run: {time.monotonic() - started:.0f} s (the package '
+              f'built; {ns.jobs} workers): ' + ', '.join(f'{k} {v:.0f} s'
+                                                         for k, v in timings.items())]
     (out / 'proof.md').write_text('\n'.join(lines) + '\n')
     print('\n'.join(lines))
     if ns.results_page:
