@@ -70,6 +70,15 @@ def test_the_controller_table_meets_its_goals_on_the_secret_robot():
         1.1 * level0['A'][C3]['final_error_deg']
     # C2's case A at 3 s: level 0 is crossing zero there, and the table says so
     assert level0['A'][C2]['final_error_deg'] < 0.5 * level0['A'][C2]['settled_error_deg']
+    # the proof's table and its counted goals from these cells (both identified rows alike)
+    rows = {'nominal': proof.controller_cells(secret, nominal),
+            proof.IDENTIFIED_ROWS[0]: idd, proof.IDENTIFIED_ROWS[1]: idd, 'true': true}
+    table = proof.controller_table(rows, level0, quantum)
+    assert all(table['goals'].values()), {k: v for k, v in table['goals'].items() if not v}
+    assert not table['reported'][f'A: {proof.FRICTION_COLUMNS[C2]}, {proof.IDENTIFIED_ROWS[1]}, '
+                                 'final error within 10 % of level 0']
+    text = '\n'.join(proof.controller_table_lines(table))
+    assert all(f'| {name} |' in text for name in rows)
 
 
 def test_model_thrust_is_the_regressor_times_the_standard_parameters():

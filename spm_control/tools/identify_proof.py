@@ -6,7 +6,8 @@
 2. case_study --case E (seed S) through the ROS graph, lockstep, the plant on the secret
    robot, encoders quantised and noisy; identify on its bag;
 3. the checks of docs/identification.md: base parameters within 3 std (those with relative
-   std < 5 %), masses and friction within 3 %, the thrust of a held-out excitation (seed S+1)
+   std < 5 %), masses and friction within 3 %, the thrust of a held-out excitation (seed S+1,
+   the first realtime recording of step 4)
    predicted within 2 % RMS (against the nominal model), C2/C3 on cases A and B (ROS-free
    loop) with the nominal, the identified and the true model: the identified model no worse
    than the true one (or than level 0 where that is worse), and, on the secret robot's
@@ -120,7 +121,8 @@ def excitation_bag(out: Path, seed: int, plant_robot: Path, mode: str = 'lockste
 REALTIME_SEEDS = (0, 2, 4)
 
 
-def realtime_row(seed: int, bag: Path, robot_file: Path, out: Path | None) -> dict:
+def realtime_row(seed: int, excitation: int, bag: Path, robot_file: Path,
+                 out: Path | None) -> dict:
     """One row of :func:`realtime_identification` (and identify's files in ``out`` if given)."""
     nominal = default_robot()
     base = idn.base_parameters(nominal)
@@ -131,7 +133,7 @@ def realtime_row(seed: int, bag: Path, robot_file: Path, out: Path | None) -> di
     truth = base.matrix @ idn.standard_parameters(robot_from_file(str(robot_file)))
     precise = (est.relative_std < idn.PRECISE) & ~np.isin(np.arange(len(base)), est.fixed)
     z = np.abs(est.value - truth)[precise] / est.std[precise]
-    return {'seed': seed, 'states': axis.states, 'gaps': axis.gaps,
+    return {'seed': seed, 'excitation_seed': excitation, 'states': axis.states, 'gaps': axis.gaps,
             'longest_gap_ms': axis.longest_gap * 1e3,
             'interpolated': axis.interpolated, 'dropped': axis.dropped,
             'near_gaps': used['near_gaps'], 'segments': axis.segments,
@@ -141,38 +143,42 @@ def realtime_row(seed: int, bag: Path, robot_file: Path, out: Path | None) -> di
             'good_excitation': idn.quality(est, condition)[0]}
 
 
-def realtime_identification(out: Path, seed: int, busy: int, pool) -> tuple[list, object]:
+def realtime_identification(out: Path, seed: int, busy: int, pool) -> tuple:
     """Identify case E recorded in realtime on secret robots seed + REALTIME_SEEDS.
 
     ``busy`` processes spin beside each recording (the machine under load: the plant falls
     behind the wall clock and the bag has gaps); each bag's estimate goes to ``pool`` while
     the next one records.  Per robot: the bag's time axis, the condition, the residual and
     whether every base parameter whose relative std is below 5 % lies within 3 std of the
-    truth (the largest |error| / std among them: ``worst_std``).  Returns (the rows, the
-    identified robot of the first bag's: the proof's own secret robot, seed + 0).
+    truth (the largest |error| / std among them: ``worst_std``).  The proof's own secret
+    robot (seed + 0) runs the held-out excitation (seed + 1): returns (the rows, the robot
+    identified from that bag, the bag).
     """
     out.mkdir(parents=True, exist_ok=True)
-    futures = []
+    futures, held = [], None
     for s in (seed + k for k in REALTIME_SEEDS):
         robot_file = out / f'secret{s}.yaml'
         robot_file.write_text(robot_yaml(secret_robot(s)))
-        bag = excitation_bag(out / f'seed{s}', s, robot_file, mode='realtime', busy=busy)
         first = s == seed + REALTIME_SEEDS[0]
-        futures.append(pool.submit(realtime_row, s, bag, robot_file,
+        exc = seed + 1 if first else s
+        bag = excitation_bag(out / f'seed{s}', exc, robot_file, mode='realtime', busy=busy)
+        futures.append(pool.submit(realtime_row, s, exc, bag, robot_file,
                                    out / f'seed{s}' / 'identified' if first else None))
+        held = bag if first else held
     rows = [f.result() for f in futures]
     identified = out / f'seed{seed + REALTIME_SEEDS[0]}' / 'identified' / 'identified.yaml'
-    return rows, robot_from_file(str(identified))
+    return rows, robot_from_file(str(identified)), held
 
 
 def realtime_lines(rows: list[dict]) -> list[str]:
     """proof.md's table of :func:`realtime_identification`."""
-    lines = ['', 'case E recorded in realtime (secret robots of their seeds): the time axis of '
-             'the bag and the estimate', '',
-             '| seed | states | gaps (longest ms) | interpolated | dropped (near a gap) | '
-             'condition | residual RMS [N] | precise (rel. std < 5 %) | worst error [std] | '
-             'within 3 std |', '|---|---|---|---|---|---|---|---|---|---|']
-    lines += [f"| {r['seed']} | {r['states']} | {r['gaps']} ({r['longest_gap_ms']:.3g}) | "
+    lines = ['', 'case E recorded in realtime (secret robots of their seeds; the proof\'s own '
+             'robot on the held-out excitation): the time axis of the bag and the estimate', '',
+             '| seed | excitation seed | states | gaps (longest ms) | interpolated | '
+             'dropped (near a gap) | condition | residual RMS [N] | precise (rel. std < 5 %) | '
+             'worst error [std] | within 3 std |', '|---' * 11 + '|']
+    lines += [f"| {r['seed']} | {r['excitation_seed']} | {r['states']} | {r['gaps']} "
+              f"({r['longest_gap_ms']:.3g}) | "
               f"{r['interpolated']} | {r['dropped']} ({r['near_gaps']}) | "
               f"{r['condition']:.4g} | {r['residual_rms']:.4g} | {r['precise']} | "
               f"{r['worst_std']:.2f} | {r['within_3std']} |" for r in rows]
@@ -401,14 +407,12 @@ def main(argv=None) -> int:
         lap('lockstep excitation')
         ident_f = [pool.submit(ident.identify, [bag], out / name)
                    for name in ('identified', 'identified_again')]
-        held = excitation_bag(out / 'held_out', ns.seed + 1, secret_file)
-        lap('held-out excitation')
         data = ident_f[0].result()
         identified = robot_from_file(str(out / 'identified' / 'identified.yaml'))
         loops_f = pool.submit(loop_rows, secret, identified, nominal)
         rows_f[IDENTIFIED_ROWS[0]] = pool.submit(controller_cells, secret, identified)
-        realtime, rt_identified = realtime_identification(out / 'realtime', ns.seed, ns.busy,
-                                                          pool)
+        realtime, rt_identified, held = realtime_identification(out / 'realtime', ns.seed,
+                                                                ns.busy, pool)
         rows_f[IDENTIFIED_ROWS[1]] = pool.submit(controller_cells, secret, rt_identified)
         lap('realtime recordings and estimates')
         ident_f[1].result()
@@ -476,7 +480,8 @@ def main(argv=None) -> int:
                      + ('kept at nominal |' if p['kept_at_nominal'] else
                         f"{p['within_3std']} |"))
     lines += realtime_lines(realtime)
-    lines += ['', f'held-out thrust RMS {rms_f:.4g} N: error identified {err_id:.4g} N '
+    lines += ['', f'held-out thrust (excitation seed {ns.seed + 1}, the realtime bag) RMS '
+              f'{rms_f:.4g} N: error identified {err_id:.4g} N '
               f'({err_id / rms_f:.2%}; identified.yaml {err_file:.4g} N, '
               f'{err_file / rms_f:.2%}), nominal model {err_nom:.4g} N ({err_nom / rms_f:.2%})',
               '', 'final error [deg] / settling time [s] (ROS-free loop, 3 s); level 0: the '
