@@ -255,7 +255,7 @@ def level0_cells(nominal) -> dict:
 
 
 def encoder_quantum_deg(robot) -> float:
-    """The largest angle [deg] of one encoder quantum (cases.yaml's case E) at home."""
+    """Return the largest angle [deg] of one encoder quantum (cases.yaml's case E) at home."""
     from spm_control.config import excitation_cases
     from spm_control.kinematics import analytic_jacobian
     res = float(next(iter(excitation_cases().values()))['encoder_resolution'])
@@ -264,7 +264,7 @@ def encoder_quantum_deg(robot) -> float:
 
 
 def controller_table(rows: dict, level0: dict, quantum_deg: float) -> dict:
-    """The controller table and its goals from ``rows`` {model: :func:`controller_cells`}.
+    """Return the controller table and its goals from ``rows`` {model: :func:`controller_cells`}.
 
     Returns {'rows': {move: {model: {column: metrics}}}, 'level0': {move: {C2, C3: metrics}},
     'goals': {goal: met} (counted), 'reported': {goal: met} (not counted, see
