@@ -35,7 +35,7 @@ import scipy.linalg
 
 from .config import RobotModel, default_robot
 from .dynamics import _GRAV, _IL, _IO, _L2, _M1, _M2, _MP, _MS, _R1, _RP0, _SIZE
-from .dynamics import inverse_dynamics_many, mass_vector
+from .dynamics import friction_thrust_of, inverse_dynamics_many, mass_vector
 from .kinematics import geometry_vector
 
 #: the standard parameters: name, unit, meaning (base frame for the platform's vectors)
@@ -157,6 +157,25 @@ def regressor(phi, phi_dot, phi_ddot, robot: RobotModel | None = None) -> np.nda
         w[:, i, i] = a_dot[:, i]
         w[:, i, 3 + i] = np.tanh(a_dot[:, i] / eps)
     return w.reshape(3 * n, len(NAMES))
+
+
+def model_thrust(phi, phi_dot, phi_ddot, robot: RobotModel | None = None) -> np.ndarray:
+    """Thrusts (3 n,) [N] of ``robot`` at n states, eq. (13) + friction: W theta in one pass.
+
+    The same inverse dynamics as :func:`regressor` times :func:`standard_parameters`, with the
+    robot's own mass vector (one kernel call instead of one per standard parameter).
+    """
+    robot = default_robot() if robot is None else robot
+    phi, phi_dot, phi_ddot = (np.ascontiguousarray(x, dtype=float).reshape(-1, 3)
+                              for x in (phi, phi_dot, phi_ddot))
+    tau, ja = inverse_dynamics_many(phi, phi_dot, phi_ddot, geometry_vector(robot.geometry),
+                                    mass_vector(robot))
+    f = np.linalg.solve(np.transpose(ja, (0, 2, 1)), tau[:, :, None])[:, :, 0]
+    a_dot = np.einsum('kij,kj->ki', ja, phi_dot)
+    fr = robot.friction
+    fric = np.array([fr.viscous, fr.coulomb, fr.coulomb_velocity])
+    f += np.array([friction_thrust_of(np.ascontiguousarray(v), fric) for v in a_dot])
+    return f.reshape(-1)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -431,6 +450,12 @@ def robot_with(robot: RobotModel, keys: dict) -> RobotModel:
     return dataclasses.replace(robot, masses=masses, friction=fr)
 
 
+#: a base parameter held fixed enters the overlay's fit as a residual of this relative size:
+#: tight enough to be an equality (1e-6 of its value), loose enough to leave the fit well
+#: conditioned (at 1e-9 the solver ends 6-8 std short on the first moments)
+HELD_TOLERANCE = 1e-6
+
+
 def fit_overlay(est: Estimate, nominal: RobotModel | None = None):
     """robot.yaml keys (:data:`FITTED`) whose base parameters are nearest the estimate.
 
@@ -448,7 +473,7 @@ def fit_overlay(est: Estimate, nominal: RobotModel | None = None):
     held = np.array(est.fixed, dtype=int)
     # r^T C^-1 r = |L^-1 r|^2 with C = L L^T: whitening by the covariance's Cholesky factor
     chol = np.linalg.cholesky(est.covariance[np.ix_(free, free)])
-    tight = 1.0 / (1e-9 * np.maximum(np.abs(est.value[held]), 1e-12))
+    tight = 1.0 / (HELD_TOLERANCE * np.maximum(np.abs(est.value[held]), 1e-12))
 
     def distance(x):
         r = k_mat @ standard_parameters(robot_with(nominal, dict(zip(FITTED, x)))) - est.value
