@@ -69,10 +69,14 @@ SETPOINT_TOPICS = frozenset(itf.topic(n) for n in (
     'contact_force_setpoint', 'setpoint', 'joint_setpoint'))
 #: wall-clock diagnostics of controller_state: not part of what a deterministic run repeats
 WALL_FIELDS = ('loop_period', 'compute_time')
+#: latched topics of several writers (the fixed frames, the environment's frame): the order in
+#: which a recorder gets their messages is the discovery's, so the digest takes them as a set
+UNORDERED_TOPICS = frozenset((itf.topic('/tf_static'),))
 
 
 def bag_digest(bag) -> dict:
-    """Per topic: count and SHA-256 of the distinct messages of a bag, in order.
+    """Per topic: count and SHA-256 of the distinct messages of a bag, in order (as a set
+    for the :data:`UNORDERED_TOPICS`).
 
     What a deterministic lockstep run must repeat exactly: the states, commands, controller
     states (but for its wall-clock timings), references, orientations, set points and clock.
@@ -115,12 +119,14 @@ def bag_digest(bag) -> dict:
             else:
                 key = (m.x, m.y, m.z) if hasattr(m, 'x') else (repr(m),)
             keys = seen.setdefault(conn.topic, {})
-            if conn.msgtype in RESENT or row in SETPOINT_TOPICS:
+            if conn.msgtype in RESENT or row in SETPOINT_TOPICS or row in UNORDERED_TOPICS:
                 keys[key] = None                  # a re-send is the same message
             else:
                 keys[(len(keys),) + key] = None
     return {topic: {'count': len(keys),
-                    'sha256': hashlib.sha256(repr(list(keys)).encode()).hexdigest()}
+                    'sha256': hashlib.sha256(repr(
+                        sorted(keys, key=repr) if bagplot.bag.topic_row(topic) in
+                        UNORDERED_TOPICS else list(keys)).encode()).hexdigest()}
             for topic, keys in sorted(seen.items())}
 
 
