@@ -19,6 +19,8 @@ import ros2cli_like  # noqa: E402
 pytestmark = [pytest.mark.ros, pytest.mark.slow]   # node processes
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: a client among several at once: a history for the others' answers (docs/kinematics.md)
+CALLER_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 IPK, DPK = itf.service('~/ipk'), itf.service('~/dpk')
 
 
@@ -128,13 +130,18 @@ class TestOneNode:
                                        kin.dpk([0.5164, 0.4306, 0.4456]), atol=1e-12)
 
     def test_three_callers_at_once_each_get_their_own_answers(self, class_nodes):
-        """3 clients (own nodes, own threads) x 200 calls: every answer comes, its request's."""
-        wait = 15.0                # s for one answer: late on a loaded machine is not lost
-        resends = 3
+        """3 clients (own nodes, own threads) x 200 calls: every answer comes, its request's.
+
+        Each client reads every answer of the service (one reply topic, the rmw keeps its
+        own), so with callers at once a client's history must hold the others' answers that
+        may come before its own is taken: depth 10, rclpy's default, lost one in 600 in 5 of
+        8 runs here (docs/kinematics.md); a history of 1000 none.
+        """
+        wait = 60.0                # s for one answer: a bound on a loaded machine, not a re-send
         class_nodes(_kin_graph)
         rng = np.random.default_rng(35)
         phis = np.radians(rng.uniform(-12.0, 12.0, size=(3, 200, 3)))
-        wrong, errors, lost, latency = [], [], [], []
+        wrong, errors, unanswered, latency = [], [], [], []
 
         def caller(k):
             try:
@@ -143,22 +150,21 @@ class TestOneNode:
                 node = rclpy.create_node(f'caller_{k}', context=context)
                 executor = rclpy.executors.SingleThreadedExecutor(context=context)
                 executor.add_node(node)
-                client = node.create_client(message_class(IPK.type), IPK.path)
+                client = node.create_client(message_class(IPK.type), IPK.path,
+                                            qos_profile=CALLER_QOS)
                 assert client.wait_for_service(timeout_sec=30.0)
                 for i, phi in enumerate(phis[k]):
                     request = message_class(IPK.type).Request(
                         phi=Vector3(x=phi[0], y=phi[1], z=phi[2]))
-                    for _ in range(resends + 1):       # a lost answer: the caller re-sends
-                        t0 = time.monotonic()
-                        future = client.call_async(request)
-                        executor.spin_until_future_complete(future, timeout_sec=wait)
-                        if future.done():
-                            latency.append(time.monotonic() - t0)
-                            break
-                        lost.append((k, i))
-                    if not future.done() or \
-                            not np.allclose(future.result().strokes, kin.ipk(phi), atol=1e-12):
-                        wrong.append((k, i, future.result() if future.done() else None))
+                    t0 = time.monotonic()
+                    future = client.call_async(request)
+                    executor.spin_until_future_complete(future, timeout_sec=wait)
+                    latency.append(time.monotonic() - t0)
+                    if not future.done():
+                        unanswered.append((k, i))
+                        continue
+                    if not np.allclose(future.result().strokes, kin.ipk(phi), atol=1e-12):
+                        wrong.append((k, i, future.result()))
                 executor.shutdown()
                 node.destroy_node()
                 rclpy.shutdown(context=context)
@@ -170,12 +176,10 @@ class TestOneNode:
         for t in threads:
             t.join(900.0)
         assert not any(t.is_alive() for t in threads), 'a caller hung'
-        # every request its own answer, none crossed; an answer that has not come in 15 s
-        # is lost (rclpy 7.1 / Fast DDS: now and then one in 600, docs/kinematics.md) and
-        # the caller sends the request again
-        assert not errors and not wrong, (errors, wrong[:5], len(wrong))
-        assert len(lost) <= 12, f'{len(lost)} of 600 answers lost: {lost[:10]}'
-        print(f'three callers x 200: {len(lost)} lost and re-sent {lost}; latency median '
+        # every request answered, each with its own answer: none lost, none crossed
+        assert not errors and not unanswered and not wrong, \
+            (errors, unanswered[:10], len(unanswered), wrong[:5], len(wrong))
+        print(f'three callers x 200: every answer came; latency median '
               f'{np.median(latency) * 1e3:.2f} ms, max {max(latency):.3f} s')
 
     def test_orientation_tracks_joint_states(self, class_nodes):
