@@ -75,8 +75,9 @@ UNORDERED_TOPICS = frozenset((itf.topic('/tf_static'),))
 
 
 def bag_digest(bag) -> dict:
-    """Per topic: count and SHA-256 of the distinct messages of a bag, in order (as a set
-    for the :data:`UNORDERED_TOPICS`).
+    """Per topic: count and SHA-256 of the distinct messages of a bag, in order.
+
+    The :data:`UNORDERED_TOPICS` are taken as a set (their writers' order is discovery's).
 
     What a deterministic lockstep run must repeat exactly: the states, commands, controller
     states (but for its wall-clock timings), references, orientations, set points and clock.
