@@ -35,6 +35,7 @@ from spm_control.config import robot_from_file
 from spm_control import frames, kinematics as kin
 from spm_control.controllers import at_limit_of
 from spm_control.nodes.qos import publisher, subscription
+from spm_control.runs import stamp_ns
 from spm_control.nodes.diagnostics import Diagnostics
 from spm_control.nodes.latency import LowLatency
 from spm_control.nodes.messages import (MessageError, filled, joint_state_bytes,
@@ -402,7 +403,7 @@ class PlantNode(Node):
         if self._gate and self._gate_closed():
             return
         a, v = self.plant.measured()
-        self._state_stamp_ns = stamp = int(round(self.plant.time * 1e9))
+        self._state_stamp_ns = stamp = stamp_ns(self.plant.time)
         # the sensor's reading first: a controller that reads both has it when the state comes
         fault = self.params.values['sensor_fault']
         if fault != 'frozen' or self._frozen_wrench is None:
