@@ -145,8 +145,17 @@ def _rclpy_node(name: str = 'test_client'):
 
     node.spin_until = spin_until
     yield node
+    # every node a test added (GraphIo's, _robot_io's) and every action end of theirs, which
+    # destroy_node leaves alive: what is left holds the participant to the process's exit,
+    # where Fast DDS may crash deleting it (docs/safety.md, "The exit after a stop")
+    from rclpy.action import ActionClient, ActionServer
+    nodes = executor.get_nodes()
     executor.shutdown()
-    node.destroy_node()
+    for n in nodes:
+        for w in list(n.waitables):
+            if isinstance(w, (ActionClient, ActionServer)):
+                w.destroy()
+        n.destroy_node()
     rclpy.shutdown(context=context)
 
 

@@ -108,3 +108,36 @@ def test_code_comments_say_what_is_not_its_history():
              for pkg in ('spm_control', 'spm_sim') for path in sorted((ROOT / pkg).rglob('*.py'))
              for k, line in enumerate(path.read_text().splitlines(), 1) if HISTORY.search(line)]
     assert not found, '\n'.join(found)
+
+
+#: every node of the package in one process, stopped as soon as it runs; then the threads
+#: that remain
+ALL_NODES_STOPPED = '''
+import os, sys
+from spm_control.nodes import signals
+from spm_sim.nodes.composition import NODES, main
+signals.STOP_LIMIT = 120.0          # a loaded machine's start-up is no hung stop
+signals.request_stop(2, None)      # Ctrl-C: the loop ends before its first turn
+code = main(['graph', '--nodes', ','.join(NODES), '--ros-args', '-p',
+             f'output:={sys.argv[1]}'])
+names = [open(f'/proc/self/task/{t}/comm').read().strip() for t in os.listdir('/proc/self/task')]
+print('THREADS', code, sorted(n for n in names if n.startswith('dds.')))
+'''
+
+
+def test_the_teardown_deletes_the_participant_before_the_exit(tmp_path):
+    """Every node of the package releases its middleware participant when it is destroyed.
+
+    A node that does not (an action server outlives rclpy's ``destroy_node``) leaves the
+    participant to the exit, where Fast DDS deletes it in a static destructor while the
+    middleware's graph-listener thread still reads it: a clean stop then ended in a segfault
+    or an abort (3 times in 49 runs of two composed graphs, docs/results.md "Clean exits").
+    """
+    import os
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    res = subprocess.run([sys.executable, '-c', ALL_NODES_STOPPED, str(tmp_path / 'bag')],
+                         cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
+    line = [x for x in res.stdout.splitlines() if x.startswith('THREADS')]
+    assert res.returncode == 0 and line, res.stdout + res.stderr
+    # what stays is the process-wide shared-memory watchdog of Fast DDS, not a participant's
+    assert line[0] == "THREADS 0 ['dds.shm.wdog']", line[0]

@@ -159,7 +159,9 @@ def test_two_robots_keep_apart_reach_their_goals_and_one_recorder_records_both(
         for t in ('joint_states', 'controller_state', 'reference', 'tool_wrench'):
             assert counts.get(f'/{ns}/{t}', 0) > 0, counts
     for proc in (left, right):
-        assert proc.alive() and proc.stop(timeout=15.0) == 0, proc.log()[-2000:]
+        assert proc.alive(), f'{proc.exe} exited with {proc.returncode}: {proc.log()[-2000:]}'
+        code = proc.stop(timeout=15.0)
+        assert code == 0, f'{proc.exe} stopped with exit code {code}: {proc.log()[-2000:]}'
     # plot: each robot its own metrics, from the one bag
     from spm_control.tools.bagplot import main as plot
     assert plot([str(bag), '--labels', 'two', '--out', str(tmp_path / 'plots')]) == 0
