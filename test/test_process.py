@@ -121,7 +121,8 @@ signals.request_stop(2, None)      # Ctrl-C: the loop ends before its first turn
 code = main(['graph', '--nodes', ','.join(NODES), '--ros-args', '-p',
              f'output:={sys.argv[1]}'])
 names = [open(f'/proc/self/task/{t}/comm').read().strip() for t in os.listdir('/proc/self/task')]
-print('THREADS', code, sorted(n for n in names if n.startswith('dds.')))
+# what may stay: the process-wide shared-memory watchdog of Fast DDS, no participant's thread
+print('THREADS', code, sorted(n for n in names if n.startswith('dds.') and n != 'dds.shm.wdog'))
 '''
 
 
@@ -139,5 +140,4 @@ def test_the_teardown_deletes_the_participant_before_the_exit(tmp_path):
                          cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
     line = [x for x in res.stdout.splitlines() if x.startswith('THREADS')]
     assert res.returncode == 0 and line, res.stdout + res.stderr
-    # what stays is the process-wide shared-memory watchdog of Fast DDS, not a participant's
-    assert line[0] == "THREADS 0 ['dds.shm.wdog']", line[0]
+    assert line[0] == 'THREADS 0 []', line[0]
