@@ -30,11 +30,12 @@ def node_group(log_dir=None):
     return ProcessGroup(log_dir or tempfile.mkdtemp(prefix='spm_bench_'))
 
 
-def start_node(group, exe: str, *args: str, pre=(), exe_dir=None):
+def start_node(group, exe: str, *args: str, pre=(), exe_dir=None, log_name=None):
     """Start the executable ``exe`` with spm.yaml and ``args`` after ``--ros-args``.
 
-    ``pre``: arguments before ``--ros-args``; ``exe_dir``: another build's executables.
+    ``pre``: arguments before ``--ros-args``; ``exe_dir``: another build's executables;
+    ``log_name``: its log's name (default ``exe``: give one when ``exe`` runs twice).
     Returns the :class:`~spm_control.tools.processes.ManagedProcess` (in ``group``).
     """
     return group.start([(exe_dir or EXE) / exe, *pre, '--ros-args', '--params-file', PARAMS,
-                        *args], name=exe)
+                        *args], name=exe, log_name=log_name)

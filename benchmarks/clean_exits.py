@@ -30,7 +30,8 @@ GRAPHS = {
 def one_run(hold: float, start_timeout: float = 120.0) -> dict:
     """Start both graphs, let them run, stop them in order; their exit codes and stop times."""
     group = node_group()
-    procs = {name: start_node(group, 'graph', *args) for name, args in GRAPHS.items()}
+    procs = {name: start_node(group, 'graph', *args, log_name=f'graph_{name}')
+             for name, args in GRAPHS.items()}
     try:
         end = time.monotonic() + start_timeout
         while not all('brakes released' in p.log() for p in procs.values()):

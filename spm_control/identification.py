@@ -35,7 +35,7 @@ import scipy.linalg
 
 from .config import RobotModel, default_robot
 from .dynamics import _GRAV, _IL, _IO, _L2, _M1, _M2, _MP, _MS, _R1, _RP0, _SIZE
-from .dynamics import friction_thrust_of, inverse_dynamics_many, mass_vector
+from .dynamics import RigidBodyModel, inverse_dynamics_many, mass_vector
 from .kinematics import geometry_vector
 
 #: the standard parameters: name, unit, meaning (base frame for the platform's vectors)
@@ -165,16 +165,13 @@ def model_thrust(phi, phi_dot, phi_ddot, robot: RobotModel | None = None) -> np.
     The same inverse dynamics as :func:`regressor` times :func:`standard_parameters`, with the
     robot's own mass vector (one kernel call instead of one per standard parameter).
     """
-    robot = default_robot() if robot is None else robot
+    model = RigidBodyModel(default_robot() if robot is None else robot)
     phi, phi_dot, phi_ddot = (np.ascontiguousarray(x, dtype=float).reshape(-1, 3)
                               for x in (phi, phi_dot, phi_ddot))
-    tau, ja = inverse_dynamics_many(phi, phi_dot, phi_ddot, geometry_vector(robot.geometry),
-                                    mass_vector(robot))
+    tau, ja = inverse_dynamics_many(phi, phi_dot, phi_ddot, model.gv, model.mv)
     f = np.linalg.solve(np.transpose(ja, (0, 2, 1)), tau[:, :, None])[:, :, 0]
     a_dot = np.einsum('kij,kj->ki', ja, phi_dot)
-    fr = robot.friction
-    fric = np.array([fr.viscous, fr.coulomb, fr.coulomb_velocity])
-    f += np.array([friction_thrust_of(np.ascontiguousarray(v), fric) for v in a_dot])
+    f += np.array([model.friction_thrust(v) for v in a_dot])
     return f.reshape(-1)
 
 

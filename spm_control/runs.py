@@ -10,7 +10,11 @@ time 0.  A reader follows one run at a time with :class:`RunFollower`:
   goes back (older than the last one followed), or is not after the announcement's sim time,
   or the announcement is not before the last state followed (the new run is already past
   it).  A state of the followed run still in flight when the announcement comes has a stamp
-  beyond the last one and beyond the new run's: it is taken as the followed run's;
+  beyond the last one and beyond the new run's: it is taken as the followed run's.  When
+  the followed run is still at its announcement's sim time (a reset one step into a run), a
+  state just after it may be either run's: it starts the new run, and a state that then goes
+  back to the announcement's time starts it again there (the old run's state was in flight);
+  the first state after that decides;
 - without an announcement a stamp going back is no new run: a stale or reordered state,
   ignored.  A state that comes before its run's status (the two topics are not ordered) is
   ignored, and the next state after the status starts the run: the plant holds its brakes
@@ -23,6 +27,8 @@ status's run id as its name.  A status naming a run followed before is old news 
 status of a replaced plant): ignored.
 """
 from __future__ import annotations
+
+import math
 
 #: what a state is to the run followed
 NEW, STEP, RESEND, STALE = 'new', 'step', 'resend', 'stale'
@@ -43,6 +49,7 @@ class RunFollower:
         self.last: int | None = None       # stamp of the last state followed [ns]
         self.announced: tuple[str, int] | None = None   # (run id, its status's stamp [ns])
         self.old: list[str] = []           # runs replaced, newest last
+        self.undecided: int | None = None  # started by an ambiguous state: its status's stamp
 
     def on_status(self, run_id: str, sim_time: float) -> bool:
         """Take a plant_status (its run id, its sim time [s]); return True if it names a run.
@@ -54,6 +61,8 @@ class RunFollower:
             if run_id == self.run:
                 self.announced = None
             return False
+        if not math.isfinite(sim_time * 1e9):
+            raise ValueError(f'plant_status sim_time {sim_time!r} s is no time')
         if self.run == '':                 # states before any status: this is their run
             self.run = run_id
             self.announced = None
@@ -72,7 +81,13 @@ class RunFollower:
             run, at = self.announced
             if stamp < self.last or stamp <= at or at >= self.last:
                 self.old = (self.old + [self.run])[-OLD_RUNS:]
+                self.undecided = at if stamp > at == self.last else None
                 self.run, self.announced, self.last = run, None, stamp
+                return NEW
+        if self.undecided is not None:
+            at, self.undecided = self.undecided, None
+            if stamp <= at:                # the run's real start: the state before was old
+                self.last = stamp
                 return NEW
         if stamp < self.last:
             return STALE

@@ -145,17 +145,13 @@ def _rclpy_node(name: str = 'test_client'):
 
     node.spin_until = spin_until
     yield node
-    # every node a test added (GraphIo's, _robot_io's) and every action end of theirs, which
-    # destroy_node leaves alive: what is left holds the participant to the process's exit,
-    # where Fast DDS may crash deleting it (docs/safety.md, "The exit after a stop")
-    from rclpy.action import ActionClient, ActionServer
+    # every node a test added (GraphIo's, _robot_io's), with its action ends: what is left
+    # holds the participant to the process's exit (docs/safety.md, "The exit after a stop")
+    from spm_control.nodes.process import destroy_node
     nodes = executor.get_nodes()
     executor.shutdown()
     for n in nodes:
-        for w in list(n.waitables):
-            if isinstance(w, (ActionClient, ActionServer)):
-                w.destroy()
-        n.destroy_node()
+        destroy_node(n)
     rclpy.shutdown(context=context)
 
 

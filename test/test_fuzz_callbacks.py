@@ -196,6 +196,17 @@ def test_controller_reference(nodes, msg):
 
 
 @SETTINGS
+@given(run_id=st.text(max_size=12), sim_time=FLOATS)
+def test_controller_plant_status(nodes, run_id, sim_time):
+    from spm_interfaces.msg import PlantStatus
+    made, sent = nodes
+    made['controller'].on_plant_status(PlantStatus(run_id=run_id, sim_time=sim_time))
+    fresh = next(FRESH)
+    _state_and_reading(made['controller'], fresh)
+    _check_force(sent['controller'], fresh)
+
+
+@SETTINGS
 @given(data=ARRAYS)
 def test_plant_force_command(nodes, data):
     made, sent = nodes

@@ -31,15 +31,15 @@ def _held_estimate():
 
 
 def test_the_overlay_of_an_estimate_with_a_held_parameter_stays_within_3_std():
-    """The held parameter is an equality in the overlay's fit; with a weight of 1e9 the fit
-    ended with the platform's first moments 6.7-7.2 std off the estimate (1.3 % of their
-    value: gravity thrusts C5 then leaves as tracking and final error)."""
+    """The held parameter is an equality in the overlay's fit (held to ``HELD_TOLERANCE``
+    of its value); the free ones stay within 3 std of the estimate (a first moment of the
+    platform off by 1.3 % is a gravity thrust C5 leaves as tracking and final error)."""
     est = _held_estimate()
     keys, misfit, _ = idn.fit_overlay(est)
     free = [j for j in range(len(est.value)) if j not in est.fixed]
     assert np.all(np.abs(misfit[free]) <= 3.0), dict(zip(est.base.names,
                                                          np.round(misfit, 2)))
-    assert np.all(np.abs(misfit[list(est.fixed)]) <= 1.0)     # the held one: 1e-9 of it
+    assert np.all(np.abs(misfit[list(est.fixed)]) <= 1.0)     # the held one
 
 
 @pytest.mark.slow            # 20 closed loops of 1.5-6 s (~15 s with the kernels cached)

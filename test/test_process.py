@@ -131,8 +131,8 @@ def test_the_teardown_deletes_the_participant_before_the_exit(tmp_path):
 
     A node that does not (an action server outlives rclpy's ``destroy_node``) leaves the
     participant to the exit, where Fast DDS deletes it in a static destructor while the
-    middleware's graph-listener thread still reads it: a clean stop then ended in a segfault
-    or an abort (3 times in 49 runs of two composed graphs, docs/results.md "Clean exits").
+    middleware's graph-listener thread still reads it: a clean stop ends in a segfault or an
+    abort (docs/results.md, "Clean exits, two composed graphs").
     """
     import os
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')

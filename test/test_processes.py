@@ -98,12 +98,15 @@ def test_the_benchmarks_stop_their_nodes_with_the_runner(tmp_path):
     finally:
         sys.path.remove(str(ROOT / 'benchmarks'))
     group = _common.node_group(tmp_path)
-    deaf = 'import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); time.sleep(600)'
+    deaf = ('import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); '
+            'print("ready", flush=True); time.sleep(600)')
     p = _common.start_node(group, Path(sys.executable).name, pre=['-c', deaf],
                            exe_dir=Path(sys.executable).parent)
     assert isinstance(p, ManagedProcess) and group.procs == [p]
     assert '--params-file' in p.proc.args and str(_common.PARAMS) in p.proc.args
-    time.sleep(0.5)                                  # its SIGINT handler in place
+    end = time.monotonic() + 60.0                    # its SIGINT handler in place
+    while 'ready' not in p.log() and time.monotonic() < end:
+        time.sleep(0.05)
     codes = group.stop(timeout=0.5, term=5.0)
     assert codes == {Path(sys.executable).name: -signal.SIGTERM} and not group.procs
     # one stop sequence in the project: no benchmark has its own (pauses.py pauses and

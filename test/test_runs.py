@@ -61,6 +61,35 @@ def test_a_reset_before_the_first_step_is_a_new_run(status_first):
         assert f.on_state(1 * MS) == NEW and f.run == 'p.1'
 
 
+def test_a_reset_one_step_into_a_run_whose_status_overtakes_the_old_state():
+    """The followed run at 0, the old run's state 1 ms still in flight behind the reset's
+    status: taken as the new run's first, it is corrected by the new run's state 0 (lockstep
+    re-sends it until answered: it must not be stale)."""
+    f = RunFollower()
+    f.on_status('p.0', 0.0)
+    assert f.on_state(0) == NEW
+    f.on_status('p.1', 0.0)
+    assert f.on_state(1 * MS) == NEW and f.run == 'p.1'    # the old run's, in flight
+    assert f.on_state(0) == NEW and f.run == 'p.1' and f.last == 0
+    assert [f.on_state(k * MS) for k in (0, 1, 2)] == [RESEND, STEP, STEP]
+    assert f.old == ['p.0']
+    # the new run's own state 1 ms (its state 0 came before the status): decided by the next
+    g = RunFollower()
+    g.on_status('p.0', 0.0)
+    assert g.on_state(0) == NEW and g.on_state(0) == RESEND
+    g.on_status('p.1', 0.0)
+    assert [g.on_state(k * MS) for k in (1, 2)] == [NEW, STEP]
+    assert g.on_state(0) == STALE
+
+
+@pytest.mark.parametrize('sim_time', [float('nan'), float('inf'), -float('inf'), 1e300])
+def test_a_status_with_no_time_is_refused_and_changes_nothing(sim_time):
+    f = _following()
+    with pytest.raises(ValueError, match='sim_time'):
+        f.on_status('p.1', sim_time)
+    assert f.announced is None and f.run == 'p.0' and f.on_state(5001 * MS) == STEP
+
+
 def test_a_restart_seen_late_starts_at_its_first_state():
     """A new plant whose states are already past the old run's last one (0.817 s > 2 ms)."""
     f = _following(upto=2)

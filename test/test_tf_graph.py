@@ -132,8 +132,8 @@ def test_joint_states_mode_leaves_tf_to_a_robot_state_publisher(start_node, ros_
     from tf2_msgs.msg import TFMessage
     static = []
     ros_node.create_subscription(TFMessage, '/tf_static', static.append, profile(TF_STATIC))
-    ros_node.spin_until(lambda: static, 10.0)
-    assert {t.child_frame_id for m in static for t in m.transforms} <= {frames.ENVIRONMENT}
+    assert ros_node.spin_until(lambda: static, 30.0), 'no plane frame on /tf_static'
+    assert {t.child_frame_id for m in static for t in m.transforms} == {frames.ENVIRONMENT}
 
 
 def test_a_late_recorder_gets_the_latched_frames_and_plot_reads_the_bag(

@@ -69,17 +69,6 @@ class CommanderNode(Node):
         self.get_logger().info(f"profile {self.params.values['profile']}")
         self.publish_status()
 
-    def destroy_node(self):
-        """Destroy the ``~/move`` action server, then the node.
-
-        rclpy's ``destroy_node`` leaves an action server alive, and the node's middleware
-        participant with it, until the exit: there Fast DDS deletes the participant in a
-        static destructor while the middleware's graph-listener thread still reads it (a
-        segfault or an abort after a clean stop).
-        """
-        self.move.server.destroy()
-        return super().destroy_node()
-
     # ------------------------------------------------------------------ callbacks
     def on_orientation(self, msg: Vector3) -> None:
         """Keep the measured orientation (the start of a smooth profile's duration) if valid.

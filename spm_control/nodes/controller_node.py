@@ -435,7 +435,12 @@ class ControllerNode(Node):
 
     def on_plant_status(self, msg) -> None:
         """Take a plant_status: a run it names is announced (or names the run followed)."""
-        if self.runs.on_status(msg.run_id, msg.sim_time):
+        try:
+            named = self.runs.on_status(msg.run_id, msg.sim_time)
+        except ValueError as exc:
+            self._ignore('plant_status', f'plant_status ignored: {exc}')
+            return
+        if named:
             self._event = f'following plant run {self.run!r}'
             self.publish_status()
 

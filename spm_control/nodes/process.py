@@ -25,6 +25,21 @@ from spm_control.nodes.signals import (STOP_REQUESTS, arm_stop_watchdog, disarm_
 IDLE_WAIT = 0.05
 
 
+def destroy_node(node) -> None:
+    """Destroy ``node`` with its action servers and clients.
+
+    rclpy's ``destroy_node`` leaves a node's action ends alive, and the node's middleware
+    participant with them, until the exit: there Fast DDS deletes the participant in a static
+    destructor while the middleware's graph-listener thread still reads it (a segfault or an
+    abort after a clean stop).
+    """
+    from rclpy.action import ActionClient, ActionServer
+    for waitable in list(node.waitables):
+        if isinstance(waitable, (ActionClient, ActionServer)):
+            waitable.destroy()
+    node.destroy_node()
+
+
 def run_node(node_factory, args=None) -> int:
     """Init, construct, spin and tear down one node: :func:`run_nodes` of one factory."""
     return run_nodes([node_factory], args)
@@ -105,7 +120,7 @@ def run_nodes(node_factories, args=None) -> int:
         # nodes), the process still ends, and not with 0
         arm_stop_watchdog(code)
         for node in reversed(nodes):
-            node.destroy_node()
+            destroy_node(node)
         if executor is not None:
             executor.shutdown()
         rclpy.try_shutdown(context=context)

@@ -106,12 +106,16 @@ def excitation_bag(out: Path, seed: int, plant_robot: Path, mode: str = 'lockste
                                          start_new_session=True) for _ in range(busy)]
             time.sleep(0.05)
     finally:
-        if proc.poll() is None:
-            proc.terminate()
-            proc.wait(30)
-        for p in spin:
+        for p in spin:                     # first: they never outlive this call
             p.kill()
             p.wait(5)
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(5)
     if proc.returncode:
         raise subprocess.CalledProcessError(proc.returncode, cmd)
     return run / 'bag'
