@@ -266,7 +266,11 @@ def test_reset_is_followed_at_once(start_node, ros_node, graph_io):
     graph_io.wait(lambda: graph_io.status['controller_status'].get('run_id') == run, 5.0,
                   ctrl.log)
     graph_io.reach(PHI_B, timeout=5.0)
-    assert graph_io.status['controller_status']['invalid_messages'] == invalid, \
-        'joint_states of the new run were ignored'
+    # at most the one state the run follower documents: the new run's first state, when it
+    # comes before the run's status (two topics, not ordered; seen beside a loaded machine)
+    ignored = graph_io.status['controller_status']['invalid_messages'] - invalid
+    log = ctrl.log()
+    assert ignored == 0 or (ignored == 1 and 'no plant_status names a new run' in log), \
+        f'joint_states of the new run were ignored ({ignored}): {log[-2000:]}'
     graph_io.commands_ok()
     assert math.isfinite(graph_io.error_deg(PHI_B))
