@@ -134,7 +134,8 @@ class TestMove:
         assert handle.accepted
         assert io.node.spin_until(lambda: feedback and feedback[-1].elapsed > 0.8, 20.0)
         moving = len(io.cmds)
-        io.node.spin_until(lambda: False, 0.2)
+        # on in sim time, not wall time: an idle machine runs lockstep faster than real time
+        assert io.node.spin_until(lambda: feedback[-1].elapsed > 1.0, 20.0)
         before = io.cmds[moving:]
         cancel = handle.cancel_goal_async()
         assert io.node.spin_until(cancel.done, 10.0)
@@ -157,10 +158,12 @@ class TestMove:
 
     def test_a_newer_goal_or_set_point_preempts_the_running_one(self, class_nodes):
         io = class_nodes(_graph)
+        feedback = []
         first = _send(io, _goal(phi={'x': -0.1, 'y': 0.1, 'z': 0.0}, profile='quintic',
-                                duration=2.0))
+                                duration=2.0), lambda m: feedback.append(m.feedback))
         assert first.accepted
-        io.node.spin_until(lambda: False, 0.5)
+        # 0.5 s into it in sim time (lockstep on an idle machine outruns the wall clock)
+        assert io.node.spin_until(lambda: feedback and feedback[-1].elapsed > 0.5, 20.0)
         second = _send(io, _goal(phi={'x': 0.05, 'y': 0.0, 'z': 0.0}, profile='quintic',
                                  duration=1.0))
         assert second.accepted
@@ -168,10 +171,11 @@ class TestMove:
         assert res.status == GoalStatus.STATUS_ABORTED, res
         assert res.result.reason == 'preempted by a newer goal' and res.result.error_max > 0, res
         assert _result(io, second).status == GoalStatus.STATUS_SUCCEEDED
+        feedback.clear()
         third = _send(io, _goal(phi={'x': 0.0, 'y': 0.0, 'z': 0.0}, profile='quintic',
-                                duration=2.0))
+                                duration=2.0), lambda m: feedback.append(m.feedback))
         assert third.accepted
-        io.node.spin_until(lambda: False, 0.3)
+        assert io.node.spin_until(lambda: feedback and feedback[-1].elapsed > 0.3, 20.0)
         io.send_set_point(np.zeros(3))
         res = _result(io, third)
         assert res.status == GoalStatus.STATUS_ABORTED, res
