@@ -80,9 +80,13 @@ def test_two_robots_keep_apart_reach_their_goals_and_one_recorder_records_both(
             f for t in m.transforms for f in (t.header.frame_id, t.child_frame_id)),
         best_effort)
     static = {}                # /tf_static: each robot's latched message, by its root
+    # four latched writers (each robot's fixed frames and plane): a reader's history must
+    # hold them all until taken (tf2_ros's static listener asks for 100), depth 1 drops some
     ros_node.create_subscription(
         TFMessage, '/tf_static', lambda m: static.update(
-            {t.child_frame_id: t for t in m.transforms}), latched)
+            {t.child_frame_id: t for t in m.transforms}),
+        QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.TRANSIENT_LOCAL))
     ros_node.create_subscription(WrenchStamped, '/right/tool_wrench', wrench.append,
                                  best_effort)
     for ns, proc in (('left', left), ('right', right)):
